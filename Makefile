@@ -1,0 +1,33 @@
+# Two commands do all the set-up:  `make demo` (install + run the demo)  and  `make test`.
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+EXTRAS ?= sim,speech,dev
+STAMP := $(VENV)/.installed-$(subst ,,$(EXTRAS))
+
+.PHONY: demo test lint bench install clean
+
+$(STAMP): pyproject.toml scripts/system-deps.sh
+	bash scripts/system-deps.sh
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[$(EXTRAS)]'
+	touch $@
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	MUJOCO_GL=egl $(VENV)/bin/nmm-hri demo --out out/demo
+
+test: $(STAMP)
+	MUJOCO_GL=egl $(PY) -m pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/mypy
+
+bench: $(STAMP)
+	MUJOCO_GL=egl $(VENV)/bin/nmm-hri bench all --out out/bench
+
+clean:
+	rm -rf $(VENV) out
