@@ -1,0 +1,24 @@
+"""The `rules` planner backend: the rule compiler behind the Planner interface."""
+
+from __future__ import annotations
+
+from nmm_hri.messages import CommandSequence, SceneState
+from nmm_hri.planning.base import PlanResult
+from nmm_hri.planning.intention import intention_from_sequence
+from nmm_hri.planning.rules import CompileError, compile_intention
+from nmm_hri.vocabulary import Vocabulary, default_vocabulary
+
+
+class RulePlanner:
+    name = "rules"
+
+    def __init__(self, vocabulary: Vocabulary | None = None) -> None:
+        self.vocab = vocabulary or default_vocabulary()
+
+    def plan(self, sequence: CommandSequence, scene: SceneState) -> PlanResult:
+        intention = intention_from_sequence(sequence)
+        try:
+            program = compile_intention(intention, scene, self.vocab)
+        except CompileError as exc:
+            return PlanResult(intention, None, str(exc), "rejected", self.name)
+        return PlanResult(intention, program, "", "ok", self.name)
