@@ -20,7 +20,9 @@ demo: $(STAMP)
 	MUJOCO_GL=egl $(VENV)/bin/nmm-hri demo --out out/demo
 
 test: $(STAMP)
-	MUJOCO_GL=egl $(PY) -m pytest
+	MUJOCO_GL=egl $(PY) -m pytest; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: that is a failure here"; exit 1; fi; \
+	exit $$rc
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests

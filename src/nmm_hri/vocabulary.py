@@ -71,7 +71,7 @@ def parse_number(tokens: list[str]) -> float | None:
 
 
 def normalise_token(text: str) -> str:
-    """Lower-case, strip punctuation around a word ("That," -> "that"; keeps "90°" as "90" + "°")."""
+    """Lower-case and strip punctuation around a word ("That," -> "that")."""
     text = text.strip().lower().replace("’", "'")
     return re.sub(r"^[^\w°]+|[^\w°]+$", "", text)
 
@@ -151,7 +151,7 @@ class Vocabulary:
 
 
 def _data_text(name: str) -> str:
-    return resources.files("nmm_hri").joinpath("data", name).read_text(encoding="utf-8")
+    return resources.files("nmm_hri").joinpath("data").joinpath(name).read_text(encoding="utf-8")
 
 
 def _parse_actions(raw: dict[str, Any], source: str) -> dict[str, ActionDefinition]:

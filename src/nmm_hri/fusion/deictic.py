@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nmm_hri.messages import Candidate, PointingRay, SceneObject
+from nmm_hri.messages import Candidate, PointingRay, SceneObject, vec3
 
 
 def point_to_ray_distance(ray: PointingRay, point: Sequence[float]) -> float:
@@ -34,17 +34,30 @@ class DeicticResult:
     reason: str  # empty when an object was chosen
 
 
+def angle_to(ray: PointingRay, point: Sequence[float]) -> float:
+    """Angle (rad) between the ray and the direction from its origin to point."""
+    v = np.asarray(point, dtype=float) - np.asarray(ray.origin)
+    n = float(np.linalg.norm(v))
+    if n < 1e-9:
+        return 0.0
+    return float(np.arccos(np.clip(np.asarray(ray.direction) @ v / n, -1.0, 1.0)))
+
+
 def resolve_deictic(
     rays: Sequence[PointingRay],
     objects: Sequence[SceneObject],
     *,
     max_distance_m: float,
-    ambiguity_margin_m: float,
+    min_separation: float = 3.0,
 ) -> DeicticResult:
-    """Choose the object nearest the rays; say why not when none or two are near.
+    """Choose the object the rays point at; say why not when none or two are near.
 
-    Per object, the distance is the median over the rays (robust to a stray frame). If any
-    ray is marked still, only still rays count (a steady arm is the intended one).
+    Candidates are reported with their Eq. 1 distance to the consensus ray (the median ray
+    of the window). The choice itself is by angle from the elbow, because pointing noise is
+    angular: in metres, an object nearer the hand looks nearer the ray under noise.
+    The choice is ambiguous unless, frame by frame, the best object is nearer in angle
+    than the runner-up by min_separation standard errors (a paired t statistic).
+    If any ray is marked still, only still rays count (a steady arm is the intended one).
     """
     if not rays:
         return DeicticResult(None, (), 0, "I did not see you point when you said it")
@@ -52,27 +65,55 @@ def resolve_deictic(
         return DeicticResult(None, (), len(rays), "there is no such object on the table")
     still = [r for r in rays if r.still]
     used = still or list(rays)
-    points = np.array([o.position for o in objects], dtype=float)  # (N, 3)
-    origins = np.array([r.origin for r in used])  # (R, 3)
-    dirs = np.array([r.direction for r in used])  # (R, 3)
-    v = points[None, :, :] - origins[:, None, :]  # (R, N, 3)
-    along = np.einsum("rnk,rk->rn", v, dirs)
-    perp = np.linalg.norm(np.cross(dirs[:, None, :], v), axis=2)
-    dist = np.where(along > 0.0, perp, np.linalg.norm(v, axis=2))
-    median = np.median(dist, axis=0)
-    order = np.argsort(median)
-    candidates = tuple(Candidate(objects[i].id, round(float(median[i]), 4)) for i in order)
+    origin = np.median(np.array([r.origin for r in used]), axis=0)
+    direction = np.median(np.array([r.direction for r in used]), axis=0)
+    if float(np.linalg.norm(direction)) < 1e-9:
+        return DeicticResult(None, (), len(used), "your pointing was too unsteady to follow")
+    consensus = PointingRay(used[-1].t, vec3(origin), vec3(direction))
+    angles = np.array([angle_to(consensus, o.position) for o in objects])
+    order = [int(i) for i in np.argsort(angles)]
+    candidates = tuple(
+        Candidate(objects[i].id, round(point_to_ray_distance(consensus, objects[i].position), 4))
+        for i in order
+    )
     best = candidates[0]
-    if best.distance_m > max_distance_m:
+    if best.distance_m > max_distance_m or angles[order[0]] > np.pi / 2:
         return DeicticResult(
             None, candidates[:3], len(used),
             f"you pointed at nothing I know: the nearest, {best.object_id}, is "
             f"{best.distance_m * 100:.0f} cm from where you pointed",
         )
-    if len(candidates) > 1 and candidates[1].distance_m - best.distance_m < ambiguity_margin_m:
-        second = candidates[1]
+    if len(order) > 1 and not _clearly_better(used, objects[order[0]], objects[order[1]],
+                                              min_separation):
         return DeicticResult(
             None, candidates[:2], len(used),
-            f"you pointed between {best.object_id} and {second.object_id}",
+            f"you pointed between {best.object_id} and {candidates[1].object_id}",
         )
     return DeicticResult(best.object_id, candidates[:3], len(used), "")
+
+
+def _clearly_better(rays: Sequence[PointingRay], best: SceneObject, second: SceneObject,
+                    min_separation: float) -> bool:
+    """Is the pointing, frame by frame, on best's side of the bisector between the two?
+
+    Each ray's direction is projected on the arc from best to second (as seen from the
+    elbow); best wins if the mean projection is below half the separation by at least
+    min_separation standard errors.
+    """
+    origin = np.median(np.array([r.origin for r in rays]), axis=0)
+    b = np.asarray(best.position) - origin
+    s = np.asarray(second.position) - origin
+    b /= np.linalg.norm(b)
+    s /= np.linalg.norm(s)
+    separation = float(np.arccos(np.clip(b @ s, -1.0, 1.0)))
+    e = s - (s @ b) * b
+    if float(np.linalg.norm(e)) < 1e-9:
+        return False  # exactly behind one another: nothing tells them apart
+    e /= np.linalg.norm(e)
+    dirs = np.array([r.direction for r in rays])
+    proj = np.arctan2(dirs @ e, dirs @ b)  # angle along the arc, 0 at best
+    margin = separation / 2.0 - float(proj.mean())
+    if len(proj) < 3:  # too few frames for statistics: demand a clear 2 degree margin
+        return bool(margin > np.radians(2.0))
+    stderr = float(proj.std(ddof=1)) / np.sqrt(len(proj))
+    return bool(margin > min_separation * max(stderr, 1e-6))

@@ -11,8 +11,12 @@ sequence closes, so rays seen shortly after the pronoun still count.
 from __future__ import annotations
 
 import bisect
+import dataclasses
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from nmm_hri.fusion.deictic import resolve_deictic
 from nmm_hri.messages import (
@@ -41,10 +45,12 @@ _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
 
 @dataclass(frozen=True)
 class FusionConfig:
-    ray_window_before_s: float = 0.4  # rays this long before the pronoun starts count
-    ray_window_after_s: float = 0.8  # ... and this long after it ends (the arm lags speech)
+    ray_window_before_s: float = 0.3  # rays this long before the pronoun starts count
+    ray_window_after_s: float = 0.6  # ... and this long after it ends (the arm lags speech)
+    hold_extend_s: float = 0.8  # the window grows this much each side while the arm holds
+    hold_cone_deg: float = 8.0  # ... i.e. while rays stay this close to the window's median
     max_distance_m: float = 0.20  # farther than this from every ray: "pointed at nothing"
-    ambiguity_margin_m: float = 0.02  # two objects this close in distance: ask which
+    min_separation: float = 0.5  # best must beat the runner-up by this many standard errors
     pause_s: float = 1.5  # silence that ends an utterance whose intention is complete
     arm: str = "right"  # which forearm points
 
@@ -138,7 +144,9 @@ class CommandFuser:
         if self._closed is None:
             self._flush_number(None)
             self._closed = self._build("end")
-        return self._closed
+        # words heard after closing are kept in the record, marked ignored
+        return dataclasses.replace(self._closed, transcript=tuple(self._transcript),
+                                   ignored_words=tuple(self._ignored))
 
     # ------------------------------------------------------------------ tokens
     def _token(self, token: str, word: Word) -> None:
@@ -332,6 +340,24 @@ class CommandFuser:
             words=tuple(words),
         )
 
+    def _rays_at(self, t_start: float, t_end: float) -> list[PointingRay]:
+        """Rays of the pointing gesture around a pronoun: the window at the word, grown to
+        the steady hold around it (more frames average out more noise)."""
+        cfg = self.config
+        lo = bisect.bisect_left(self._ray_times, t_start - cfg.ray_window_before_s)
+        hi = bisect.bisect_right(self._ray_times, t_end + cfg.ray_window_after_s)
+        core = self._rays[lo:hi]
+        if len(core) < 3:
+            return core
+        axis = np.median(np.array([r.direction for r in core]), axis=0)
+        axis /= max(float(np.linalg.norm(axis)), 1e-9)
+        cos_cone = math.cos(math.radians(cfg.hold_cone_deg))
+        wlo = bisect.bisect_left(self._ray_times, t_start - cfg.ray_window_before_s
+                                 - cfg.hold_extend_s)
+        whi = bisect.bisect_right(self._ray_times, t_end + cfg.ray_window_after_s
+                                  + cfg.hold_extend_s)
+        return [r for r in self._rays[wlo:whi] if float(np.dot(r.direction, axis)) >= cos_cone]
+
     def _resolve_slot(self, slot: _Slot, exclude: str | None) -> _Resolved:
         cands = [o for o in self.objects if o.id != exclude]
         what = " ".join(x for x in (slot.colour, slot.cls) if x) or "object"
@@ -352,16 +378,15 @@ class CommandFuser:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
         assert slot.t_start is not None and slot.t_end is not None
-        lo = bisect.bisect_left(self._ray_times, slot.t_start - self.config.ray_window_before_s)
-        hi = bisect.bisect_right(self._ray_times, slot.t_end + self.config.ray_window_after_s)
         result = resolve_deictic(
-            self._rays[lo:hi], cands,
+            self._rays_at(slot.t_start, slot.t_end), cands,
             max_distance_m=self.config.max_distance_m,
-            ambiguity_margin_m=self.config.ambiguity_margin_m,
+            min_separation=self.config.min_separation,
         )
         problem = result.reason
         if problem and result.rays_used == 0:
-            problem = f"I heard '{slot.pronoun}' but did not see you point: please point at the {what}"
+            problem = (f"I heard '{slot.pronoun}' but did not see you point: "
+                       f"please point at the {what}")
         return _Resolved(result.object_id, result.candidates, problem)
 
 
@@ -382,11 +407,14 @@ def fuse(
     objects: Sequence[SceneObject],
     vocabulary: Vocabulary | None = None,
     config: FusionConfig | None = None,
+    skeletons: Iterable[Skeleton] = (),
 ) -> CommandSequence:
     """Batch fusion over a whole recorded session, in time order."""
     fuser = CommandFuser(objects, vocabulary, config)
     for ray in rays:
         fuser.add_ray(ray)
+    for skeleton in skeletons:
+        fuser.add_skeleton(skeleton)
     for word in sorted(words, key=lambda w: w.t_start):
         fuser.poll(word.t_start)  # a long pause may close the sequence before this word
         fuser.add_word(word)  # after closing, kept in the transcript but ignored

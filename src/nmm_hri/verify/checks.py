@@ -10,7 +10,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from nmm_hri.api import GRIPPER_MAX_OPENING_M, SKILLS, ArgSpec
-from nmm_hri.messages import ActionProgram, CheckResult, SceneObject, SceneState, Verdict
+from nmm_hri.messages import (
+    ActionProgram,
+    CheckResult,
+    SceneObject,
+    SceneState,
+    SkillCall,
+    Verdict,
+)
 from nmm_hri.vocabulary import Vocabulary
 
 Check = Callable[[ActionProgram, SceneState], list[CheckResult]]
@@ -71,7 +78,8 @@ def _arg_problem(spec: ArgSpec, value: object, scene: SceneState) -> str | None:
     hi = spec.maximum if spec.maximum is not None else math.inf
     if not lo <= number <= hi:
         unit = f" {spec.unit}" if spec.unit else ""
-        return f"{spec.name} must be between {lo:g} and {hi:g}{unit}, you asked for {number:g}{unit}"
+        return (f"{spec.name} must be between {lo:g} and {hi:g}{unit}, "
+                f"you asked for {number:g}{unit}")
     return None
 
 
@@ -86,7 +94,8 @@ def check_skills_and_args(program: ActionProgram, scene: SceneState) -> list[Che
             continue
         names = [k for k, _ in call.args]
         if len(set(names)) != len(names):
-            results.append(_fail("arguments", i, f"step {i + 1} ({call.skill}) repeats an argument"))
+            results.append(_fail("arguments", i,
+                                 f"step {i + 1} ({call.skill}) repeats an argument"))
         given = dict(call.args)
         for key in given:
             if spec.arg(key) is None:
@@ -128,7 +137,7 @@ def make_precondition_check(vocab: Vocabulary) -> Check:
                 results.append(_fail("preconditions", i,
                                      f"{where}: the gripper still holds {holding}"))
 
-            def obj(name: str) -> SceneObject | None:
+            def obj(name: str, call: SkillCall = call) -> SceneObject | None:
                 value = call.arg(name)
                 return scene.get(value) if isinstance(value, str) else None
 
@@ -139,7 +148,8 @@ def make_precondition_check(vocab: Vocabulary) -> Check:
                                          f"{o.width_m * 100:.0f} cm wide; the gripper opens to "
                                          f"{GRIPPER_MAX_OPENING_M * 100:.1f} cm"))
                 if o is not None and o.cls in ("bin", "table"):
-                    results.append(_fail("preconditions", i, f"{where}: a {o.cls} cannot be picked"))
+                    results.append(_fail("preconditions", i,
+                                         f"{where}: a {o.cls} cannot be picked"))
                 holding = o.id if o else holding
             elif call.skill in ("place", "pour", "throw"):
                 key = {"place": "target", "pour": "target", "throw": "bin"}[call.skill]

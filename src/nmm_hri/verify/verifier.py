@@ -9,8 +9,8 @@ from nmm_hri.messages import (
     ActionProgram,
     CheckResult,
     SceneState,
-    VerificationReport,
     Verdict,
+    VerificationReport,
     VerifiedProgram,
 )
 from nmm_hri.verify.checks import (

@@ -1,0 +1,302 @@
+"""The language-model planner: candidates from the action definitions, the model chooses.
+
+Flow for one complete or clarify-worthy command sequence:
+1. build candidate intentions (fusion's reading, a tolerant re-reading of the words,
+   retrieved example tasks); keep those the rule compiler turns into a program;
+2. one candidate: use it (the model is not needed); several: the model chooses
+   (``local``: log-likelihood of each candidate; ``openai``: a JSON answer constrained to
+   the candidates' indices). Modes "intention" and "program" instead let the model write
+   the intention / the skill program itself under a JSON schema built from the API and
+   the scene (for capable endpoints);
+3. a reply that does not parse is retried once, then reported, never executed;
+4. cross-check against the fused command (pointed objects used, spoken actions present);
+   a disagreement falls back to the rules or asks the user, with a note saying which.
+Replies are cached on disk keyed by the full request.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, cast
+
+from nmm_hri.messages import (
+    ActionProgram,
+    CommandSequence,
+    FusionStatus,
+    Intention,
+    IntentStep,
+    SceneState,
+)
+from nmm_hri.planning.base import PlanResult
+from nmm_hri.planning.intention import describe_step
+from nmm_hri.planning.llm.backends import Backend, BackendError, ScoringBackend
+from nmm_hri.planning.llm.cache import ReplyCache
+from nmm_hri.planning.llm.candidates import (
+    CandidateIntention,
+    Pointed,
+    Reader,
+    build_candidates,
+    pointed_from_sequence,
+)
+from nmm_hri.planning.llm.crosscheck import cross_check
+from nmm_hri.planning.llm.parse import (
+    ReplyError,
+    parse_choice_reply,
+    parse_intention_reply,
+    parse_program_reply,
+)
+from nmm_hri.planning.llm.prompt import (
+    PlanRequest,
+    PromptData,
+    assemble_messages,
+    load_prompt_data,
+    render_steps,
+)
+from nmm_hri.planning.llm.schema import choice_schema, intention_schema, program_schema
+from nmm_hri.planning.rule_planner import RulePlanner
+from nmm_hri.planning.rules import CompileError, compile_intention
+from nmm_hri.vocabulary import Vocabulary, default_vocabulary
+
+log = logging.getLogger(__name__)
+
+MODES = ("choose", "intention", "program")
+
+
+@dataclass(frozen=True)
+class LLMPlannerConfig:
+    """mode: "choose" (score/choose candidates; the default, right for tiny models),
+    "intention" (the model writes the action steps) or "program" (the skill calls).
+    prior_weight: how much the candidates' heuristic prior adds to the model's score.
+    fallback: "rules" (use the rule compiler on disagreement or failure) or "clarify"."""
+
+    mode: str = "choose"
+    k_examples: int = 2
+    max_options: int = 6
+    max_tokens: int = 200
+    prior_weight: float = 2.0
+    fallback: str = "rules"
+
+
+def render_option(steps: Sequence[IntentStep]) -> str:
+    """A candidate as the model reads (and scores) it: 'pick cup_red, then pour bowl_2'."""
+    return ", then ".join(s.action + (f" {s.object_id}" if s.object_id else "") for s in steps)
+
+
+class LLMPlanner:
+    """A Planner (planning.base) backed by a language model; see the module docstring."""
+
+    def __init__(
+        self,
+        backend: Backend,
+        config: LLMPlannerConfig | None = None,
+        *,
+        cache: ReplyCache | None = None,
+        vocabulary: Vocabulary | None = None,
+        prompt_data: PromptData | None = None,
+    ) -> None:
+        self.backend = backend
+        self.config = config or LLMPlannerConfig()
+        if self.config.mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.config.mode!r}")
+        self.name = backend.name
+        self.cache = cache
+        self.vocab = vocabulary or default_vocabulary()
+        self.data = prompt_data or load_prompt_data(vocabulary=self.vocab)
+        self.reader = Reader(self.vocab, self.data)
+        self.rules = RulePlanner(self.vocab)
+        self.model_calls = 0
+
+    # ------------------------------------------------------------------ model calls
+    def _cache_request(self, kind: str, messages: list[dict[str, str]], extra: Any
+                       ) -> dict[str, Any]:
+        return {"backend": self.backend.name, "model": self.backend.model, "kind": kind,
+                "messages": messages, "extra": extra}
+
+    def _complete(self, messages: list[dict[str, str]], schema: dict[str, Any], attempt: int
+                  ) -> str:
+        request = self._cache_request("complete", messages, {"schema": schema, "try": attempt})
+        if self.cache is not None:
+            hit = self.cache.get(request)
+            if isinstance(hit, str):
+                return hit
+        self.model_calls += 1
+        reply = self.backend.complete(messages, schema, self.config.max_tokens)
+        if self.cache is not None:
+            self.cache.put(request, reply)
+        return reply
+
+    def _score(self, messages: list[dict[str, str]], options: list[str]) -> list[float]:
+        request = self._cache_request("score", messages, {"options": options})
+        if self.cache is not None:
+            hit = self.cache.get(request)
+            if isinstance(hit, list) and len(hit) == len(options):
+                return [float(x) for x in hit]
+        self.model_calls += 1
+        scores = cast(ScoringBackend, self.backend).score(messages, options)
+        if self.cache is not None:
+            self.cache.put(request, scores)
+        return scores
+
+    def _ask(self, messages: list[dict[str, str]], schema: dict[str, Any], parse: Any) -> Any:
+        """Complete and parse; a reply that does not parse is retried once, then raised."""
+        try:
+            return parse(self._complete(messages, schema, 0))
+        except ReplyError as first:
+            log.info("model reply rejected (%s); retrying once", first)
+            try:
+                return parse(self._complete(messages, schema, 1))
+            except ReplyError as second:
+                raise ReplyError(f"the model's answer was not valid twice: {second}") from None
+
+    # ------------------------------------------------------------------ planning
+    def _request(self, sequence: CommandSequence, scene: SceneState, pointed: Sequence[Pointed],
+                 options: Sequence[str] = ()) -> PlanRequest:
+        fused = "; ".join(describe_step(IntentStep(s.action, s.object_id, s.metrics))
+                          for s in sequence.subcommands)
+        return PlanRequest(
+            utterance=" ".join(w.text for w in sequence.transcript),
+            pointed=tuple((p.word, p.object_id) for p in pointed),
+            fused=fused, scene=scene, options=tuple(options),
+        )
+
+    def _with_params(self, actions: Sequence[tuple[str, str | None]],
+                     sequence: CommandSequence) -> tuple[IntentStep, ...]:
+        """Metrics the person spoke stay with the action they were spoken for."""
+        pool = [(s.action, s.metrics) for s in sequence.subcommands if s.metrics]
+        out = []
+        for action, obj in actions:
+            params: tuple[Any, ...] = ()
+            for i, (a, m) in enumerate(pool):
+                if a == action:
+                    params = m
+                    pool.pop(i)
+                    break
+            out.append(IntentStep(action, obj, params))
+        return tuple(out)
+
+    def _compile(self, steps: tuple[IntentStep, ...], scene: SceneState
+                 ) -> tuple[Intention, ActionProgram] | None:
+        intention = Intention(steps, ", then ".join(describe_step(s) for s in steps))
+        try:
+            program = compile_intention(intention, scene, self.vocab)
+        except CompileError:
+            return None
+        return intention, ActionProgram(program.steps, source=f"llm:{self.name}")
+
+    def _fallback(self, sequence: CommandSequence, scene: SceneState, why: str,
+                  notes: list[str]) -> PlanResult:
+        if self.config.fallback == "rules" and sequence.status is FusionStatus.COMPLETE:
+            result = self.rules.plan(sequence, scene)
+            notes.append(f"{why}; fell back to rules")
+            return PlanResult(result.intention, result.program, result.reason or why,
+                              result.verdict_hint, f"{self.name}->rules", tuple(notes))
+        notes.append(f"{why}; asking the user")
+        reason = sequence.reason if sequence.reason and not sequence.subcommands else why
+        return PlanResult(None, None, reason, "clarify", self.name, tuple(notes))
+
+    def plan(self, sequence: CommandSequence, scene: SceneState,
+             pointed: Sequence[Pointed] | None = None) -> PlanResult:
+        """Plan a command. pointed: every object chosen by pointing (default: those fusion
+        attached to a sub-command); pass all of them to let orphan pronouns count."""
+        notes: list[str] = []
+        if sequence.status in (FusionStatus.CANCELLED, FusionStatus.REJECTED):
+            return PlanResult(None, None, sequence.reason or "nothing to do", "rejected",
+                              self.name)
+        pointed = tuple(pointed) if pointed is not None else pointed_from_sequence(sequence)
+        try:
+            if self.config.mode == "choose":
+                chosen = self._choose(sequence, scene, pointed, notes)
+            else:
+                chosen = self._generate(sequence, scene, pointed, notes)
+        except (BackendError, ReplyError) as exc:
+            return self._fallback(sequence, scene, str(exc), notes)
+        if chosen is None:
+            return self._fallback(sequence, scene, "I could not work out what to do", notes)
+        intention, program = chosen
+        problems = cross_check(intention, program, sequence, pointed)
+        if problems:
+            return self._fallback(sequence, scene, "; ".join(problems), notes)
+        return PlanResult(intention, program, "", "ok", self.name, tuple(notes))
+
+    def _choose(self, sequence: CommandSequence, scene: SceneState, pointed: Sequence[Pointed],
+                notes: list[str]) -> tuple[Intention, ActionProgram] | None:
+        compiled: list[tuple[CandidateIntention, Intention, ActionProgram]] = []
+        for cand in build_candidates(sequence, scene, self.vocab, self.data, pointed,
+                                     self.reader):
+            steps = self._with_params([(s.action, s.object_id) for s in cand.steps], sequence) \
+                if cand.origin != "fusion" else cand.steps
+            if cand.origin == "reading":  # the re-reading parsed its own metrics
+                steps = tuple(IntentStep(s.action, s.object_id, c.params or s.params)
+                              for s, c in zip(steps, cand.steps, strict=True))
+            result = self._compile(steps, scene)
+            if result is not None and not cross_check(result[0], result[1], sequence, pointed):
+                compiled.append((cand, *result))
+            if len(compiled) >= self.config.max_options:
+                break
+        if not compiled:
+            return None
+        if len(compiled) == 1:
+            notes.append(f"one candidate ({compiled[0][0].origin}); the model was not needed")
+            return compiled[0][1], compiled[0][2]
+        options = [render_option(c[1].steps) for c in compiled]
+        request = self._request(sequence, scene, pointed)
+        messages = assemble_messages(request, self.data, self.vocab,
+                                     k_examples=self.config.k_examples)
+        if hasattr(self.backend, "score"):
+            scores = self._score(messages, options)
+            total = [s + self.config.prior_weight * c[0].prior
+                     for s, c in zip(scores, compiled, strict=True)]
+            best = max(range(len(total)), key=lambda i: total[i])
+        else:
+            request = self._request(sequence, scene, pointed, options)
+            messages = assemble_messages(request, self.data, self.vocab,
+                                         k_examples=self.config.k_examples)
+            best = self._ask(messages, choice_schema(len(options)),
+                             lambda text: parse_choice_reply(text, len(options)))
+        notes.append(f"the model chose {options[best]!r} ({compiled[best][0].origin}) "
+                     f"among {len(options)} candidates")
+        return compiled[best][1], compiled[best][2]
+
+    def _generate(self, sequence: CommandSequence, scene: SceneState,
+                  pointed: Sequence[Pointed], notes: list[str]
+                  ) -> tuple[Intention, ActionProgram] | None:
+        messages = assemble_messages(self._request(sequence, scene, pointed), self.data,
+                                     self.vocab, k_examples=self.config.k_examples)
+        if self.config.mode == "intention":
+            actions = self._ask(messages, intention_schema(scene, self.vocab),
+                                lambda text: parse_intention_reply(text, scene, self.vocab))
+            if not actions:
+                return None
+            result = self._compile(self._with_params(actions, sequence), scene)
+            if result is None:
+                said = render_steps([{"action": a, "object": o} for a, o in actions])
+                notes.append(f"the model's intention {said} does not compile")
+            return result
+        messages[-1] = {"role": "user", "content": messages[-1]["content"] + (
+            '\nAnswer with the skill program: {"program":[{"skill":...,<arguments>}]}.')}
+        program = self._ask(messages, program_schema(scene),
+                            lambda text: parse_program_reply(text, scene,
+                                                             source=f"llm:{self.name}"))
+        if not program.steps:
+            return None
+        summary = ", then ".join(c.skill for c in program.steps)
+        steps = tuple(IntentStep(_action_of_skill(c.skill, self.vocab),
+                                 _first_object(c.as_dict(), scene)) for c in program.steps)
+        return Intention(steps, summary), program
+
+
+def _action_of_skill(skill: str, vocab: Vocabulary) -> str:
+    for name, action in vocab.actions.items():
+        if any(t.get("skill") == skill for t in action.steps) and len(action.steps) == 1:
+            return name
+    return skill
+
+
+def _first_object(call: dict[str, Any], scene: SceneState) -> str | None:
+    for key, value in call.items():
+        if key != "skill" and isinstance(value, str) and scene.get(value) is not None:
+            return value
+    return None
+

@@ -1,0 +1,263 @@
+"""UR3e kinematics from its published DH parameters: forward kinematics and closed-form IK.
+
+Frames: the robot base frame (= the simulation world frame). ``T_base_flange`` is the tool
+flange; ``T_base_tool`` the gripper's tool centre point (TCP), ``TCP_OFFSET_M`` along the
+flange z axis. Joint angles in radians, in the order base, shoulder, elbow, wrist 1-3.
+
+The inverse kinematics is the standard closed form for the UR family (Hawkins, "Analytic
+inverse kinematics for the Universal Robots UR-5/UR-10 arms", 2013): up to eight
+solutions. ``ur-analytic-ik`` solves the same problem in C++ but prints a line to stdout
+for every filtered solution and misses the exact home pose, so it is only used as a test
+oracle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+# Universal Robots, "DH parameters for calculations of kinematics and dynamics" (UR3e).
+DH_D = (0.15185, 0.0, 0.0, 0.13105, 0.08535, 0.0921)
+DH_A = (0.0, -0.24355, -0.2132, 0.0, 0.0, 0.0)
+DH_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+# Link masses (kg) and centres of mass in the DH frame of each link, from the same page.
+LINK_MASSES_KG = (1.98, 3.4445, 1.437, 0.871, 0.805, 0.261)
+LINK_COMS_M = (
+    (0.0, -0.02, 0.0),
+    (0.13, 0.0, 0.1157),
+    (0.05, 0.0, 0.0238),
+    (0.0, 0.0, 0.01),
+    (0.0, 0.0, 0.01),
+    (0.0, 0.0, -0.02),
+)
+# UR3e technical specification: every joint +-360 degrees; base, shoulder, elbow 180 deg/s,
+# wrists 360 deg/s. Torques: UR3/UR3e joint sizes (56 Nm, 56 Nm, 28 Nm, 12 Nm x 3).
+JOINT_LIMIT_RAD = 2.0 * math.pi
+JOINT_MAX_SPEED_RAD_S = (math.pi, math.pi, math.pi, 2 * math.pi, 2 * math.pi, 2 * math.pi)
+JOINT_MAX_TORQUE_NM = (56.0, 56.0, 28.0, 12.0, 12.0, 12.0)
+
+# Home: the arm faces +x (towards the table and the user), tool pointing down with its
+# TCP at (0.206, 0.131, 0.317), above every object on the table.
+Q_HOME = tuple(math.radians(v) for v in (180.0, -100.0, 60.0, -50.0, -90.0, 0.0))
+
+TCP_OFFSET_M = 0.12  # flange to the grasp centre between the finger pads (see sim/scene.py)
+
+# Solutions closer than this to the wrist singularity (|sin q5| small) are refused.
+WRIST_SINGULARITY_SIN = 0.12
+
+Mat4 = npt.NDArray[np.float64]
+
+
+def dh_transform(theta: float, d: float, a: float, alpha: float) -> Mat4:
+    """Standard DH: Rz(theta) Tz(d) Tx(a) Rx(alpha)."""
+    ct, st = math.cos(theta), math.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    return np.array([
+        [ct, -st * ca, st * sa, a * ct],
+        [st, ct * ca, -ct * sa, a * st],
+        [0.0, sa, ca, d],
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+
+
+def fk_flange(q: Sequence[float]) -> Mat4:
+    """T_base_flange (4x4) for joint angles q (6,)."""
+    T = np.eye(4)
+    for i in range(6):
+        T = T @ dh_transform(float(q[i]), DH_D[i], DH_A[i], DH_ALPHA[i])
+    return T
+
+
+def tcp_transform(offset_m: float = TCP_OFFSET_M) -> Mat4:
+    T = np.eye(4)
+    T[2, 3] = offset_m
+    return T
+
+
+def fk_tool(q: Sequence[float], tcp_offset_m: float = TCP_OFFSET_M) -> Mat4:
+    """T_base_tool (4x4): the flange pose moved by the TCP offset along its z axis."""
+    return fk_flange(q) @ tcp_transform(tcp_offset_m)
+
+
+def _inv(T: Mat4) -> Mat4:
+    out = np.eye(4)
+    R = T[:3, :3]
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
+
+
+def ik_flange(T_base_flange: Mat4) -> list[npt.NDArray[np.float64]]:
+    """All closed-form solutions (each (6,), angles in (-pi, pi]) reaching T_base_flange."""
+    T = np.asarray(T_base_flange, dtype=float)
+    d1, _, _, d4, d5, d6 = DH_D
+    a2, a3 = DH_A[1], DH_A[2]
+    x6, y6, z6, p6 = T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3]
+    p5 = p6 - d6 * z6
+    r = math.hypot(p5[0], p5[1])
+    if r < d4 - 1e-9:
+        return []
+    phi = math.atan2(p5[1], p5[0])
+    asin_term = math.asin(min(1.0, d4 / r))
+    solutions: list[npt.NDArray[np.float64]] = []
+    for q1 in (phi + asin_term, phi + math.pi - asin_term):
+        s1, c1 = math.sin(q1), math.cos(q1)
+        c5 = float(np.clip(z6[0] * s1 - z6[1] * c1, -1.0, 1.0))
+        for sign5 in (1.0, -1.0):
+            q5 = sign5 * math.acos(c5)
+            s5 = math.sin(q5)
+            if abs(s5) < 1e-9:
+                q6 = 0.0  # wrist singular: q6 is free; pick 0 (such solutions are refused later)
+            else:
+                q6 = math.atan2((-y6[0] * s1 + y6[1] * c1) / s5, (x6[0] * s1 - x6[1] * c1) / s5)
+            T01 = dh_transform(q1, d1, 0.0, DH_ALPHA[0])
+            T45 = dh_transform(q5, d5, 0.0, DH_ALPHA[4])
+            T56 = dh_transform(q6, d6, 0.0, DH_ALPHA[5])
+            T14 = _inv(T01) @ T @ _inv(T45 @ T56)
+            px, py = T14[0, 3], T14[1, 3]
+            c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+            if abs(c3) > 1.0 + 1e-9:
+                continue
+            c3 = float(np.clip(c3, -1.0, 1.0))
+            for sign3 in (1.0, -1.0):
+                q3 = sign3 * math.acos(c3)
+                q2 = math.atan2(py, px) - math.atan2(a3 * math.sin(q3), a2 + a3 * math.cos(q3))
+                q234 = math.atan2(T14[1, 0], T14[0, 0])
+                q4 = q234 - q2 - q3
+                q = np.array([q1, q2, q3, q4, q5, q6])
+                q = (q + math.pi) % (2 * math.pi) - math.pi
+                solutions.append(q)
+    return solutions
+
+
+@dataclass(frozen=True)
+class IKResult:
+    q: npt.NDArray[np.float64] | None
+    reason: str = ""
+
+
+def nearest_solution(
+    solutions: Sequence[npt.NDArray[np.float64]],
+    q_ref: Sequence[float],
+    *,
+    limit_rad: float = JOINT_LIMIT_RAD,
+    singularity_sin: float = WRIST_SINGULARITY_SIN,
+    weights: Sequence[float] = (1.5, 1.5, 1.0, 0.7, 0.7, 0.4),
+) -> IKResult:
+    """The solution nearest q_ref (each joint unwrapped by 2 pi within its limits).
+
+    Refuses solutions near the wrist singularity and, for an elbow-up arm over a table,
+    those with the elbow below the shoulder.
+    """
+    ref = np.asarray(q_ref, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    best: npt.NDArray[np.float64] | None = None
+    best_cost = math.inf
+    singular = False
+    for sol in solutions:
+        if abs(math.sin(sol[4])) < singularity_sin:
+            singular = True
+            continue
+        q = sol.copy()
+        for j in range(6):
+            k = round((ref[j] - q[j]) / (2 * math.pi))
+            cand = q[j] + 2 * math.pi * k
+            if cand > limit_rad:
+                cand -= 2 * math.pi
+            if cand < -limit_rad:
+                cand += 2 * math.pi
+            q[j] = cand
+        if np.any(np.abs(q) > limit_rad + 1e-9):
+            continue
+        cost = float(np.sum(w * np.abs(q - ref)))
+        if cost < best_cost:
+            best, best_cost = q, cost
+    if best is None:
+        if singular:
+            return IKResult(None, "the pose is at the wrist singularity")
+        if not solutions:
+            return IKResult(None, "the pose is out of the arm's reach")
+        return IKResult(None, "no solution within the joint limits")
+    return IKResult(best)
+
+
+def ik_tool(
+    T_base_tool: Mat4,
+    q_ref: Sequence[float],
+    tcp_offset_m: float = TCP_OFFSET_M,
+) -> IKResult:
+    """IK for a TCP pose: the admissible solution nearest q_ref."""
+    T_flange = np.asarray(T_base_tool, dtype=float) @ _inv(tcp_transform(tcp_offset_m))
+    return nearest_solution(ik_flange(T_flange), q_ref)
+
+
+# --------------------------------------------------------------------- pose helpers
+
+
+def rot_z(angle: float) -> npt.NDArray[np.float64]:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_y(angle: float) -> npt.NDArray[np.float64]:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_x(angle: float) -> npt.NDArray[np.float64]:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def pose(R: npt.ArrayLike, p: Sequence[float]) -> Mat4:
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(R, dtype=float)
+    T[:3, 3] = np.asarray(p, dtype=float)
+    return T
+
+
+def top_down_rotation(yaw: float) -> npt.NDArray[np.float64]:
+    """Tool z pointing down; tool x along (cos yaw, sin yaw, 0); fingers close along tool y."""
+    return rot_z(yaw) @ rot_x(math.pi)
+
+
+def top_down_pose(p: Sequence[float], yaw: float | None = None) -> Mat4:
+    """A top-down TCP pose at p. By default tool x points radially out from the base, so the
+    fingers close tangentially and a tilt about the fingers' axis never nears the wrist
+    singularity."""
+    if yaw is None:
+        yaw = math.atan2(p[1], p[0])
+    return pose(top_down_rotation(yaw), p)
+
+
+def rotation_angle(R1: npt.NDArray[np.float64], R2: npt.NDArray[np.float64]) -> float:
+    c = (np.trace(R1.T @ R2) - 1.0) / 2.0
+    return math.acos(float(np.clip(c, -1.0, 1.0)))
+
+
+def slerp_rotation(R1: npt.NDArray[np.float64], R2: npt.NDArray[np.float64],
+                   s: float) -> npt.NDArray[np.float64]:
+    """Rotation a fraction s of the way from R1 to R2 (about the fixed relative axis)."""
+    R = R1.T @ R2
+    angle = rotation_angle(R1, R2)
+    if angle < 1e-9:
+        return R1.copy()
+    if math.pi - angle < 1e-6:
+        # axis from the symmetric part
+        w, v = np.linalg.eigh((R + R.T) / 2.0)
+        axis = v[:, int(np.argmax(w))]
+    else:
+        axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        axis /= 2.0 * math.sin(angle)
+    return R1 @ axis_angle(axis, s * angle)
+
+
+def axis_angle(axis: npt.ArrayLike, angle: float) -> npt.NDArray[np.float64]:
+    k = np.asarray(axis, dtype=float)
+    k = k / np.linalg.norm(k)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)

@@ -1,0 +1,176 @@
+"""The session file format (version 1): a recorded command, replayable through the pipeline.
+
+Documented in docs/session-format.md; docs/session.schema.json is generated from these
+models (`nmm-hri schema`), and a test keeps the two in step.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from nmm_hri.errors import SessionFormatError
+from nmm_hri.messages import PointingRay, SceneObject, SceneState, Skeleton, Word, vec3
+
+FORMAT_NAME = "nmm-hri-session"
+FORMAT_VERSION = 1
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _finite3(v: list[float]) -> list[float]:
+    if len(v) != 3:
+        raise ValueError(f"expected 3 numbers [x, y, z], got {len(v)}")
+    if any(x != x or x in (float("inf"), float("-inf")) for x in v):
+        raise ValueError("coordinates must be finite numbers")
+    return v
+
+
+class ObjectModel(_Strict):
+    id: str = Field(min_length=1, max_length=64)
+    cls: str = Field(alias="class", min_length=1, max_length=32)
+    colour: str = Field(default="", max_length=32)
+    position: list[float] = Field(description="bounding-box centre, robot base frame, metres")
+    height: float = Field(gt=0, lt=2.0, description="metres")
+    width: float = Field(gt=0, lt=2.0, description="metres")
+    container: bool = False
+
+    _v_pos = field_validator("position")(_finite3)
+
+
+class WordModel(_Strict):
+    text: str = Field(max_length=200)
+    t_start: float = Field(ge=0)
+    t_end: float = Field(ge=0)
+    confidence: float = Field(default=1.0, ge=0, le=1)
+    raw: str | None = None
+
+
+class RayModel(_Strict):
+    t: float = Field(ge=0)
+    origin: list[float] = Field(description="elbow r1, base frame, metres")
+    direction: list[float] = Field(description="towards the wrist r2; need not be unit")
+    still: bool = False
+    arm: Literal["left", "right"] = "right"
+
+    _v_origin = field_validator("origin")(_finite3)
+
+    @field_validator("direction")
+    @classmethod
+    def _nonzero(cls, v: list[float]) -> list[float]:
+        _finite3(v)
+        if sum(x * x for x in v) < 1e-12:
+            raise ValueError("direction must not be the zero vector")
+        return v
+
+
+class SkeletonModel(_Strict):
+    t: float = Field(ge=0)
+    joints: dict[str, list[float]]
+    confidence: dict[str, float] = Field(default_factory=dict)
+
+
+class RobotModel(_Strict):
+    holding: str | None = None
+
+
+class ExpectModel(_Strict):
+    """What the session should produce (used by tests and the example files)."""
+
+    verdict: Literal["ok", "clarify", "rejected"]
+    program: list[dict[str, Any]] | None = None
+    objects: list[str | None] | None = None
+
+
+class SessionModel(_Strict):
+    format: Literal["nmm-hri-session"] = "nmm-hri-session"
+    version: Literal[1] = 1
+    description: str = ""
+    scene: list[ObjectModel] = Field(max_length=200)
+    robot: RobotModel = RobotModel()
+    words: list[WordModel] = Field(max_length=5000)
+    rays: list[RayModel] = Field(default_factory=list, max_length=200_000)
+    skeletons: list[SkeletonModel] = Field(default_factory=list, max_length=200_000)
+    expect: ExpectModel | None = None
+
+
+class Session:
+    """A validated session converted to pipeline messages."""
+
+    def __init__(self, model: SessionModel) -> None:
+        self.model = model
+        ids = [o.id for o in model.scene]
+        dupes = sorted({i for i in ids if ids.count(i) > 1})
+        if dupes:
+            raise SessionFormatError(f"scene: object ids must be unique, repeated: {dupes}")
+        if model.robot.holding is not None and model.robot.holding not in ids:
+            raise SessionFormatError(
+                f"robot.holding: {model.robot.holding!r} is not an object in scene"
+            )
+        for i, w in enumerate(model.words):
+            if w.t_end < w.t_start:
+                raise SessionFormatError(f"words[{i}].t_end: ends before it starts")
+        self.scene = SceneState(
+            objects=tuple(
+                SceneObject(o.id, o.cls, o.colour, vec3(o.position), o.height, o.width,
+                            o.container)
+                for o in model.scene
+            ),
+            holding=model.robot.holding,
+        )
+        self.words = tuple(
+            Word(w.text, w.t_start, w.t_end, w.confidence, w.raw) for w in model.words
+        )
+        self.rays = tuple(
+            PointingRay(r.t, vec3(r.origin), vec3(r.direction), r.still, r.arm)
+            for r in model.rays
+        )
+        self.skeletons = tuple(
+            Skeleton(s.t, {k: vec3(v) for k, v in s.joints.items()}, dict(s.confidence))
+            for s in model.skeletons
+        )
+        self.expect = model.expect
+
+
+def _location(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def parse_session(data: Any) -> Session:
+    try:
+        model = SessionModel.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        more = f" (and {exc.error_count() - 1} more problems)" if exc.error_count() > 1 else ""
+        raise SessionFormatError(f"{_location(err['loc'])}: {err['msg']}{more}") from None
+    return Session(model)
+
+
+def load_session(path: str | Path) -> Session:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SessionFormatError(f"cannot read {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SessionFormatError(
+            f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
+        ) from None
+    return parse_session(data)
+
+
+def json_schema() -> dict[str, Any]:
+    schema = SessionModel.model_json_schema(by_alias=True)
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "NMM-HRI session, version 1"
+    return schema

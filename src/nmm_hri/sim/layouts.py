@@ -1,0 +1,130 @@
+"""Object layouts: named ones and seeded random ones, all within the UR3e's reach.
+
+The verifier's workspace is 0.15-0.48 m from the base; objects are kept between 0.22 m
+and 0.44 m so the fingers around them stay inside it too. Every random choice comes from
+``numpy.random.default_rng(seed)``, so a layout is reproducible from its seed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from nmm_hri.errors import NmmHriError
+from nmm_hri.sim.scene import KINDS, PlacedObject, SceneSpec
+
+MIN_RADIUS_M = 0.20
+MAX_RADIUS_M = 0.44
+FINGER_CLEARANCE_M = 0.05  # free space between footprints so a finger fits between
+WATER_PER_CUP = 10
+WATER_IN_BOTTLE = 8
+
+# (id, class, colour, water spheres)
+STANDARD_OBJECTS: tuple[tuple[str, str, str, int], ...] = (
+    ("bin", "bin", "black", 0),
+    ("bowl_green", "bowl", "green", 0),
+    ("bowl_yellow", "bowl", "yellow", 0),
+    ("plate", "plate", "white", 0),
+    ("cup_red", "cup", "red", WATER_PER_CUP),
+    ("cup_blue", "cup", "blue", WATER_PER_CUP),
+    ("bottle", "bottle", "orange", WATER_IN_BOTTLE),
+    ("towel", "towel", "pink", 0),
+    ("rubbish", "rubbish", "brown", 0),
+)
+
+
+class LayoutError(NmmHriError):
+    """An unknown layout name, or no valid random layout was found."""
+
+
+def _radial_yaw(x: float, y: float) -> float:
+    # boxes (towel, rubbish) lie with their long side pointing at the base, so the fingers,
+    # which close tangentially, close across their short side
+    return math.atan2(y, x)
+
+
+def default_layout(seed: int = 0) -> SceneSpec:
+    """A fixed, uncluttered table used by the demo (seed is ignored)."""
+    del seed
+    at = {
+        "bin": (0.10, -0.36),
+        "rubbish": (0.27, -0.24),
+        "cup_red": (0.35, -0.07),
+        "plate": (0.21, 0.03),
+        "bottle": (0.40, -0.25),
+        "cup_blue": (0.37, 0.15),
+        "bowl_green": (0.21, 0.24),
+        "bowl_yellow": (0.04, 0.36),
+        "towel": (0.39, 0.31),
+    }
+    objs = tuple(
+        PlacedObject(oid, cls, colour, *at[oid], yaw=_radial_yaw(*at[oid]), water=water)
+        for oid, cls, colour, water in STANDARD_OBJECTS
+    )
+    return SceneSpec(objs)
+
+
+def six_cups_layout(seed: int = 0) -> SceneSpec:
+    """The paper's clutter test: six cups, neighbours about 25 cm apart (inner arc of
+    radius 0.25 m at -60, 0, 60 degrees: chords 0.25 m; three cups on an outer arc of
+    radius 0.45 m at -30, 30 and 90 degrees: 0.265 m from their inner neighbours)."""
+    del seed
+    colours = ("red", "blue", "green", "yellow", "white", "orange")
+    spots = [(0.25, -60.0), (0.25, 0.0), (0.25, 60.0), (0.45, -30.0), (0.45, 30.0),
+             (0.45, 90.0)]
+    objs = []
+    for colour, (r, deg) in zip(colours, spots, strict=True):
+        a = math.radians(deg)
+        x, y = r * math.cos(a), r * math.sin(a)
+        objs.append(PlacedObject(f"cup_{colour}", "cup", colour, x, y, water=0))
+    return SceneSpec(tuple(objs))
+
+
+def random_layout(seed: int = 0, *, objects: tuple[tuple[str, str, str, int], ...]
+                  = STANDARD_OBJECTS, max_tries: int = 4000) -> SceneSpec:
+    """Seeded random positions within reach with room for the fingers between objects."""
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        placed: list[PlacedObject] = []
+        ok = True
+        for oid, cls, colour, water in objects:
+            kind = KINDS[cls]
+            fr = kind.footprint_radius
+            for _ in range(max_tries // 50):
+                r_lo = max(MIN_RADIUS_M, 0.08 + fr)
+                r_hi = MAX_RADIUS_M - (0.03 if cls == "bin" else 0.0)
+                r = float(rng.uniform(r_lo, r_hi))
+                a = float(rng.uniform(-math.radians(95), math.radians(95)))
+                x, y = r * math.cos(a), r * math.sin(a)
+                if x < -0.05:
+                    continue
+                if all(math.hypot(x - p.x, y - p.y) >= fr + p.kind.footprint_radius
+                       + FINGER_CLEARANCE_M for p in placed):
+                    placed.append(PlacedObject(oid, cls, colour, x, y, yaw=_radial_yaw(x, y),
+                                               water=water))
+                    break
+            else:
+                ok = False
+                break
+        if ok:
+            return SceneSpec(tuple(placed))
+    raise LayoutError(f"no random layout with room for every object was found (seed {seed})")
+
+
+LAYOUTS: dict[str, Callable[[int], SceneSpec]] = {
+    "default": default_layout,
+    "six_cups": six_cups_layout,
+    "random": random_layout,
+}
+
+
+def make_layout(name: str, seed: int = 0) -> SceneSpec:
+    """A named layout ("default", "six_cups", "random"); the seed drives random ones."""
+    try:
+        factory = LAYOUTS[name]
+    except KeyError:
+        raise LayoutError(f"no layout {name!r}; layouts are: {', '.join(sorted(LAYOUTS))}"
+                          ) from None
+    return factory(seed)

@@ -1,0 +1,127 @@
+import numpy as np
+import pytest
+
+from nmm_hri.bench.core import bench_clutter, clutter_trial
+from nmm_hri.fusion import CommandFuser, fuse, point_to_ray_distance
+from nmm_hri.fusion.deictic import resolve_deictic
+from nmm_hri.messages import FusionStatus, PointingRay, SceneObject, Skeleton, Word
+from nmm_hri.session.synth import default_scene
+from nmm_hri.vocabulary import parse_number
+
+SCENE = default_scene()
+
+
+def words(text: str, t0: float = 0.0, step: float = 0.4) -> list[Word]:
+    return [Word(w, t0 + i * step, t0 + i * step + 0.3) for i, w in enumerate(text.split())]
+
+
+def rays_at(target: str, t0: float, t1: float, origin=(1.0, -0.2, 0.4)) -> list[PointingRay]:
+    obj = SCENE.get(target)
+    assert obj is not None
+    d = np.asarray(obj.position) - np.asarray(origin)
+    return [PointingRay(t, origin, tuple(d)) for t in np.arange(t0, t1, 1 / 30)]
+
+
+def test_eq1_point_to_line_distance() -> None:
+    ray = PointingRay(0.0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    assert point_to_ray_distance(ray, (2.0, 0.3, 0.4)) == pytest.approx(0.5)
+    # behind the hand: distance to the origin, not to the line
+    assert point_to_ray_distance(ray, (-2.0, 0.0, 0.0)) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("tokens,value", [
+    (["ninety"], 90), (["forty", "five"], 45), (["a", "hundred", "and", "twenty"], 120),
+    (["45"], 45), (["two", "hundred", "and", "seventy"], 270), (["cup"], None),
+])
+def test_number_words(tokens: list[str], value: float | None) -> None:
+    assert parse_number(tokens) == value
+
+
+def test_pronoun_uses_the_ray_at_the_moment_it_is_spoken() -> None:
+    # the arm points at the red cup while "this" is said, and at the blue cup later
+    ws = words("pick this cup finish")
+    rays = rays_at("cup_red", 0.0, 1.0) + rays_at("cup_blue", 1.2, 2.5)
+    seq = fuse(ws, rays, SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE
+    assert seq.subcommands[0].object_id == "cup_red"
+    ws_late = words("pick this cup finish", t0=1.2)
+    assert fuse(ws_late, rays, SCENE.objects).subcommands[0].object_id == "cup_blue"
+
+
+def test_class_word_restricts_candidates() -> None:
+    # pointing at the plate but saying "cup": the nearest cup within reach of the ray wins,
+    # or fusion asks; never the plate
+    seq = fuse(words("pick this cup finish"), rays_at("plate", 0.0, 2.0), SCENE.objects)
+    assert seq.subcommands[0].object_id != "plate"
+
+
+def test_two_pronouns_in_a_target_action_split_off_a_pick() -> None:
+    ws = words("pour this cup into that bowl finish")
+    rays = rays_at("cup_red", 0.0, 1.3) + rays_at("bowl_green", 1.45, 3.0)
+    seq = fuse(ws, rays, SCENE.objects)
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [
+        ("pick", "cup_red"), ("pour", "bowl_green")]
+
+
+def test_metrics_are_parsed() -> None:
+    ws = words("pick this cup pour into that bowl forty five degrees slowly finish")
+    rays = rays_at("cup_red", 0.0, 1.3) + rays_at("bowl_green", 1.5, 3.5)
+    seq = fuse(ws, rays, SCENE.objects)
+    pour = seq.subcommands[1]
+    assert pour.metric("angle_deg") == 45 and pour.metric("speed") == "slow"
+
+
+def test_cancel_discards_and_words_after_finish_are_kept_but_ignored() -> None:
+    seq = fuse(words("pick this cup cancel"), rays_at("cup_red", 0, 2), SCENE.objects)
+    assert seq.status is FusionStatus.CANCELLED and seq.subcommands == ()
+    seq = fuse(words("home finish pick"), [], SCENE.objects)
+    assert [s.action for s in seq.subcommands] == ["home"]
+    assert [w.text for w in seq.transcript] == ["home", "finish", "pick"]
+    assert "pick" in seq.ignored_words
+
+
+def test_pause_closes_a_complete_intention() -> None:
+    fuser = CommandFuser(SCENE.objects)
+    for w in words("home"):
+        fuser.add_word(w)
+    assert fuser.poll(0.5) is None
+    closed = fuser.poll(2.5)
+    assert closed is not None and closed.closed_by == "pause"
+
+
+def test_ambiguity_is_a_result_with_candidates() -> None:
+    a = SceneObject("cup_a", "cup", "red", (0.3, -0.02, 0.05), 0.09, 0.07)
+    b = SceneObject("cup_b", "cup", "blue", (0.3, 0.02, 0.05), 0.09, 0.07)
+    rng = np.random.default_rng(0)
+    rays = [PointingRay(t, (1.0, 0.0, 0.4), (-0.7 + rng.normal(0, .02), rng.normal(0, .03),
+                                             -0.35)) for t in np.arange(0, 2, 1 / 30)]
+    result = resolve_deictic(rays, [a, b], max_distance_m=0.2)
+    assert result.object_id is None
+    assert {c.object_id for c in result.candidates} == {"cup_a", "cup_b"}
+    assert "between" in result.reason
+
+
+def test_skeleton_gives_the_forearm_ray() -> None:
+    obj = SCENE.get("cup_blue")
+    assert obj is not None
+    elbow = np.array([1.0, -0.2, 0.4])
+    wrist = elbow + 0.25 * (np.asarray(obj.position) - elbow) / np.linalg.norm(
+        np.asarray(obj.position) - elbow)
+    fuser = CommandFuser(SCENE.objects)
+    for t in np.arange(0.0, 2.0, 1 / 30):
+        fuser.add_skeleton(Skeleton(float(t), {"right_elbow": tuple(elbow),
+                                               "right_wrist": tuple(wrist)}))
+    for w in words("pick this cup finish"):
+        fuser.add_word(w)
+    assert fuser.finish().subcommands[0].object_id == "cup_blue"
+
+
+def test_clutter_six_cups_from_two_metres() -> None:
+    """The benchmark runs 1,000 trials (>= 99% is the goal); the test runs 150."""
+    result = bench_clutter(150, seed=1000)
+    assert result["accuracy"] >= 0.97
+    assert result["wrong_object"] <= 0.01
+
+
+def test_clutter_trial_is_reproducible_from_its_seed() -> None:
+    assert clutter_trial(7) == clutter_trial(7)

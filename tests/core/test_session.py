@@ -1,0 +1,82 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nmm_hri.errors import SessionFormatError
+from nmm_hri.session import json_schema, load_session, parse_session
+
+ROOT = Path(__file__).resolve().parents[2]
+GOOD = ROOT / "examples" / "pick_cup_pour_bowl_90.json"
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "nmm_hri.cli", *args],
+                          capture_output=True, text=True, cwd=ROOT)
+
+
+def test_replay_json_has_the_documented_keys() -> None:
+    proc = run_cli("replay", str(GOOD), "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert {"sequence", "intention", "program", "verdict", "reason"} <= set(out)
+    assert out["verdict"] == "ok"
+    assert out["program"][1] == {"skill": "pour", "target": "bowl_green", "angle_deg": 90.0,
+                                 "hold_s": 2.0, "speed": 0.15}
+    assert out["sequence"][1]["metric"] == {"angle_deg": 90.0}
+
+
+def test_replay_exits_zero_for_clarify_and_rejected() -> None:
+    for name in ("bad_ambiguous_cup", "bad_angle_out_of_range"):
+        proc = run_cli("replay", str(ROOT / "examples" / "bad" / f"{name}.json"), "--json")
+        assert proc.returncode == 0
+        assert json.loads(proc.stdout)["verdict"] in ("clarify", "rejected")
+
+
+@pytest.mark.parametrize("mutate,field", [
+    (lambda d: d["words"][0].pop("t_start"), "words[0].t_start"),
+    (lambda d: d["scene"][1].update(position=[0.1, 0.2]), "scene[1].position"),
+    (lambda d: d["rays"][0].update(direction=[0, 0, 0]), "rays[0].direction"),
+    (lambda d: d.update(version=7), "version"),
+    (lambda d: d["scene"][0].update(height=-1), "scene[0].height"),
+    (lambda d: d.update(robot={"holding": "ghost"}), "robot.holding"),
+    (lambda d: d["words"][2].update(confidence="high"), "words[2].confidence"),
+    (lambda d: d.update(surprise=1), "surprise"),
+])
+def test_malformed_session_names_the_bad_field(tmp_path: Path, mutate, field: str) -> None:
+    data = json.loads(GOOD.read_text())
+    mutate(data)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(SessionFormatError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        load_session(bad)
+    proc = run_cli("replay", str(bad), "--json")
+    assert proc.returncode == 2 and field in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_not_json_is_a_clear_error(tmp_path: Path) -> None:
+    bad = tmp_path / "x.json"
+    bad.write_text("{nope")
+    proc = run_cli("replay", str(bad))
+    assert proc.returncode == 2 and "not valid JSON" in proc.stderr
+
+
+def test_committed_schema_matches_the_models() -> None:
+    committed = json.loads((ROOT / "docs" / "session.schema.json").read_text())
+    fresh = json.loads(json.dumps(json_schema()))
+    assert committed == fresh, "run: nmm-hri schema > docs/session.schema.json"
+
+
+def test_session_validates_against_the_json_schema() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.validate(json.loads(GOOD.read_text()), json_schema())
+
+
+def test_words_ending_before_they_start_are_rejected() -> None:
+    data = json.loads(GOOD.read_text())
+    data["words"][0]["t_end"] = 0.0
+    data["words"][0]["t_start"] = 1.0
+    with pytest.raises(SessionFormatError, match="words"):
+        parse_session(data)
