@@ -22,7 +22,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from nmm_hri.session import load_session
 
     session = load_session(args.session)
-    outcome = interpret(session.words, session.rays, session.scene, skeletons=session.skeletons)
+    outcome = interpret(session.words, session.rays, session.scene, skeletons=session.skeletons,
+                        taps=session.taps)
     result = outcome.to_json()
     if args.json:
         _print_json(result)

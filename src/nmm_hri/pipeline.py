@@ -118,11 +118,12 @@ def interpret(
     scene: SceneState,
     *,
     skeletons: Iterable[Skeleton] = (),
+    taps: Iterable[tuple[float, str]] = (),
     planner: Planner | None = None,
     verifier: Verifier | None = None,
     vocabulary: Vocabulary | None = None,
     fusion_config: FusionConfig | None = None,
 ) -> Outcome:
     """Fuse a whole recorded command, plan it and verify the program."""
-    sequence = fuse(words, rays, scene.objects, vocabulary, fusion_config, skeletons)
+    sequence = fuse(words, rays, scene.objects, vocabulary, fusion_config, skeletons, taps)
     return plan_and_verify(sequence, scene, planner=planner, verifier=verifier)

@@ -125,3 +125,24 @@ def test_clutter_six_cups_from_two_metres() -> None:
 
 def test_clutter_trial_is_reproducible_from_its_seed() -> None:
     assert clutter_trial(7) == clutter_trial(7)
+
+
+def test_taps_are_deictic_selections_matched_to_pronouns_in_order() -> None:
+    fuser = CommandFuser(SCENE.objects)
+    fuser.add_selection("cup_red", 0.5)
+    fuser.add_selection("plate", 1.0)
+    for w in words("pick this and put it there finish", t0=2.0):
+        fuser.add_word(w)
+    seq = fuser.finish()
+    assert seq.status is FusionStatus.COMPLETE
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [
+        ("pick", "cup_red"), ("put", "plate")]
+
+
+def test_a_tap_that_contradicts_the_spoken_class_asks() -> None:
+    fuser = CommandFuser(SCENE.objects)
+    fuser.add_selection("plate", 0.5)
+    for w in words("pick this cup finish", t0=1.0):
+        fuser.add_word(w)
+    seq = fuser.finish()
+    assert seq.status is FusionStatus.CLARIFY and "tapped the plate" in seq.reason

@@ -93,6 +93,8 @@ class CommandFuser:
         self.vocab = vocabulary or default_vocabulary()
         self.config = config or FusionConfig()
         self._rays: list[PointingRay] = []
+        self._taps: list[tuple[float, str]] = []  # (t, object id) chosen on a screen
+        self._tap_for: dict[int, str] = {}  # id(slot) -> tapped object, set when closing
         self._ray_times: list[float] = []
         self._transcript: list[Word] = []
         self._ignored: list[str] = []
@@ -109,6 +111,13 @@ class CommandFuser:
         i = bisect.bisect_right(self._ray_times, ray.t)
         self._ray_times.insert(i, ray.t)
         self._rays.insert(i, ray)
+
+    def add_selection(self, object_id: str, t: float) -> None:
+        """A deictic selection made another way (tapping the object on the camera view).
+
+        Taps are matched to pronouns in order: the first tap is "this", the next "that"."""
+        self._taps.append((t, object_id))
+        self._taps.sort()
 
     def add_skeleton(self, skeleton: Skeleton) -> None:
         """Derive the forearm ray (elbow -> wrist) of the configured arm, if both are seen."""
@@ -265,6 +274,11 @@ class CommandFuser:
 
     # ------------------------------------------------------------------ closing
     def _build(self, closed_by: str) -> CommandSequence:
+        pronoun_slots = sorted(
+            (s for d in self._drafts for s in d.slots if s.pronoun is not None),
+            key=lambda s: s.t_start or 0.0)
+        self._tap_for = {id(s): obj for s, (_, obj) in zip(pronoun_slots, self._taps,
+                                                           strict=False)}
         subs: list[SubCommand] = []
         problems: list[tuple[str, tuple[Candidate, ...]]] = []
         previous_grasp: str | None = None
@@ -377,6 +391,15 @@ class CommandFuser:
             names = ", ".join(o.id for o in cands)
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
+        tapped = self._tap_for.get(id(slot))
+        if tapped is not None:
+            if any(o.id == tapped for o in cands):
+                return _Resolved(tapped, (Candidate(tapped, 0.0),), "")
+            obj = next((o for o in self.objects if o.id == tapped), None)
+            if obj is None:
+                return _Resolved(None, (), f"you tapped {tapped}, which I no longer see")
+            return _Resolved(None, (Candidate(tapped, 0.0),),
+                             f"you tapped the {obj.cls} but said '{what}'")
         assert slot.t_start is not None and slot.t_end is not None
         result = resolve_deictic(
             self._rays_at(slot.t_start, slot.t_end), cands,
@@ -408,9 +431,12 @@ def fuse(
     vocabulary: Vocabulary | None = None,
     config: FusionConfig | None = None,
     skeletons: Iterable[Skeleton] = (),
+    taps: Iterable[tuple[float, str]] = (),
 ) -> CommandSequence:
     """Batch fusion over a whole recorded session, in time order."""
     fuser = CommandFuser(objects, vocabulary, config)
+    for t, object_id in taps:
+        fuser.add_selection(object_id, t)
     for ray in rays:
         fuser.add_ray(ray)
     for skeleton in skeletons:

@@ -75,6 +75,13 @@ class SkeletonModel(_Strict):
     confidence: dict[str, float] = Field(default_factory=dict)
 
 
+class TapModel(_Strict):
+    """A deictic selection made by tapping an object on the camera view (no arm needed)."""
+
+    t: float = Field(ge=0)
+    object: str = Field(min_length=1, max_length=64)
+
+
 class RobotModel(_Strict):
     holding: str | None = None
 
@@ -96,6 +103,7 @@ class SessionModel(_Strict):
     words: list[WordModel] = Field(max_length=5000)
     rays: list[RayModel] = Field(default_factory=list, max_length=200_000)
     skeletons: list[SkeletonModel] = Field(default_factory=list, max_length=200_000)
+    taps: list[TapModel] = Field(default_factory=list, max_length=1000)
     expect: ExpectModel | None = None
 
 
@@ -134,6 +142,7 @@ class Session:
             Skeleton(s.t, {k: vec3(v) for k, v in s.joints.items()}, dict(s.confidence))
             for s in model.skeletons
         )
+        self.taps = tuple((tap.t, tap.object) for tap in model.taps)
         self.expect = model.expect
 
 
