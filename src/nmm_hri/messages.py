@@ -8,6 +8,7 @@ Units are SI: metres, radians, seconds. Degrees appear only at the user's edge.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -147,11 +148,11 @@ class PointingRay:
     arm: str = "right"
 
     def __post_init__(self) -> None:
-        d = np.asarray(self.direction, dtype=float)
-        n = float(np.linalg.norm(d))
-        if not np.isfinite(n) or n < 1e-9:
+        x, y, z = vec3(self.direction)  # plain floats: rays arrive at 30 Hz per camera
+        n = math.sqrt(x * x + y * y + z * z)
+        if not math.isfinite(n) or n < 1e-9:
             raise ValueError("pointing ray direction must be a non-zero finite vector")
-        object.__setattr__(self, "direction", vec3(d / n))
+        object.__setattr__(self, "direction", (x / n, y / n, z / n))
         object.__setattr__(self, "origin", vec3(self.origin))
 
 
