@@ -55,6 +55,27 @@ def cmd_examples(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_journal(args: argparse.Namespace) -> int:
+    from nmm_hri.journal import Journal, export_jsonl
+
+    path = Path(args.path)
+    if not path.exists():
+        print(f"nmm-hri: error: no journal at {path}", file=sys.stderr)
+        return 2
+    with Journal(path) as journal:
+        if args.action == "export":
+            out = Path(args.out or path.with_suffix(".jsonl"))
+            n = export_jsonl(journal, out)
+            print(f"exported {n} records to {out}")
+            return 0
+        for rec in journal.records(kind=args.kind):
+            t = "-" if rec.session_t is None else f"{rec.session_t:8.2f}"
+            stamp = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(rec.wall_time))
+            print(f"{rec.id:6d}  {stamp}  t={t}  {rec.kind:<13} "
+                  f"{json.dumps(rec.payload)[:120]}")
+    return 0
+
+
 def _write_results(out: Path, name: str, result: dict[str, Any]) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
@@ -165,6 +186,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print only the JSON result")
     p.add_argument("--out", default="out/bench", help="folder for results.json")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("journal", help="list or export a session journal")
+    p.add_argument("action", choices=["list", "export"])
+    p.add_argument("path", help="the journal file (SQLite)")
+    p.add_argument("--kind", help="only records of this kind")
+    p.add_argument("--out", help="export: the JSON Lines file to write")
+    p.set_defaults(func=cmd_journal)
 
     p = sub.add_parser("schema", help="print the session file JSON Schema")
     p.set_defaults(func=cmd_schema)
