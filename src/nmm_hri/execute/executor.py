@@ -1,0 +1,187 @@
+"""The executor: runs a VerifiedProgram (and nothing else) on a Robot.
+
+Each step is planned from the current scene (refreshed from the scene source between
+steps when one is given), executed primitive by primitive, and its immediate outcome
+checked (a pick must end with the object in the gripper). Any robot fault or a stop()
+ends the program with status STOPPED, leaving the arm holding still.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+from nmm_hri.errors import RobotError
+from nmm_hri.execute.skills import (
+    Grip,
+    Held,
+    Move,
+    Pause,
+    PlanState,
+    Primitive,
+    SkillPlan,
+    SkillPlanningError,
+    grasp_tcp_height,
+    plan_skill,
+)
+from nmm_hri.messages import (
+    ExecutionResult,
+    ExecutionStatus,
+    SceneState,
+    StepOutcome,
+    VerifiedProgram,
+)
+from nmm_hri.robot.base import Robot, RobotFault, RobotStopped
+
+
+class SceneSource(Protocol):
+    def scene_state(self, holding: str | None = None) -> SceneState: ...
+
+
+StepCallback = Callable[[int, SkillPlan], None]
+
+
+class Executor:
+    """Executor(robot, world).run(verified, scene) -> ExecutionResult.
+
+    world: anything with scene_state() (the SimWorld, or perception on a real robot); it
+    refreshes object positions between steps. on_step(i, plan) is called before step i.
+    """
+
+    def __init__(self, robot: Robot, world: SceneSource | None = None, *,
+                 on_step: StepCallback | None = None, joint_speed_rad_s: float = 1.2) -> None:
+        self.robot = robot
+        self.world = world
+        self.on_step = on_step
+        self.joint_speed_rad_s = joint_speed_rad_s
+        self._stop = threading.Event()
+        self.held: Held | None = None
+        self.plans: list[SkillPlan] = []
+
+    def stop(self) -> None:
+        """Halt at once: the robot stops and the running program ends STOPPED."""
+        self._stop.set()
+        self.robot.stop()
+
+    def run(self, verified: VerifiedProgram, scene: SceneState) -> ExecutionResult:
+        if not isinstance(verified, VerifiedProgram):
+            raise TypeError("Executor.run takes only a VerifiedProgram (from the Verifier)")
+        self._stop.clear()
+        outcomes: list[StepOutcome] = []
+        connected_here = False
+        if not self.robot.connected:
+            self.robot.connect()
+            connected_here = True
+        state = self._initial_state(scene)
+        try:
+            for i, call in enumerate(verified.program.steps):
+                t0 = time.perf_counter()
+                if self._stop.is_set():
+                    return self._stopped(outcomes, i, call.skill, "stopped before this step")
+                if i > 0 and self.world is not None:
+                    fresh = self.world.scene_state(holding=state.held.obj.id
+                                                   if state.held else None)
+                    state = PlanState(fresh, state.held)
+                try:
+                    plan = plan_skill(call, state, self.robot.state().T_base_tool)
+                except SkillPlanningError as exc:
+                    outcomes.append(StepOutcome(i, call.skill, False, str(exc),
+                                                time.perf_counter() - t0))
+                    return ExecutionResult(ExecutionStatus.FAILED, tuple(outcomes),
+                                           f"step {i + 1} ({call.skill}) could not be planned: "
+                                           f"{exc}")
+                self.plans.append(plan)
+                if self.on_step:
+                    self.on_step(i, plan)
+                try:
+                    for prim in plan.primitives:
+                        self._run_primitive(prim)
+                except RobotStopped as exc:
+                    return self._stopped(outcomes, i, call.skill, str(exc), t0)
+                except RobotError as exc:
+                    self._safe_halt()
+                    outcomes.append(StepOutcome(i, call.skill, False, str(exc),
+                                                time.perf_counter() - t0))
+                    return ExecutionResult(ExecutionStatus.STOPPED, tuple(outcomes),
+                                           f"step {i + 1} ({call.skill}) stopped by a robot "
+                                           f"fault: {exc}")
+                ok, message = self._check_step(plan)
+                outcomes.append(StepOutcome(i, call.skill, ok, message,
+                                            time.perf_counter() - t0))
+                if not ok:
+                    return ExecutionResult(ExecutionStatus.FAILED, tuple(outcomes),
+                                           f"step {i + 1} ({call.skill}) failed: {message}")
+                state = plan.after
+                self.held = state.held
+            return ExecutionResult(ExecutionStatus.SUCCEEDED, tuple(outcomes),
+                                   f"all {len(outcomes)} steps done")
+        finally:
+            if connected_here:
+                self.robot.disconnect()
+
+    # ------------------------------------------------------------------ internals
+
+    def _initial_state(self, scene: SceneState) -> PlanState:
+        held = self.held
+        if scene.holding is not None and (held is None or held.obj.id != scene.holding):
+            o = scene.get(scene.holding)
+            if o is not None:
+                held = Held(o, grasp_tcp_height(o) - o.bottom_z, o.position)
+        if scene.holding is None:
+            held = None
+        return PlanState(scene, held)
+
+    def _run_primitive(self, prim: Primitive) -> None:
+        robot = self.robot
+        if hasattr(robot, "allowed_contacts"):
+            allowed = prim.allowed if isinstance(prim, Move | Grip) else frozenset()
+            robot.allowed_contacts = allowed  # type: ignore[attr-defined]
+        if isinstance(prim, Move):
+            if prim.kind == "joint":
+                res = robot.inverse_kinematics(prim.poses[-1])
+                if res.q is None:
+                    p = prim.poses[-1][:3, 3]
+                    raise RobotFault(f"no arm configuration reaches ({p[0]:.2f}, {p[1]:.2f}, "
+                                       f"{p[2]:.2f}) m: {res.reason}")
+                speed = self.joint_speed_rad_s * min(1.0, prim.speed / 0.15)
+                robot.move_joints(res.q, speed=speed)
+            else:
+                robot.move_path(list(prim.poses), speed=prim.speed)
+        elif isinstance(prim, Grip):
+            robot.set_gripper(prim.width_m)
+            if prim.grasp is not None:
+                robot.wait(0.15)
+        else:
+            robot.wait(prim.seconds)
+
+    def _check_step(self, plan: SkillPlan) -> tuple[bool, str]:
+        held_now = self.robot.state().holding
+        expect = plan.expect.get("holding")
+        if isinstance(expect, str):
+            if held_now != expect:
+                return False, f"{expect} is not in the gripper after the grasp"
+            return True, f"holding {expect}"
+        if plan.after.held is not None and held_now != plan.after.held.obj.id:
+            return False, f"{plan.after.held.obj.id} slipped out of the gripper"
+        if plan.after.held is None and plan.call.skill in ("place", "put_down", "throw",
+                                                            "hand_over") and held_now:
+            return False, f"{held_now} is still in the gripper"
+        return True, "done"
+
+    def _stopped(self, outcomes: list[StepOutcome], i: int, skill: str, message: str,
+                 t0: float | None = None) -> ExecutionResult:
+        duration = time.perf_counter() - t0 if t0 is not None else 0.0
+        outcomes.append(StepOutcome(i, skill, False, message, duration))
+        return ExecutionResult(ExecutionStatus.STOPPED, tuple(outcomes),
+                               f"stopped at step {i + 1} ({skill}): {message}")
+
+    def _safe_halt(self) -> None:
+        try:
+            self.robot.stop()
+            if hasattr(self.robot, "clear_stop"):
+                self.robot.clear_stop()  # the halt already happened inside the fault
+        except RobotError:
+            pass
+

@@ -1,0 +1,585 @@
+"""The robot skills as motion plans, parameterised by the objects' position, height and width.
+
+Each skill call becomes a list of primitives (joint moves, straight tool moves, gripper
+actions, pauses) computed from the SceneState alone, as the paper does: the width b sets
+the gripper opening, the height h sets a collision-free approach, and every transit lifts
+above the tallest object on the table (plus what the gripper carries). The same plan is
+executed on the robot, checked for reachability by IK, and swept for clearance.
+
+Directions are the user's (who sits across the table at +x facing the robot): "left" is
+-y, "right" is +y, "away" (from the user) is -x, "toward_user" is +x.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import numpy.typing as npt
+
+from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
+from nmm_hri.messages import SceneObject, SceneState, SkillCall, Vec3
+from nmm_hri.robot.kinematics import (
+    Q_HOME,
+    fk_tool,
+    ik_tool,
+    pose,
+    rot_y,
+    top_down_pose,
+    top_down_rotation,
+)
+
+Mat4 = npt.NDArray[np.float64]
+
+# gripper geometry (see sim/scene.py): fingertips 11 mm below the TCP, palm 45 mm above it
+TIP_BELOW_TCP = 0.011
+PALM_ABOVE_TCP = 0.045
+APPROACH_ABOVE_M = 0.05  # fingertips this far above an object's top before descending
+TRANSIT_CLEARANCE_M = 0.05  # over the tallest object during a transit
+OPENING_MARGIN_M = 0.025
+DEFAULT_SPEED_M_S = 0.15
+APPROACH_SPEED_M_S = 0.08
+RIM_BELOW_PALM_M = 0.02  # a vessel is grasped with its rim this far below the palm
+DIRECTION_VECTORS: dict[str, tuple[float, float]] = {
+    "left": (0.0, -1.0), "right": (0.0, 1.0), "away": (-1.0, 0.0), "toward_user": (1.0, 0.0),
+}
+WIPE_AMPLITUDE_M = 0.06
+POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0)
+
+
+class SkillPlanningError(Exception):
+    """A skill cannot be planned in this scene; the message says why in plain words."""
+
+
+# ----------------------------------------------------------------------------- primitives
+
+
+@dataclass(frozen=True)
+class Move:
+    """kind "joint": joint-space move to the IK of poses[-1]; "line": straight tool moves
+    through poses. allowed: object ids the arm may touch during it."""
+
+    kind: str
+    poses: tuple[Mat4, ...]
+    speed: float
+    allowed: frozenset[str] = frozenset()
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class Grip:
+    """Move the fingers to width_m. grasp: the object expected between them afterwards
+    (None when releasing)."""
+
+    width_m: float
+    grasp: str | None = None
+    allowed: frozenset[str] = frozenset()
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class Pause:
+    seconds: float
+    label: str = ""
+
+
+Primitive = Move | Grip | Pause
+
+
+@dataclass(frozen=True)
+class Held:
+    """What the gripper carries: the object as it was, and how it is held."""
+
+    obj: SceneObject
+    tcp_above_bottom_m: float  # TCP height above the object's bottom
+    picked_from: Vec3  # its bounding-box centre when picked
+
+
+@dataclass(frozen=True)
+class PlanState:
+    """The symbolic world a plan is made in: objects and what is held."""
+
+    scene: SceneState
+    held: Held | None = None
+
+    def obstacles(self, exclude: Sequence[str] = ()) -> list[SceneObject]:
+        held_id = self.held.obj.id if self.held else None
+        return [o for o in self.scene.objects if o.id != held_id and o.id not in exclude]
+
+
+@dataclass(frozen=True)
+class SkillPlan:
+    call: SkillCall
+    primitives: tuple[Primitive, ...]
+    after: PlanState
+    targets: frozenset[str] = field(default_factory=frozenset)
+    expect: dict[str, object] = field(default_factory=dict)  # what the outcome should be
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _speed(call: SkillCall) -> float:
+    v = call.arg("speed")
+    if isinstance(v, int | float) and not isinstance(v, bool):
+        return float(min(max(float(v), 0.01), MAX_TOOL_SPEED_M_S))
+    return DEFAULT_SPEED_M_S
+
+
+def _obj(state: PlanState, call: SkillCall, name: str) -> SceneObject:
+    value = call.arg(name)
+    if not isinstance(value, str):
+        raise SkillPlanningError(f"{call.skill} needs {name}")
+    o = state.scene.get(value)
+    if o is None:
+        raise SkillPlanningError(f"{value} is not on the table")
+    return o
+
+
+def _radial_yaw(x: float, y: float) -> float:
+    return math.atan2(y, x)
+
+
+def max_reach_z(x: float, y: float) -> float:
+    """Highest top-down TCP height the arm reaches at (x, y) (measured by IK, 1 cm steps)."""
+    r = math.hypot(x, y)
+    # from IK over the workspace (sim/README.md): 0.39 m up to r=0.2, falling to 0.19 at 0.48
+    if r <= 0.2:
+        return 0.38
+    return max(0.1, 0.38 - (r - 0.2) * 0.68)
+
+
+def transit_z(state: PlanState, xy_points: Sequence[tuple[float, float]],
+              exclude: Sequence[str] = ()) -> float:
+    """TCP height for a transit: over the tallest object, counting the carried object."""
+    tops = [o.top_z for o in state.obstacles(exclude)]
+    hang = TIP_BELOW_TCP
+    if state.held is not None:
+        hang = max(hang, state.held.tcp_above_bottom_m)
+    z = max([0.0, *tops]) + TRANSIT_CLEARANCE_M + hang
+    cap = min(max_reach_z(x, y) for x, y in xy_points) - 0.01
+    return float(min(max(z, 0.12), cap))
+
+
+def grasp_tcp_height(o: SceneObject) -> float:
+    """Where the TCP goes to grasp o: vessels and tall things near the top (rim 2 cm below
+    the palm), low things at mid height, fingertips never below 4 mm over the table."""
+    if o.height_m > 0.06:
+        z = o.top_z + RIM_BELOW_PALM_M - PALM_ABOVE_TCP
+    else:
+        z = o.position[2]
+    return max(z, o.bottom_z + TIP_BELOW_TCP + 0.004)
+
+
+def _up_to(T: Mat4, z: float) -> Mat4:
+    out = T.copy()
+    out[2, 3] = z
+    return out
+
+
+def _at(xy: Sequence[float], z: float, yaw: float) -> Mat4:
+    return top_down_pose((float(xy[0]), float(xy[1]), z), yaw)
+
+
+def _moved(o: SceneObject, xy: Sequence[float], bottom_z: float) -> SceneObject:
+    return replace(o, position=(float(xy[0]), float(xy[1]), bottom_z + o.height_m / 2.0))
+
+
+def _with_object(scene: SceneState, o: SceneObject, holding: str | None) -> SceneState:
+    objs = tuple(o if x.id == o.id else x for x in scene.objects)
+    return SceneState(objects=objs, holding=holding)
+
+
+def _free_spot(state: PlanState, preferred: Sequence[tuple[float, float]], radius: float,
+               exclude: Sequence[str] = ()) -> tuple[float, float]:
+    """The first preferred spot with room for a footprint of `radius`, else the roomiest."""
+    obstacles = state.obstacles(exclude)
+    best, best_gap = preferred[0], -math.inf
+    for x, y in preferred:
+        gap = min([math.hypot(x - o.position[0], y - o.position[1]) - o.width_m / 2
+                   for o in obstacles] + [1.0]) - radius
+        if gap >= 0.04:
+            return (x, y)
+        if gap > best_gap:
+            best, best_gap = (x, y), gap
+    return best
+
+
+def _transit(state: PlanState, T_from: Mat4 | None, goal_xy: Sequence[float], goal_yaw: float,
+             speed: float, exclude: Sequence[str] = ()) -> tuple[list[Primitive], float]:
+    """Lift straight up, joint move to above the goal. Returns primitives and the height."""
+    pts = [(float(goal_xy[0]), float(goal_xy[1]))]
+    if T_from is not None:
+        pts.append((float(T_from[0, 3]), float(T_from[1, 3])))
+    z = transit_z(state, pts, exclude)
+    prims: list[Primitive] = []
+    allowed = frozenset([state.held.obj.id]) if state.held else frozenset()
+    if T_from is not None and T_from[2, 3] < z - 0.005:
+        prims.append(Move("line", (_up_to(T_from, z),), speed, allowed, "lift"))
+    prims.append(Move("joint", (_at(goal_xy, z, goal_yaw),), speed, allowed, "transit"))
+    return prims, z
+
+
+# ----------------------------------------------------------------------------- skills
+
+
+def plan_home(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    speed = _speed(call)
+    T_home = fk_tool(Q_HOME)
+    prims: list[Primitive] = []
+    if T_now is not None:
+        z = transit_z(state, [(T_now[0, 3], T_now[1, 3])])
+        if T_now[2, 3] < z - 0.005:
+            allowed = frozenset([state.held.obj.id]) if state.held else frozenset()
+            prims.append(Move("line", (_up_to(T_now, z),), speed, allowed, "lift"))
+    prims.append(Move("joint", (T_home,), speed, label="home"))
+    return SkillPlan(call, tuple(prims), state)
+
+
+def plan_pick(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    o = _obj(state, call, "object")
+    if state.held is not None:
+        raise SkillPlanningError(f"the gripper already holds {state.held.obj.id}")
+    if o.width_m > GRIPPER_MAX_OPENING_M:
+        raise SkillPlanningError(f"{o.id} is {o.width_m * 100:.0f} cm wide, wider than the "
+                                 "gripper opens")
+    speed = _speed(call)
+    x, y = o.position[0], o.position[1]
+    yaw = _radial_yaw(x, y)
+    z_grasp = grasp_tcp_height(o)
+    z_pre = o.top_z + APPROACH_ABOVE_M + TIP_BELOW_TCP
+    opening = min(GRIPPER_MAX_OPENING_M, o.width_m + OPENING_MARGIN_M)
+    prims, z_t = _transit(state, T_now, (x, y), yaw, speed)
+    target = frozenset([o.id])
+    prims += [
+        Grip(opening, None, frozenset(), "open"),
+        Move("line", (_at((x, y), max(z_pre, z_grasp), yaw),), speed, frozenset(), "approach"),
+        Move("line", (_at((x, y), z_grasp, yaw),), min(speed, APPROACH_SPEED_M_S), target,
+             "descend"),
+        Grip(0.0, o.id, target, "grasp"),
+    ]
+    held = Held(o, z_grasp - o.bottom_z, o.position)
+    after = PlanState(state.scene if state.scene.holding == o.id else
+                      SceneState(state.scene.objects, o.id), held)
+    z_lift = transit_z(after, [(x, y)])
+    prims.append(Move("line", (_at((x, y), z_lift, yaw),), min(speed, 0.12), target, "lift"))
+    del z_t
+    return SkillPlan(call, tuple(prims), after, target, {"holding": o.id})
+
+
+def _release_at(state: PlanState, T_now: Mat4 | None, xy: Sequence[float], bottom_z: float,
+                speed: float, call: SkillCall, targets: frozenset[str], label: str,
+                drop_m: float = 0.004) -> SkillPlan:
+    assert state.held is not None
+    held = state.held
+    yaw = _radial_yaw(xy[0], xy[1])
+    prims, z_t = _transit(state, T_now, xy, yaw, speed, exclude=tuple(targets))
+    z_release = bottom_z + drop_m + held.tcp_above_bottom_m
+    allowed = targets | {held.obj.id}
+    opening = min(GRIPPER_MAX_OPENING_M, held.obj.width_m + OPENING_MARGIN_M)
+    prims += [
+        Move("line", (_at(xy, z_release, yaw),), min(speed, APPROACH_SPEED_M_S), allowed,
+             f"lower onto {label}"),
+        Grip(opening, None, allowed, "release"),
+    ]
+    moved = _moved(held.obj, xy, bottom_z)
+    after = PlanState(_with_object(state.scene, moved, None), None)
+    z_up = transit_z(after, [tuple(xy)])
+    prims.append(Move("line", (_at(xy, max(z_up, z_release + 0.02), yaw),), speed, allowed,
+                      "retreat"))
+    return SkillPlan(call, tuple(prims), after, targets | {held.obj.id},
+                     {"object": held.obj.id, "at": (float(xy[0]), float(xy[1]), bottom_z)})
+
+
+def _support_z(target: SceneObject) -> float:
+    """Where a thing put on/into target rests: inside a container on its floor, on top of
+    anything else."""
+    if target.is_container and target.cls != "plate":
+        return target.bottom_z + 0.006
+    return target.top_z
+
+
+def plan_place(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is None:
+        raise SkillPlanningError("place needs something in the gripper")
+    target = _obj(state, call, "target")
+    xy = (target.position[0], target.position[1])
+    return _release_at(state, T_now, xy, _support_z(target), _speed(call), call,
+                       frozenset([target.id]), target.id)
+
+
+def plan_put_down(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is None:
+        raise SkillPlanningError("put_down needs something in the gripper")
+    p = state.held.picked_from
+    bottom = p[2] - state.held.obj.height_m / 2.0
+    return _release_at(state, T_now, (p[0], p[1]), bottom, _speed(call), call, frozenset(),
+                       "the table")
+
+
+def plan_hand_over(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is None:
+        raise SkillPlanningError("hand_over needs something in the gripper")
+    spots = []
+    for r in (0.42, 0.39, 0.36):
+        for deg in (0, 12, -12, 24, -24, 36, -36, 48, -48):
+            a = math.radians(deg)
+            spots.append((r * math.cos(a), r * math.sin(a)))
+    xy = _free_spot(state, spots, state.held.obj.width_m / 2.0)
+    bottom = 0.0
+    plan = _release_at(state, T_now, xy, bottom, _speed(call), call, frozenset(),
+                       "the table by the user")
+    return plan
+
+
+def plan_throw(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is None:
+        raise SkillPlanningError("throw needs something in the gripper")
+    bin_ = _obj(state, call, "bin")
+    held = state.held
+    xy = (bin_.position[0], bin_.position[1])
+    yaw = _radial_yaw(*xy)
+    speed = _speed(call)
+    prims, z_t = _transit(state, T_now, xy, yaw, speed)
+    z_drop = max(bin_.top_z + 0.03 + held.tcp_above_bottom_m, z_t - 0.05)
+    allowed = frozenset([held.obj.id])
+    prims += [
+        Move("line", (_at(xy, min(z_drop, z_t), yaw),), speed, allowed, "over the bin"),
+        Grip(min(GRIPPER_MAX_OPENING_M, held.obj.width_m + 0.04), None, allowed, "let go"),
+        Pause(0.4, "fall"),
+    ]
+    moved = _moved(held.obj, xy, bin_.bottom_z + 0.006)
+    after = PlanState(_with_object(state.scene, moved, None), None)
+    return SkillPlan(call, tuple(prims), after, frozenset([bin_.id, held.obj.id]),
+                     {"object": held.obj.id, "bin": bin_.id})
+
+
+def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: float,
+               steps: int = 12) -> list[Mat4]:
+    """TCP poses tilting the held vessel from upright to angle_rad over the target.
+
+    The tool yaw is the target's radial direction plus beta; the tilt is about the tool's
+    y axis (the fingers' axis), so the rim on the tool's +x side goes down. That lip moves
+    from above the target (vessel bottom 3 cm over the target's top) down to 4.5 cm over
+    the target's rim while tilting, so the water leaves over the target's middle."""
+    o = held.obj
+    radius = o.width_m / 2.0
+    rim_tool_z = held.tcp_above_bottom_m - o.height_m  # rim height in the tool frame (z down)
+    lip_local = np.array([radius, 0.0, rim_tool_z])
+    tx, ty = target.position[0], target.position[1]
+    psi = _radial_yaw(tx, ty)
+    R0 = top_down_rotation(psi + beta_rad)
+    x_dir = R0[:, 0]
+    lip_xy = np.array([tx, ty]) - 0.012 * x_dir[:2]  # a little short of the centre
+    z_start = target.top_z + 0.03 + o.height_m
+    z_end = target.top_z + 0.045
+    poses = []
+    for k in range(steps + 1):
+        s = k / steps
+        a = s * angle_rad
+        R = R0 @ rot_y(-a)
+        frac = min(1.0, a / max(math.radians(90.0), 1e-6)) if angle_rad > 0 else 0.0
+        lip = np.array([lip_xy[0], lip_xy[1], (1 - frac) * z_start + frac * z_end])
+        p = lip - R @ lip_local
+        poses.append(pose(R, p))
+    return poses
+
+
+def _path_ok(poses: Sequence[Mat4], q_ref: Sequence[float]) -> bool:
+    q = np.asarray(q_ref, dtype=float)
+    for T in poses:
+        res = ik_tool(T, q)
+        if res.q is None or float(np.max(np.abs(res.q - q))) > 0.6:
+            return False
+        q = res.q
+    return True
+
+
+def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is None:
+        raise SkillPlanningError("pour needs a container in the gripper")
+    target = _obj(state, call, "target")
+    held = state.held
+    angle_deg = call.arg("angle_deg")
+    angle = math.radians(float(angle_deg) if isinstance(angle_deg, int | float) else 90.0)
+    hold_v = call.arg("hold_s")
+    hold = float(hold_v) if isinstance(hold_v, int | float) else 2.0
+    speed = _speed(call)
+    chosen: list[Mat4] | None = None
+    for beta_deg in POUR_BETAS_DEG:
+        poses = pour_poses(held, target, angle, math.radians(beta_deg))
+        # IK along the path from a reference that is the upright pose's own solution
+        start = ik_tool(poses[0], Q_HOME)
+        if start.q is not None and _path_ok(poses, start.q):
+            chosen = poses
+            break
+    if chosen is None:
+        raise SkillPlanningError(f"the arm cannot tilt {held.obj.id} to "
+                                 f"{math.degrees(angle):.0f} degrees over {target.id}")
+    T0 = chosen[0]
+    yaw0 = math.atan2(T0[1, 0], T0[0, 0])
+    prims, z_t = _transit(state, T_now, (T0[0, 3], T0[1, 3]), yaw0, speed,
+                          exclude=(target.id,))
+    allowed = frozenset([held.obj.id])
+    tilt_speed = min(speed, 0.08)
+    prims += [
+        Move("line", (T0,), min(speed, APPROACH_SPEED_M_S), allowed, "over the target"),
+        Move("line", tuple(chosen[1:]), tilt_speed, allowed, "tilt"),
+        Pause(hold, "pour"),
+        Move("line", tuple(reversed(chosen[:-1])), tilt_speed, allowed, "upright"),
+    ]
+    return SkillPlan(call, tuple(prims), state, frozenset([target.id, held.obj.id]),
+                     {"source": held.obj.id, "target": target.id,
+                      "angle_deg": math.degrees(angle)})
+
+
+def plan_push(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is not None:
+        raise SkillPlanningError(f"push needs an empty gripper; it holds {state.held.obj.id}")
+    o = _obj(state, call, "object")
+    speed = min(_speed(call), 0.08)
+    p = np.array(o.position[:2])
+    r_obj = o.width_m / 2.0 if o.cls not in ("towel", "rubbish") else o.width_m / 2.0
+    near_id = call.arg("near")
+    direction = call.arg("direction")
+    if isinstance(near_id, str):
+        near = _obj(state, call, "near")
+        to = np.array(near.position[:2]) - p
+        dist = float(np.linalg.norm(to))
+        if dist < 1e-6:
+            raise SkillPlanningError(f"{o.id} is already at {near.id}")
+        u = to / dist
+        gap = 0.03
+        travel = dist - (r_obj + near.width_m / 2.0 + gap)
+        if travel <= 0.005:
+            travel = 0.0
+        goal_desc: dict[str, object] = {"near": near.id, "gap_m": gap}
+    elif isinstance(direction, str) and direction in DIRECTION_VECTORS:
+        u = np.array(DIRECTION_VECTORS[direction])
+        d = call.arg("distance_m")
+        travel = float(d) if isinstance(d, int | float) else 0.10
+        goal_desc = {"direction": direction, "distance_m": travel}
+    else:
+        raise SkillPlanningError("push needs a direction or an object to push it near")
+    pad = 0.012
+    start = p - u * (r_obj + pad + 0.025)
+    end = start + u * (0.025 + travel)
+    z = max(o.bottom_z + TIP_BELOW_TCP + 0.003, min(o.position[2], o.bottom_z + 0.03))
+    # the leading pad's outer face pushes: tool y along u (or -u: the fingers are symmetric)
+    yaw_a = math.atan2(u[1], u[0]) - math.pi / 2
+    radial = _radial_yaw(*start)
+    yaw = min((yaw_a, yaw_a + math.pi, yaw_a - math.pi),
+              key=lambda a: abs(math.remainder(a - radial, 2 * math.pi)))
+    prims, z_t = _transit(state, T_now, start, yaw, speed)
+    target = frozenset([o.id])
+    z_pre = o.top_z + APPROACH_ABOVE_M + TIP_BELOW_TCP
+    back = end - u * 0.02
+    prims += [
+        Grip(0.0, None, frozenset(), "close"),
+        Move("line", (_at(start, max(z_pre, z + 0.02), yaw),), speed, frozenset(), "approach"),
+        Move("line", (_at(start, z, yaw),), min(speed, APPROACH_SPEED_M_S), frozenset(),
+             "lower behind"),
+        Move("line", (_at(end, z, yaw),), min(speed, 0.05), target, "push"),
+        Move("line", (_at(back, z, yaw),), speed, target, "back off"),
+    ]
+    new_xy = p + u * travel
+    moved = _moved(o, new_xy, o.bottom_z)
+    after = PlanState(_with_object(state.scene, moved, None), None)
+    z_up = transit_z(after, [tuple(back)])
+    prims.append(Move("line", (_at(back, max(z_up, z_pre), yaw),), speed, frozenset(), "lift"))
+    expect: dict[str, object] = {"object": o.id, "from": tuple(p), "to": tuple(new_xy)}
+    expect.update(goal_desc)
+    return SkillPlan(call, tuple(prims), after, target, expect)
+
+
+def plan_wipe(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    if state.held is None or state.held.obj.cls != "towel":
+        raise SkillPlanningError("wipe needs the towel in the gripper")
+    held = state.held
+    passes_v = call.arg("passes")
+    passes = int(passes_v) if isinstance(passes_v, int | float) else 3
+    area_id = call.arg("area")
+    if isinstance(area_id, str):
+        area = _obj(state, call, "area")
+        centre = (area.position[0], area.position[1])
+        surface = area.top_z
+        amp = max(WIPE_AMPLITUDE_M, area.width_m / 2.0 - 0.02)
+        exclude: tuple[str, ...] = (area.id,)
+        targets = frozenset([area.id])
+    else:
+        spots = [(r * math.cos(math.radians(a)), r * math.sin(math.radians(a)))
+                 for r in (0.32, 0.28, 0.36) for a in (0, 15, -15, 30, -30, 45, -45)]
+        centre = _free_spot(state, spots, WIPE_AMPLITUDE_M + 0.05)
+        surface = 0.0
+        amp = WIPE_AMPLITUDE_M
+        exclude = ()
+        targets = frozenset()
+    speed = min(_speed(call), 0.12)
+    yaw = _radial_yaw(*centre)
+    tang = np.array([-math.sin(yaw), math.cos(yaw)])  # along the fingers' axis
+    z = surface + held.tcp_above_bottom_m - 0.002
+    prims, z_t = _transit(state, T_now, centre, yaw, speed, exclude=exclude)
+    allowed = targets | {held.obj.id}
+    c = np.array(centre)
+    stroke: list[Mat4] = [_at(c + tang * amp, z, yaw)]
+    for k in range(passes):
+        sign = -1.0 if k % 2 == 0 else 1.0
+        stroke.append(_at(c + sign * tang * amp, z, yaw))
+    stroke.append(_at(c, z, yaw))
+    prims += [
+        Move("line", (_at(c, z + 0.01, yaw),), min(speed, APPROACH_SPEED_M_S), allowed,
+             "lower the towel"),
+        Move("line", tuple(stroke), speed, allowed, "wipe"),
+    ]
+    z_up = transit_z(state, [centre])
+    prims.append(Move("line", (_at(c, z_up, yaw),), speed, allowed, "lift"))
+    return SkillPlan(call, tuple(prims), state, allowed,
+                     {"towel": held.obj.id, "centre": (float(c[0]), float(c[1])),
+                      "amplitude_m": amp, "passes": passes, "surface_z": surface})
+
+
+Planner = Callable[[SkillCall, PlanState, "Mat4 | None"], SkillPlan]
+
+SKILL_PLANNERS: dict[str, Planner] = {
+    "home": plan_home,
+    "pick": plan_pick,
+    "place": plan_place,
+    "put_down": plan_put_down,
+    "pour": plan_pour,
+    "push": plan_push,
+    "wipe": plan_wipe,
+    "throw": plan_throw,
+    "hand_over": plan_hand_over,
+}
+
+
+def plan_skill(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
+    """The primitives for one skill call, and the symbolic state after it."""
+    try:
+        planner = SKILL_PLANNERS[call.skill]
+    except KeyError:
+        raise SkillPlanningError(f"no skill {call.skill!r}; skills are: "
+                                 f"{', '.join(sorted(SKILL_PLANNERS))}") from None
+    return planner(call, state, T_now)
+
+
+def plan_program(steps: Sequence[SkillCall], scene: SceneState, T_now: Mat4 | None = None,
+                 held: Held | None = None) -> list[SkillPlan]:
+    """Plan every step in sequence on the symbolic state."""
+    state = PlanState(scene, held)
+    if held is None and scene.holding is not None:
+        o = scene.get(scene.holding)
+        if o is not None:
+            state = PlanState(scene, Held(o, grasp_tcp_height(o) - o.bottom_z, o.position))
+    plans = []
+    T = T_now
+    for call in steps:
+        plan = plan_skill(call, state, T)
+        plans.append(plan)
+        state = plan.after
+        last = [p for p in plan.primitives if isinstance(p, Move)]
+        if last:
+            T = last[-1].poses[-1]
+    return plans
