@@ -245,8 +245,8 @@ def steps_from_drafts(drafts: Sequence[_Draft], scene: SceneState, vocab: Vocabu
                 return None
             out.append(IntentStep(d.action, objs[0], params))
         elif role == "area":
-            area = objs[0] if objs and scene.get(objs[0]) and scene.get(objs[0]).cls != "towel" \
-                else None  # type: ignore[union-attr]
+            first = scene.get(objs[0]) if objs else None
+            area = first.id if first is not None and first.cls != "towel" else None
             out.append(IntentStep(d.action, area, params))
         else:
             out.append(IntentStep(d.action, None, params))
@@ -308,7 +308,20 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
     drafts = read_drafts(tokens, pointed, scene, reader)
     if drafts:
         conf = min(d.confidence for d in drafts)
-        add(steps_from_drafts(drafts, scene, vocab), "reading", 0.45 + 0.4 * conf)
+        reading = steps_from_drafts(drafts, scene, vocab)
+        add(reading, "reading", 0.45 + 0.4 * conf)
+        fused_c = next((c for c in out.values() if c.origin == "fusion"), None)
+        if reading and fused_c is not None and fused_c.key == tuple(
+                (s.action, s.object_id) for s in reading):
+            # same reading: fusion's metrics, less the numbers the careful reading rejected
+            # ("the blue one" is not one degree)
+            merged = tuple(
+                IntentStep(f.action, f.object_id, tuple(
+                    (k, v) for k, v in f.params
+                    if not isinstance(v, int | float) or isinstance(v, bool) or r.param(k) == v
+                    or k == "near"))
+                for f, r in zip(fused_c.steps, reading, strict=True))
+            out[fused_c.key] = CandidateIntention(merged, "fusion", fused_c.prior)
         # each single action on its own (an extra misheard "action" word is common)
         if len(drafts) > 1:
             for d in drafts:

@@ -72,7 +72,7 @@ class LLMPlannerConfig:
     fallback: "rules" (use the rule compiler on disagreement or failure) or "clarify"."""
 
     mode: str = "choose"
-    k_examples: int = 2
+    k_examples: int = 0  # 0: every example, in a system message that never changes
     max_options: int = 6
     max_tokens: int = 200
     prior_weight: float = 2.0
@@ -107,6 +107,11 @@ class LLMPlanner:
         self.reader = Reader(self.vocab, self.data)
         self.rules = RulePlanner(self.vocab)
         self.model_calls = 0
+        warm = getattr(backend, "warm", None)
+        if callable(warm) and self.config.mode == "choose" and self.config.k_examples <= 0:
+            system = assemble_messages(PlanRequest("", (), "", SceneState(())), self.data,
+                                       self.vocab)[0]
+            warm([system])
 
     # ------------------------------------------------------------------ model calls
     def _cache_request(self, kind: str, messages: list[dict[str, str]], extra: Any

@@ -31,7 +31,7 @@ def pointed_objects(words: Iterable[Word], rays: Iterable[PointingRay],
             window = [r for r in ray_list if word.t_start - cfg.ray_window_before_s <= r.t
                       <= word.t_end + cfg.ray_window_after_s]
             result = resolve_deictic(window, objects, max_distance_m=cfg.max_distance_m,
-                                     ambiguity_margin_m=cfg.ambiguity_margin_m)
+                                     min_separation=cfg.min_separation)
             if result.object_id is not None:
                 out.append(Pointed(token, word.t_start, result.object_id))
     return tuple(out)

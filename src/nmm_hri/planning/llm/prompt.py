@@ -163,12 +163,6 @@ def render_example(example: Example) -> str:
     return f'Said: "{example.say}"\nAnswer: {render_steps(steps)}'
 
 
-def render_scene(scene: SceneState) -> str:
-    lines = [f"- {o.id}: {o.colour} {o.cls}" for o in scene.objects]
-    lines.append(f"The gripper holds: {scene.holding or 'nothing'}.")
-    return "\n".join(lines)
-
-
 @dataclass(frozen=True)
 class PlanRequest:
     """Everything the model sees for one command. Its JSON is the cache key's core."""
@@ -190,29 +184,41 @@ class PlanRequest:
         }
 
 
-def static_prefix(data: PromptData, vocab: Vocabulary, skills: Mapping[str, SkillSpec] = SKILLS
-                  ) -> str:
-    """The part of the prompt that does not change between requests (a KV-cache prefix)."""
+def system_prompt(data: PromptData, vocab: Vocabulary, examples: Sequence[Example],
+                  skills: Mapping[str, SkillSpec] = SKILLS) -> str:
+    """The three parts: API (from the code), action definitions, example tasks."""
     return (f"{data.system}\n\n## Robot API\n{render_api(skills)}\n\n"
-            f"## Actions\n{render_actions(vocab)}")
+            f"## Actions\n{render_actions(vocab)}\n\n## Examples\n"
+            + "\n".join(render_example(e) for e in examples)
+            + '\n\nAnswer with JSON only: {"steps":[{"action":...,"object":...}]}.')
+
+
+def render_objects(scene: SceneState) -> str:
+    """Compact: the id alone when it already says the class ("cup_red"), else id (colour cls)."""
+    parts = [o.id if o.cls in o.id else f"{o.id} ({o.colour} {o.cls})" for o in scene.objects]
+    return f"Objects: {', '.join(parts)}. Holding: {scene.holding or 'nothing'}."
 
 
 def assemble_messages(request: PlanRequest, data: PromptData, vocab: Vocabulary,
-                      *, k_examples: int = 4, skills: Mapping[str, SkillSpec] = SKILLS
+                      *, k_examples: int = 0, skills: Mapping[str, SkillSpec] = SKILLS
                       ) -> list[dict[str, str]]:
-    """Chat messages for a request: system = the three parts, user = this command."""
-    examples = retrieve_examples(data.examples, request.utterance, k_examples)
-    system = (static_prefix(data, vocab, skills) + "\n\n## Examples\n"
-              + "\n".join(render_example(e) for e in examples)
-              + '\n\nAnswer with JSON only: {"steps":[{"action":...,"object":...}]}.')
+    """Chat messages for a request: system = the three parts, user = this command.
+
+    k_examples <= 0 puts every example in the system message, which then never changes
+    between requests (the local backend keeps it in its KV cache); k > 0 retrieves the k
+    closest examples instead (shorter, for endpoints that bill by token).
+    """
+    examples = (data.examples if k_examples <= 0
+                else retrieve_examples(data.examples, request.utterance, k_examples))
     pointed = ", ".join(f"'{w}' -> {oid}" for w, oid in request.pointed) or "nothing"
-    user = (f"## Objects on the table\n{render_scene(request.scene)}\n\n"
+    user = (f"{render_objects(request.scene)}\n"
             f'Said: "{request.utterance}"\nPointed: {pointed}\nFusion understood: '
             f"{request.fused or 'nothing'}")
     if request.options:
         user += "\n\nChoose one answer:\n" + "\n".join(
             f"{i}: {opt}" for i, opt in enumerate(request.options))
-    return [{"role": "system", "content": system}, {"role": "user", "content": user}]
+    return [{"role": "system", "content": system_prompt(data, vocab, examples, skills)},
+            {"role": "user", "content": user}]
 
 
 _WS = re.compile(r"\s+")
