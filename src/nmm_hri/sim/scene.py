@@ -26,6 +26,8 @@ from nmm_hri.robot.kinematics import (
     Q_HOME,
     TCP_OFFSET_M,
     dh_transform,
+    rot_y,
+    rot_z,
 )
 
 TIMESTEP_S = 0.002
@@ -81,6 +83,7 @@ class ObjectKind:
     segments: int = 16
     is_container: bool = False
     friction: float = 0.8
+    taper_deg: float = 0.0  # walls lean out by this much: the rim is wider than the base
 
     @property
     def width(self) -> float:
@@ -96,11 +99,11 @@ class ObjectKind:
 
 
 KINDS: dict[str, ObjectKind] = {
-    "cup": ObjectKind("cup", "vessel", 0.035, 0.09, 0.12, is_container=True),
+    "cup": ObjectKind("cup", "vessel", 0.035, 0.09, 0.12, is_container=True, taper_deg=5.0),
     "bowl": ObjectKind("bowl", "vessel", 0.07, 0.055, 0.30, segments=22, is_container=True),
     "plate": ObjectKind("plate", "disc", 0.085, 0.015, 0.30, friction=0.5),
     "bottle": ObjectKind("bottle", "vessel", 0.03, 0.15, 0.15, wall=0.005, segments=14,
-                         is_container=True),
+                         is_container=True, taper_deg=3.0),
     "towel": ObjectKind("towel", "box", 0.05, 0.025, 0.06, half_y=0.0275, friction=1.0),
     "rubbish": ObjectKind("rubbish", "box", 0.02, 0.035, 0.02, half_y=0.02, friction=1.0),
     "bin": ObjectKind("bin", "open_box", 0.08, 0.12, 2.0, half_y=0.08, is_container=True),
@@ -315,20 +318,28 @@ def _actuator_xml() -> str:
 
 
 def _vessel_geoms(name: str, kind: ObjectKind, rgba: str) -> str:
-    """An open cylinder: a bottom disc and `segments` wall boxes (6 mm walls, FACTS.md)."""
+    """An open, slightly tapered cylinder: a bottom disc and `segments` wall boxes (6 mm
+    walls, FACTS.md). radius is the rim's outer radius; the walls lean out by taper_deg, as
+    real cups do, which also lets the water spheres roll out at a 90 degree tilt."""
     r, h, t, n = kind.radius, kind.height, kind.wall, kind.segments
-    r_mid = r - t / 2.0
-    half_w = r_mid * math.tan(math.pi / n) * 1.08
+    taper = math.radians(kind.taper_deg)
+    r_top_mid = r - t / 2.0
+    r_bot_mid = r_top_mid - (h - t) * math.tan(taper)
+    r_mid = (r_top_mid + r_bot_mid) / 2.0
+    half_w = r_top_mid * math.tan(math.pi / n) * 1.08
+    half_h = (h - t) / 2.0 / math.cos(taper)
+    r_bottom = r_bot_mid + t / 2.0
     parts = [
-        f'<geom name="{name}_bottom" type="cylinder" size="{r} {t / 2}" pos="0 0 {t / 2}" '
-        f'rgba="{rgba}" friction="{kind.friction} 0.01 0.001" {WORLD_BITS}/>'
+        f'<geom name="{name}_bottom" type="cylinder" size="{r_bottom:.5f} {t / 2}" '
+        f'pos="0 0 {t / 2}" rgba="{rgba}" friction="{kind.friction} 0.01 0.001" {WORLD_BITS}/>'
     ]
     for k in range(n):
         a = 2.0 * math.pi * k / n
+        quat = _quat_from_matrix(rot_z(a) @ rot_y(taper))
         parts.append(
-            f'<geom name="{name}_wall{k}" type="box" size="{t / 2} {half_w:.5f} {(h - t) / 2}" '
-            f'pos="{r_mid * math.cos(a):.5f} {r_mid * math.sin(a):.5f} {t + (h - t) / 2}" '
-            f'euler="0 0 {a:.5f}" rgba="{rgba}" friction="{kind.friction} 0.01 0.001" '
+            f'<geom name="{name}_wall{k}" type="box" size="{t / 2} {half_w:.5f} {half_h:.5f}" '
+            f'pos="{r_mid * math.cos(a):.5f} {r_mid * math.sin(a):.5f} {t + (h - t) / 2:.5f}" '
+            f'quat="{_f(quat)}" rgba="{rgba}" friction="{kind.friction} 0.01 0.001" '
             f'{WORLD_BITS}/>'
         )
     return "".join(parts)
@@ -390,7 +401,8 @@ def _object_xml(obj: PlacedObject) -> str:
 def water_positions(obj: PlacedObject) -> list[tuple[float, float, float]]:
     """Initial positions of water spheres stacked inside a vessel (base frame)."""
     kind = obj.kind
-    inner = kind.radius - kind.wall - WATER_RADIUS_M - 0.001
+    r_bottom = kind.radius - (kind.height - kind.wall) * math.tan(math.radians(kind.taper_deg))
+    inner = r_bottom - kind.wall - WATER_RADIUS_M - 0.001
     out: list[tuple[float, float, float]] = []
     layer = 0
     while len(out) < obj.water:
@@ -414,7 +426,7 @@ def _water_xml(obj: PlacedObject) -> str:
         parts.append(
             f'<body name="water_{obj.id}_{k}" pos="{x:.5f} {y:.5f} {z:.5f}">'
             f'<freejoint/><geom type="sphere" size="{WATER_RADIUS_M}" mass="{mass:.5f}" '
-            f'rgba="0.35 0.65 1.0 0.9" friction="0.2 0.005 0.0001" condim="3" '
+            f'rgba="0.35 0.65 1.0 0.9" friction="0.03 0.001 0.0001" condim="3" priority="1" '
             f'{WORLD_BITS}/></body>'
         )
     return "".join(parts)
