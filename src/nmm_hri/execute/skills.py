@@ -45,7 +45,7 @@ RIM_BELOW_PALM_M = 0.02  # a vessel is grasped with its rim this far below the p
 DIRECTION_VECTORS: dict[str, tuple[float, float]] = {
     "left": (0.0, -1.0), "right": (0.0, 1.0), "away": (-1.0, 0.0), "toward_user": (1.0, 0.0),
 }
-WIPE_AMPLITUDE_M = 0.06
+WIPE_AMPLITUDE_M = 0.04
 POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0)
 
 
@@ -198,7 +198,7 @@ def _free_spot(state: PlanState, preferred: Sequence[tuple[float, float]], radiu
     obstacles = state.obstacles(exclude)
     best, best_gap = preferred[0], -math.inf
     for x, y in preferred:
-        gap = min([math.hypot(x - o.position[0], y - o.position[1]) - o.width_m / 2
+        gap = min([math.hypot(x - o.position[0], y - o.position[1]) - 0.6 * o.width_m
                    for o in obstacles] + [1.0]) - radius
         if gap >= 0.04:
             return (x, y)
@@ -278,7 +278,7 @@ def _release_at(state: PlanState, T_now: Mat4 | None, xy: Sequence[float], botto
     prims, z_t = _transit(state, T_now, xy, yaw, speed, exclude=tuple(targets))
     z_release = bottom_z + drop_m + held.tcp_above_bottom_m
     allowed = targets | {held.obj.id}
-    opening = min(GRIPPER_MAX_OPENING_M, held.obj.width_m + OPENING_MARGIN_M)
+    opening = GRIPPER_MAX_OPENING_M  # wide open: a turned object must not stay pinched
     prims += [
         Move("line", (_at(xy, z_release, yaw),), min(speed, APPROACH_SPEED_M_S), allowed,
              f"lower onto {label}"),
@@ -347,7 +347,7 @@ def plan_throw(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPl
     allowed = frozenset([held.obj.id])
     prims += [
         Move("line", (_at(xy, min(z_drop, z_t), yaw),), speed, allowed, "over the bin"),
-        Grip(min(GRIPPER_MAX_OPENING_M, held.obj.width_m + 0.04), None, allowed, "let go"),
+        Grip(GRIPPER_MAX_OPENING_M, None, allowed, "let go"),
         Pause(0.4, "fall"),
     ]
     moved = _moved(held.obj, xy, bin_.bottom_z + 0.006)
@@ -463,12 +463,12 @@ def plan_push(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
         goal_desc = {"direction": direction, "distance_m": travel}
     else:
         raise SkillPlanningError("push needs a direction or an object to push it near")
-    pad = 0.012
+    pad = 0.013  # the closed pads lead the (thinner) palm along the tool x axis
     start = p - u * (r_obj + pad + 0.025)
     end = start + u * (0.025 + travel)
     z = max(o.bottom_z + TIP_BELOW_TCP + 0.003, min(o.position[2], o.bottom_z + 0.03))
-    # the leading pad's outer face pushes: tool y along u (or -u: the fingers are symmetric)
-    yaw_a = math.atan2(u[1], u[0]) - math.pi / 2
+    # the closed pads' front faces push: tool x along u (or -u: the gripper is symmetric)
+    yaw_a = math.atan2(u[1], u[0])
     radial = _radial_yaw(*start)
     yaw = min((yaw_a, yaw_a + math.pi, yaw_a - math.pi),
               key=lambda a: abs(math.remainder(a - radial, 2 * math.pi)))
@@ -505,28 +505,30 @@ def plan_wipe(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
         area = _obj(state, call, "area")
         centre = (area.position[0], area.position[1])
         surface = area.top_z
-        amp = max(WIPE_AMPLITUDE_M, area.width_m / 2.0 - 0.02)
+        amp = max(WIPE_AMPLITUDE_M, area.width_m / 2.0 - 0.05)
         exclude: tuple[str, ...] = (area.id,)
         targets = frozenset([area.id])
     else:
-        spots = [(r * math.cos(math.radians(a)), r * math.sin(math.radians(a)))
-                 for r in (0.32, 0.28, 0.36) for a in (0, 15, -15, 30, -30, 45, -45)]
-        centre = _free_spot(state, spots, WIPE_AMPLITUDE_M + 0.05)
+        # the table: where the towel lay (there is room around it), else a free spot
+        spots = [(held.picked_from[0], held.picked_from[1])]
+        spots += [(r * math.cos(math.radians(a)), r * math.sin(math.radians(a)))
+                  for r in (0.3, 0.26, 0.34) for a in range(-60, 61, 10)]
+        centre = spots[0]
         surface = 0.0
         amp = WIPE_AMPLITUDE_M
         exclude = ()
         targets = frozenset()
     speed = min(_speed(call), 0.12)
     yaw = _radial_yaw(*centre)
-    tang = np.array([-math.sin(yaw), math.cos(yaw)])  # along the fingers' axis
-    z = surface + held.tcp_above_bottom_m - 0.002
+    radial = np.array([math.cos(yaw), math.sin(yaw)])  # strokes along the towel's long side
+    z = surface + held.tcp_above_bottom_m
     prims, z_t = _transit(state, T_now, centre, yaw, speed, exclude=exclude)
     allowed = targets | {held.obj.id}
     c = np.array(centre)
-    stroke: list[Mat4] = [_at(c + tang * amp, z, yaw)]
+    stroke: list[Mat4] = [_at(c + radial * amp, z, yaw)]
     for k in range(passes):
         sign = -1.0 if k % 2 == 0 else 1.0
-        stroke.append(_at(c + sign * tang * amp, z, yaw))
+        stroke.append(_at(c + sign * radial * amp, z, yaw))
     stroke.append(_at(c, z, yaw))
     prims += [
         Move("line", (_at(c, z + 0.01, yaw),), min(speed, APPROACH_SPEED_M_S), allowed,

@@ -271,6 +271,11 @@ class SimRobot(Robot):
         pads from tunnelling through 6 mm walls) until they reach width_m or stall."""
         target = float(np.clip(width_m, 0.0, GRIPPER_MAX_OPENING_M)) / 2.0
         dt = self.world.timestep
+        now = float(self.world.data.qpos[6])
+        # start the ramp from where the fingers are (after a squeeze the command is inside
+        # the object)
+        self._finger_cmd = max(self._finger_cmd, now) if target > now else min(
+            self._finger_cmd, now)
         rate = max(speed, 1e-3) / 2.0 * dt
         still = 0
         max_steps = int((abs(target - self._finger_cmd) / (rate / dt) + 1.0) / dt)

@@ -57,7 +57,7 @@ def default_layout(seed: int = 0) -> SceneSpec:
         "cup_blue": (0.37, 0.15),
         "bowl_green": (0.21, 0.24),
         "bowl_yellow": (0.04, 0.36),
-        "towel": (0.39, 0.31),
+        "towel": (0.33, 0.29),
     }
     objs = tuple(
         PlacedObject(oid, cls, colour, *at[oid], yaw=_radial_yaw(*at[oid]), water=water)

@@ -40,7 +40,7 @@ PAD_TOP_Z = COUPLING_LEN + PALM_LEN
 PAD_LEN = 0.056  # pads from z=0.075 to z=0.131 (fingertips)
 FINGERTIP_Z = PAD_TOP_Z + PAD_LEN
 PAD_THICK = 0.012
-PAD_DEPTH = 0.022
+PAD_DEPTH = 0.026
 FINGER_FORCE_N = 35.0
 TIP_BELOW_TCP = FINGERTIP_Z - TCP_OFFSET_M  # 0.011 m
 PALM_BELOW_TCP = TCP_OFFSET_M - PAD_TOP_Z  # 0.045 m: how far the palm is above the TCP
@@ -104,7 +104,7 @@ KINDS: dict[str, ObjectKind] = {
     "plate": ObjectKind("plate", "disc", 0.085, 0.015, 0.30, friction=0.5),
     "bottle": ObjectKind("bottle", "vessel", 0.03, 0.15, 0.15, wall=0.005, segments=14,
                          is_container=True, taper_deg=3.0),
-    "towel": ObjectKind("towel", "box", 0.05, 0.025, 0.06, half_y=0.0275, friction=1.0),
+    "towel": ObjectKind("towel", "box", 0.04, 0.025, 0.06, half_y=0.0275, friction=1.0),
     "rubbish": ObjectKind("rubbish", "box", 0.02, 0.035, 0.02, half_y=0.02, friction=1.0),
     "bin": ObjectKind("bin", "open_box", 0.08, 0.12, 2.0, half_y=0.08, is_container=True),
 }
@@ -259,7 +259,7 @@ def _robot_xml() -> str:
         f'<inertial pos="0 0 0.05" mass="0.9" diaginertia="0.001 0.001 0.0008"/>'
         f'<geom name="g_coupling" type="cylinder" size="0.037 {COUPLING_LEN / 2}" '
         f'pos="0 0 {COUPLING_LEN / 2}" rgba="0.15 0.15 0.15 1" {ROBOT_BITS}/>'
-        f'<geom name="g_palm" type="box" size="0.02 0.055 {PALM_LEN / 2}" '
+        f'<geom name="g_palm" type="box" size="0.011 0.055 {PALM_LEN / 2}" '
         f'pos="0 0 {COUPLING_LEN + PALM_LEN / 2}" rgba="0.2 0.2 0.22 1" {ROBOT_BITS}/>'
         + _finger_xml("left", 1.0)
         + _finger_xml("right", -1.0)
@@ -288,7 +288,7 @@ def _finger_xml(side: str, sign: float) -> str:
         f'{PAD_LEN / 2}" pos="0 {sign * PAD_THICK / 2} {cz}" friction="1.5 0.02 0.002" '
         f'condim="4" solref="0.004 1" solimp="0.95 0.99 0.001" '
         f'rgba="0.1 0.1 0.1 1" {ROBOT_BITS}/>'
-        f'<geom name="g_rail_{side}" type="box" size="0.012 0.008 0.008" '
+        f'<geom name="g_rail_{side}" type="box" size="0.01 0.008 0.008" '
         f'pos="0 {sign * 0.012} {PAD_TOP_Z - 0.006}" rgba="0.3 0.3 0.3 1" {ROBOT_BITS}/>'
         "</body>"
     )
@@ -525,7 +525,9 @@ def build_mjcf(spec: SceneSpec) -> str:
 <mujoco model="nmm_hri_tabletop">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{TIMESTEP_S}" integrator="implicitfast" cone="elliptic" impratio="3"
-          noslip_iterations="0"/>
+          noslip_iterations="0" sleep_tolerance="0.0005">
+    <flag sleep="enable"/>
+  </option>
   <size memory="64M"/>
   <visual>
     <global offwidth="1280" offheight="960"/>
