@@ -1,0 +1,195 @@
+"""The interaction runtime: one command at a time, from what is heard and seen to motion.
+
+    system = InteractionSystem(world)
+    system.begin()                      # a new command, with the scene as it is now
+    system.hear(word); system.see(ray)  # streams, in time order (or tap(object_id))
+    outcome = system.close()            # fusion -> planning -> verification
+    result = system.execute(outcome)    # only if outcome.verdict is ok (and confirmed)
+    system.stop()                       # from any thread, any state
+
+Everything is journalled before it takes effect when a journal is given. The demo, the web
+UI and the nodes drive the same object.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from nmm_hri.execute.executor import Executor
+from nmm_hri.fusion import CommandFuser, FusionConfig
+from nmm_hri.journal import Journal, JournalError
+from nmm_hri.messages import (
+    ExecutionResult,
+    ExecutionStatus,
+    PointingRay,
+    SceneState,
+    Skeleton,
+    StepOutcome,
+    Verdict,
+    Word,
+)
+from nmm_hri.pipeline import Outcome, plan_and_verify
+from nmm_hri.planning.base import Planner
+from nmm_hri.planning.rule_planner import RulePlanner
+from nmm_hri.robot.sim_robot import SimRobot
+from nmm_hri.sim.world import SimWorld
+from nmm_hri.verify import Check, Verifier
+
+EventSink = Callable[[str, dict[str, Any]], None]
+
+
+@dataclass(frozen=True)
+class Stages:
+    """Which implementation each stage uses (reported in logs and on the page)."""
+
+    scene: str = "simulator truth"
+    pointing: str = "simulator truth"
+    speech: str = "scripted text"
+    planner: str = "rules"
+
+
+def sim_checks(world: SimWorld) -> list[Check]:
+    """The simulator's verifier checks (reachability, clearance), when available."""
+    try:
+        from nmm_hri.sim import checks
+    except ImportError:
+        return []
+    factory = getattr(checks, "make_sim_checks", None)
+    return list(factory(world)) if factory is not None else []
+
+
+class InteractionSystem:
+    def __init__(
+        self,
+        world: SimWorld,
+        *,
+        planner: Planner | None = None,
+        journal: Journal | None = None,
+        fusion_config: FusionConfig | None = None,
+        scene_source: Callable[[], SceneState] | None = None,
+        events: EventSink | None = None,
+        stages: Stages | None = None,
+    ) -> None:
+        self.world = world
+        self.robot = SimRobot(world)
+        self.robot.connect()
+        self.executor = Executor(self.robot, world, on_step=self._on_step)
+        self.planner = planner or RulePlanner()
+        self.verifier = Verifier(extra_checks=sim_checks(world))
+        self.journal = journal
+        self.fusion_config = fusion_config or FusionConfig()
+        self._scene_source = scene_source
+        self._events = events
+        self.stages = stages or Stages(planner=self.planner.name)
+        self._fuser: CommandFuser | None = None
+        self._scene: SceneState | None = None
+        self._lock = threading.Lock()
+        self.busy = False
+
+    # ------------------------------------------------------------------ state
+    def holding(self) -> str | None:
+        held = self.executor.held
+        return held.obj.id if held is not None else None
+
+    def scene(self) -> SceneState:
+        if self._scene_source is not None:
+            scene = self._scene_source()
+            return SceneState(scene.objects, self.holding())
+        return self.world.scene_state(holding=self.holding())
+
+    def _emit(self, kind: str, payload: dict[str, Any]) -> None:
+        if self.journal is not None:
+            try:
+                self.journal.append(kind, payload, session_t=self.world.time)
+            except JournalError as exc:  # the record could not be kept: say so, go on safely
+                payload = {**payload, "journal_error": str(exc)}
+                kind = f"{kind}!unjournalled"
+        if self._events is not None:
+            self._events(kind, payload)
+
+    # ------------------------------------------------------------------ a command
+    def begin(self) -> SceneState:
+        """Start listening for a new command with the scene as it is now."""
+        self._scene = self.scene()
+        self._fuser = CommandFuser(self._scene.objects, config=self.fusion_config)
+        self._emit("command_start", {"objects": [o.id for o in self._scene.objects],
+                                     "holding": self._scene.holding})
+        return self._scene
+
+    def _need_fuser(self) -> CommandFuser:
+        if self._fuser is None:
+            self.begin()
+        assert self._fuser is not None
+        return self._fuser
+
+    def hear(self, word: Word) -> None:
+        self._emit("word", {"text": word.text, "raw": word.raw, "t_start": word.t_start,
+                            "t_end": word.t_end, "confidence": word.confidence})
+        self._need_fuser().add_word(word)
+
+    def see(self, ray: PointingRay) -> None:
+        self._need_fuser().add_ray(ray)
+
+    def see_skeleton(self, skeleton: Skeleton) -> None:
+        self._need_fuser().add_skeleton(skeleton)
+
+    def tap(self, object_id: str, t: float | None = None) -> None:
+        t = self.world.time if t is None else t
+        self._emit("tap", {"object": object_id, "t": t})
+        self._need_fuser().add_selection(object_id, t)
+
+    def poll(self, now: float) -> Outcome | None:
+        fuser = self._need_fuser()
+        if fuser.poll(now) is None:
+            return None
+        return self.close()
+
+    def close(self) -> Outcome:
+        """Close the command: fuse, plan, verify. Never moves the robot."""
+        fuser = self._need_fuser()
+        assert self._scene is not None
+        sequence = fuser.finish()
+        outcome = plan_and_verify(sequence, self._scene, planner=self.planner,
+                                  verifier=self.verifier)
+        self._fuser = None
+        self._emit("outcome", outcome.to_json())
+        return outcome
+
+    # ------------------------------------------------------------------ motion
+    def execute(self, outcome: Outcome) -> ExecutionResult:
+        """Run a verified outcome. Anything else is refused without moving."""
+        if outcome.verdict is not Verdict.OK or outcome.verified is None:
+            result = ExecutionResult(ExecutionStatus.FAILED, (),
+                                     f"not executed: {outcome.verdict.value}: {outcome.reason}")
+            self._emit("refused", {"reason": result.message})
+            return result
+        with self._lock:
+            if self.busy:
+                return ExecutionResult(ExecutionStatus.FAILED, (), "the robot is busy")
+            self.busy = True
+        try:
+            self._emit("execute", {"program": [c.as_dict() for c in outcome.verified.program.steps]})
+            scene = self.scene()
+            result = self.executor.run(outcome.verified, scene)
+            self._emit("result", {"status": result.status.value, "message": result.message,
+                                  "steps": [_step_json(s) for s in result.steps]})
+            return result
+        finally:
+            self.busy = False
+
+    def stop(self) -> None:
+        """Halt the arm at once and abandon the program; safe from any thread and state."""
+        self._emit("stop", {"busy": self.busy})
+        self.executor.stop()
+
+    def _on_step(self, index: int, plan: Any) -> None:
+        call = getattr(plan, "call", None)
+        self._emit("step", {"index": index, "skill": getattr(call, "skill", str(plan))})
+
+
+def _step_json(s: StepOutcome) -> dict[str, Any]:
+    return {"index": s.index, "skill": s.skill, "ok": s.ok, "message": s.message,
+            "duration_s": round(s.duration_s, 3)}
