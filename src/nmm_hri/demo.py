@@ -55,7 +55,7 @@ class ScriptedSpeaker:
 def best_speaker() -> Speaker:
     """The real ASR on a synthesised voice when the speech extra is installed."""
     try:
-        from nmm_hri.speech.simulated import SimulatedSpeaker  # type: ignore[import-not-found]
+        from nmm_hri.speech.simulated import SimulatedSpeaker
     except ImportError:
         return ScriptedSpeaker()
     speaker: Speaker = SimulatedSpeaker()
@@ -189,7 +189,7 @@ def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
         world.add_frame_hook(lambda w: frames.append(_video_frame(w, scenario.name)), 0.25)
     if scenario.holding:
         _setup_holding(system, scenario.holding)
-    before = {
+    before: dict[str, Any] = {
         "holding": system.holding(),
         "xy": {oid: _xy(world, oid) for oid in world.objects},
     }

@@ -54,7 +54,7 @@ class Stages:
 def sim_checks(world: SimWorld) -> list[Check]:
     """The simulator's verifier checks (reachability, clearance), when available."""
     try:
-        from nmm_hri.sim import checks
+        import nmm_hri.sim.checks as checks
     except ImportError:
         return []
     factory = getattr(checks, "make_sim_checks", None)
@@ -171,7 +171,8 @@ class InteractionSystem:
                 return ExecutionResult(ExecutionStatus.FAILED, (), "the robot is busy")
             self.busy = True
         try:
-            self._emit("execute", {"program": [c.as_dict() for c in outcome.verified.program.steps]})
+            steps = outcome.verified.program.steps
+            self._emit("execute", {"program": [c.as_dict() for c in steps]})
             scene = self.scene()
             result = self.executor.run(outcome.verified, scene)
             self._emit("result", {"status": result.status.value, "message": result.message,
