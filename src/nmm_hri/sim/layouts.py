@@ -55,9 +55,9 @@ def default_layout(seed: int = 0) -> SceneSpec:
         "plate": (0.21, 0.03),
         "bottle": (0.40, -0.25),
         "cup_blue": (0.37, 0.15),
-        "bowl_green": (0.21, 0.24),
+        "bowl_green": (0.16, 0.22),
         "bowl_yellow": (0.04, 0.36),
-        "towel": (0.33, 0.29),
+        "towel": (0.33, 0.28),
     }
     objs = tuple(
         PlacedObject(oid, cls, colour, *at[oid], yaw=_radial_yaw(*at[oid]), water=water)
