@@ -204,7 +204,7 @@ class RobotiqSocketGripper(Gripper):
 
 
 class _ToolIO(Protocol):
-    def setToolDigitalOut(self, output_id: int, level: bool) -> bool: ...  # noqa: N802
+    def setToolDigitalOut(self, output_id: int, level: bool) -> bool: ...
 
 
 class ToolIOGripper(Gripper):

@@ -22,6 +22,7 @@ at the vendor boundary (tests/hardware/fakes.py); nothing else in this file know
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -33,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.api import MAX_TOOL_SPEED_M_S
-from nmm_hri.errors import MissingExtraError, NmmHriError, RobotError
+from nmm_hri.errors import MissingExtraError, RobotError
 from nmm_hri.messages import (
     ExecutionResult,
     ExecutionStatus,
@@ -73,7 +74,7 @@ _SAFE_TO_MOVE = (1, 2)
 # --------------------------------------------------------------------------- poses
 
 
-def rotvec_to_matrix(rv: Sequence[float]) -> npt.NDArray[np.float64]:
+def rotvec_to_matrix(rv: Sequence[float] | npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """A UR rotation vector (axis * angle, radians) to a 3x3 rotation matrix (Rodrigues)."""
     r = np.asarray(rv, dtype=float)
     angle = float(np.linalg.norm(r))
@@ -81,7 +82,9 @@ def rotvec_to_matrix(rv: Sequence[float]) -> npt.NDArray[np.float64]:
         return np.eye(3)
     k = r / angle
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+    R: npt.NDArray[np.float64] = np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (
+        K @ K)
+    return R
 
 
 def matrix_to_rotvec(R: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -109,7 +112,7 @@ def pose_to_ur(T_base_tool: Mat4) -> list[float]:
     return [float(v) for v in (*T[:3, 3], *matrix_to_rotvec(T[:3, :3]))]
 
 
-def ur_to_pose(p: Sequence[float]) -> Mat4:
+def ur_to_pose(p: Sequence[float] | npt.NDArray[np.float64]) -> Mat4:
     T = np.eye(4)
     T[:3, 3] = p[:3]
     T[:3, :3] = rotvec_to_matrix(p[3:6])
@@ -258,10 +261,8 @@ class URRTDERobot(Robot):
     def _close_interfaces(self) -> None:
         for iface in (self._control, self._receive, self._io):
             if iface is not None:
-                try:
+                with contextlib.suppress(RuntimeError):
                     iface.disconnect()
-                except RuntimeError:
-                    pass
         self._control = self._receive = self._io = None
 
     def _kick_loop(self) -> None:
@@ -605,4 +606,4 @@ __all__ = [
     "matrix_to_rotvec", "pose_to_ur", "rotvec_to_matrix", "run_with_twin_check",
     "twin_world_from_scene", "ur_to_pose",
 ]
-_ = NmmHriError
+
