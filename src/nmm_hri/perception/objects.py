@@ -15,7 +15,7 @@
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import cv2
@@ -34,6 +34,8 @@ from nmm_hri.perception.geometry import (
 F64 = npt.NDArray[np.float64]
 # A self-filter: (N, 3) base-frame points -> (N,) bool, True where the point is the robot.
 SelfFilter = Callable[[F64], npt.NDArray[np.bool_]]
+# A capsule (segment start, segment end, radius) in the base frame, metres.
+Capsule = tuple[Sequence[float], Sequence[float], float]
 
 
 class TableStatus(enum.StrEnum):
@@ -61,7 +63,7 @@ class TabletopConfig:
     grid_m: float = 0.004  # top-view clustering grid
     merge_gap_cells: int = 2  # clusters closer than this many cells are one object
     min_points: int = 25
-    min_width_m: float = 0.015
+    min_width_m: float = 0.02
     max_width_m: float = 0.45
     table_margin_m: float = 0.01  # objects must stand inside the table's footprint
     height_gap_m: float = 0.03  # a vertical gap this big splits what stands from what hovers
@@ -119,7 +121,9 @@ class TabletopSegmenter:
         self._rng = np.random.default_rng(seed)
         self._last_plane: Plane | None = None
 
-    def segment(self, frame: RGBDFrame) -> TabletopResult:
+    def segment(self, frame: RGBDFrame, exclude: Sequence[Capsule] = ()) -> TabletopResult:
+        """Objects on the table; points inside any `exclude` capsule (p0, p1, radius_m),
+        base frame, are ignored (the user's forearm and hand over the table)."""
         cfg = self.config
         step = max(1, cfg.pixel_step)
         depth = frame.depth_m[::step, ::step]
@@ -149,6 +153,11 @@ class TabletopSegmenter:
         cand = ((height > cfg.min_object_height_m) & (height < cfg.max_object_height_m)
                 & np.all((pts[:, :2] >= tmin) & (pts[:, :2] <= tmax), axis=1)
                 & (radial > cfg.base_exclusion_radius_m))
+        for p0, p1, radius in exclude:
+            if np.any(cand):
+                idx = np.nonzero(cand)[0]
+                inside_capsule = _capsule_distance(pts[idx], p0, p1) < radius
+                cand[idx[inside_capsule]] = False
         if self.self_filter is not None and np.any(cand):
             idx = np.nonzero(cand)[0]
             robot = np.asarray(self.self_filter(pts[idx]), dtype=bool)
@@ -296,3 +305,10 @@ def _standing_part(sel: npt.NDArray[np.bool_], height: F64, gap_m: float, max_fl
     keep = order if gaps.size == 0 else order[: gaps[0] + 1]
     out[idx[keep]] = True
     return out
+
+
+def _capsule_distance(points: F64, p0: Sequence[float], p1: Sequence[float]) -> F64:
+    a = np.asarray(p0, dtype=np.float64)
+    ab = np.asarray(p1, dtype=np.float64) - a
+    t = np.clip((points - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    return np.asarray(np.linalg.norm(points - (a + t[:, None] * ab), axis=1), dtype=np.float64)

@@ -1,0 +1,230 @@
+"""Perception: RGB-D frames in; objects, skeleton and pointing ray out, with timings.
+
+    with Perception() as perception:
+        for result in perception.run(frames):
+            result.objects, result.skeleton, result.ray, result.status_message
+
+Each stage reports a status instead of raising on bad input (no depth, no table, an
+empty table, no person, two people, an occluded arm, an arm not pointing at the table).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from types import TracebackType
+
+import numpy as np
+
+from nmm_hri.messages import PointingRay, RGBDFrame, SceneObject, Skeleton
+from nmm_hri.perception.classify import is_container
+from nmm_hri.perception.detector import GeometryClassifier, ObjectClassifier
+from nmm_hri.perception.objects import (
+    SelfFilter,
+    TableStatus,
+    TabletopConfig,
+    TabletopResult,
+    TabletopSegmenter,
+)
+from nmm_hri.perception.pose import (
+    Keypoints2D,
+    MediaPipePose,
+    PoseBackend,
+    SkeletonConfig,
+    SkeletonLifter,
+    SkeletonResult,
+    SkeletonStatus,
+)
+from nmm_hri.perception.tracker import ObjectTracker, TrackerConfig
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    tabletop: TabletopConfig = field(default_factory=TabletopConfig)
+    skeleton: SkeletonConfig = field(default_factory=SkeletonConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    track_objects: bool = True
+    objects_every_n: int = 1  # segment the table every n-th frame (objects move slowly)
+    people: bool = True  # run the pose model at all
+    second_person_every_n: int = 10  # look for a second person every n frames (0: never)
+    second_person_min_visibility: float = 0.8
+    video: bool = False  # MediaPipe tracking mode (faster; its wrist drifts on held poses)
+
+
+@dataclass(frozen=True)
+class StageTimings:
+    """Milliseconds spent per stage on one frame."""
+
+    objects_ms: float = 0.0
+    pose_ms: float = 0.0
+    lift_ms: float = 0.0
+    second_person_ms: float = 0.0
+
+    @property
+    def total_ms(self) -> float:
+        return self.objects_ms + self.pose_ms + self.lift_ms + self.second_person_ms
+
+
+@dataclass(frozen=True)
+class PerceptionResult:
+    t: float
+    objects: tuple[SceneObject, ...]
+    skeleton: Skeleton | None
+    ray: PointingRay | None
+    table_status: TableStatus
+    person_status: SkeletonStatus
+    messages: tuple[str, ...] = ()
+    timings: StageTimings = field(default_factory=StageTimings)
+
+    @property
+    def ok(self) -> bool:
+        return self.table_status is TableStatus.OK and self.person_status is SkeletonStatus.OK
+
+    @property
+    def status_message(self) -> str:
+        """What the UI can show: empty when all is well."""
+        return "; ".join(self.messages)
+
+
+class Perception:
+    """Objects + skeleton + pointing ray per RGBDFrame (same code for sim and RealSense)."""
+
+    def __init__(self, config: PerceptionConfig | None = None, *,
+                 pose: PoseBackend | None = None, classifier: ObjectClassifier | None = None,
+                 self_filter: SelfFilter | None = None, second_pose: PoseBackend | None = None,
+                 seed: int = 0) -> None:
+        self.config = config or PerceptionConfig()
+        cfg = self.config
+        self.segmenter = TabletopSegmenter(cfg.tabletop, self_filter=self_filter, seed=seed)
+        self.classifier = classifier or GeometryClassifier()
+        self.tracker = ObjectTracker(cfg.tracker)
+        self.lifter = SkeletonLifter(cfg.skeleton)
+        self._pose = pose
+        self._second_pose = second_pose
+        self._frame_index = 0
+        self._objects: tuple[SceneObject, ...] = ()
+        self._table = TabletopResult(TableStatus.NO_DEPTH, (), None, "no frame yet")
+        self._two_people_until = -1
+
+    @property
+    def pose(self) -> PoseBackend:
+        if self._pose is None:
+            self._pose = MediaPipePose(video=self.config.video)
+        return self._pose
+
+    def close(self) -> None:
+        for p in (self._pose, self._second_pose):
+            if p is not None:
+                p.close()
+
+    def __enter__(self) -> Perception:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    # ---------------------------------------------------------------- objects
+    def detect_objects(self, frame: RGBDFrame, *, holding: str | None = None,
+                       gripper_position: Sequence[float] | None = None,
+                       skeleton: Skeleton | None = None,
+                       ) -> tuple[TabletopResult, tuple[SceneObject, ...]]:
+        table = self.segmenter.segment(frame, exclude=arm_capsules(skeleton))
+        labels = self.classifier.classify(frame, table.objects)
+        detections = [
+            SceneObject(id=f"det{i}", cls=cls, colour=m.colour, position=m.position,
+                        height_m=m.height_m, width_m=m.width_m, is_container=is_container(cls))
+            for i, (m, (cls, _)) in enumerate(zip(table.objects, labels, strict=True))
+        ]
+        if self.config.track_objects:
+            objs = self.tracker.update(detections, holding=holding,
+                                       gripper_position=gripper_position)
+        else:
+            objs = tuple(detections)
+        return table, objs
+
+    # ---------------------------------------------------------------- per frame
+    def process(self, frame: RGBDFrame, *, holding: str | None = None,
+                gripper_position: Sequence[float] | None = None) -> PerceptionResult:
+        cfg = self.config
+        i = self._frame_index
+        self._frame_index += 1
+        messages: list[str] = []
+        pose_ms = lift_ms = second_ms = 0.0
+        sk = SkeletonResult(SkeletonStatus.NO_PERSON, None, None, None, "pose disabled")
+        t0 = time.perf_counter()
+        if cfg.people:
+            kp = self.pose.detect(np.asarray(frame.colour))
+            t1 = time.perf_counter()
+            sk = self.lifter.process(frame, kp)
+            t2 = time.perf_counter()
+            pose_ms, lift_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
+            if kp is not None and cfg.second_person_every_n > 0 \
+                    and i % cfg.second_person_every_n == 0:
+                if self._second_person(frame, kp):
+                    self._two_people_until = i + cfg.second_person_every_n
+                second_ms = (time.perf_counter() - t2) * 1e3
+            if kp is not None and i < self._two_people_until:
+                sk = SkeletonResult(SkeletonStatus.TWO_PEOPLE, sk.skeleton, None, sk.keypoints,
+                                    "I see two people: only one of you should point")
+        t3 = time.perf_counter()
+        if i % max(1, cfg.objects_every_n) == 0:
+            self._table, self._objects = self.detect_objects(
+                frame, holding=holding, gripper_position=gripper_position,
+                skeleton=sk.skeleton)
+        objects_ms = (time.perf_counter() - t3) * 1e3
+        if self._table.status is not TableStatus.OK:
+            messages.append(self._table.message)
+        if cfg.people and sk.status is not SkeletonStatus.OK:
+            messages.append(sk.message)
+        ray = sk.ray if sk.status is SkeletonStatus.OK else None
+        return PerceptionResult(
+            t=frame.t, objects=self._objects, skeleton=sk.skeleton, ray=ray,
+            table_status=self._table.status, person_status=sk.status,
+            messages=tuple(m for m in messages if m),
+            timings=StageTimings(objects_ms, pose_ms, lift_ms, second_ms))
+
+    def run(self, frames: Iterable[RGBDFrame]) -> Iterator[PerceptionResult]:
+        for frame in frames:
+            yield self.process(frame)
+
+    def _second_person(self, frame: RGBDFrame, kp: Keypoints2D) -> bool:
+        """Blank the first person and look again."""
+        if self._second_pose is None:
+            self._second_pose = MediaPipePose(video=False)
+        img = np.array(frame.colour, copy=True)
+        u0, v0, u1, v1 = kp.bbox()
+        mu, mv = 0.25 * (u1 - u0) + 10, 0.25 * (v1 - v0) + 10
+        h, w = img.shape[:2]
+        img[max(0, int(v0 - mv)): min(h, int(v1 + mv)),
+            max(0, int(u0 - mu)): min(w, int(u1 + mu))] = 0
+        other = self._second_pose.detect(img)
+        if other is None:
+            return False
+        vis = [other.visibility.get(n, 0.0) for n in ("left_shoulder", "right_shoulder", "nose")]
+        return min(vis) >= self.config.second_person_min_visibility
+
+
+def arm_capsules(skeleton: Skeleton | None, radius_m: float = 0.08,
+                 hand_m: float = 0.15) -> list[tuple[tuple[float, float, float],
+                                                     tuple[float, float, float], float]]:
+    """Capsules around the user's forearms and hands (base frame), to keep them out of
+    the objects on the table."""
+    if skeleton is None:
+        return []
+    out = []
+    for side in ("left", "right"):
+        e = skeleton.joints.get(f"{side}_elbow")
+        w = skeleton.joints.get(f"{side}_wrist")
+        if e is None or w is None:
+            continue
+        ev, wv = np.asarray(e), np.asarray(w)
+        d = wv - ev
+        n = float(np.linalg.norm(d))
+        if n < 1e-6:
+            continue
+        tip = wv + d / n * hand_m
+        out.append(((float(ev[0]), float(ev[1]), float(ev[2])),
+                    (float(tip[0]), float(tip[1]), float(tip[2])), radius_m))
+    return out
