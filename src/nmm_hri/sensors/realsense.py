@@ -149,10 +149,12 @@ class RealSenseCamera(Camera):
     def _make_filters(rs: Any, names: tuple[str, ...]) -> list[Any]:
         made = {"spatial": rs.spatial_filter, "temporal": rs.temporal_filter,
                 "hole_filling": rs.hole_filling_filter}
-        chain = [made[n]() for n in names]
-        if any(n in ("spatial", "temporal") for n in names):
-            chain = [rs.disparity_transform(True), *chain, rs.disparity_transform(False)]
-        return chain
+        in_disparity = [made[n]() for n in names if n in ("spatial", "temporal")]
+        after = [made[n]() for n in names if n not in ("spatial", "temporal")]
+        if in_disparity:
+            in_disparity = [rs.disparity_transform(True), *in_disparity,
+                            rs.disparity_transform(False)]
+        return in_disparity + after
 
     def disconnect(self) -> None:
         if self._pipeline is not None:
