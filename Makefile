@@ -2,16 +2,14 @@
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
-EXTRAS ?= sim,speech,dev
-STAMP := $(VENV)/.installed-$(subst ,,$(EXTRAS))
+EXTRAS ?= sim,speech,vision,llm,ui,dev
+STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench install clean
 
-$(STAMP): pyproject.toml scripts/system-deps.sh
+$(STAMP): pyproject.toml scripts/system-deps.sh scripts/install.sh
 	bash scripts/system-deps.sh
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[$(EXTRAS)]'
+	PYTHON=$(PYTHON) EXTRAS=$(EXTRAS) bash scripts/install.sh
 	touch $@
 
 install: $(STAMP)

@@ -14,12 +14,13 @@ UI and the nodes drive the same object.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from nmm_hri.execute.executor import Executor
 from nmm_hri.fusion import CommandFuser, FusionConfig
+from nmm_hri.fusion.clarify import answer_clarification
 from nmm_hri.journal import Journal, JournalError
 from nmm_hri.messages import (
     ExecutionResult,
@@ -85,6 +86,7 @@ class InteractionSystem:
         self._events = events
         self.stages = stages or Stages(planner=self.planner.name)
         self._fuser: CommandFuser | None = None
+        self.pending: Outcome | None = None  # a command waiting for the user's answer
         self._scene: SceneState | None = None
         self._lock = threading.Lock()
         self.busy = False
@@ -155,6 +157,22 @@ class InteractionSystem:
         outcome = plan_and_verify(sequence, self._scene, planner=self.planner,
                                   verifier=self.verifier)
         self._fuser = None
+        self.pending = outcome if outcome.verdict is Verdict.CLARIFY else None
+        self._emit("outcome", outcome.to_json())
+        return outcome
+
+    def answer(self, words: Sequence[Word] = (), tapped: str | None = None) -> Outcome | None:
+        """Answer the open question ("which cup?") with words ("the red one") or a tap.
+
+        Returns the new outcome, or None when no question is open."""
+        if self.pending is None or self._scene is None:
+            return None
+        self._emit("answer", {"words": [w.text for w in words], "tapped": tapped})
+        sequence = answer_clarification(self.pending.sequence, self._scene.objects, words,
+                                        tapped)
+        outcome = plan_and_verify(sequence, self._scene, planner=self.planner,
+                                  verifier=self.verifier)
+        self.pending = outcome if outcome.verdict is Verdict.CLARIFY else None
         self._emit("outcome", outcome.to_json())
         return outcome
 

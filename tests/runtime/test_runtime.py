@@ -1,0 +1,82 @@
+"""The runtime end to end in the simulated scene: heard + seen -> verified -> physical."""
+
+import threading
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from nmm_hri.demo import ScriptedSpeaker, perform  # noqa: E402
+from nmm_hri.journal import Journal  # noqa: E402
+from nmm_hri.messages import ExecutionStatus, Verdict, Word  # noqa: E402
+from nmm_hri.runtime import InteractionSystem  # noqa: E402
+from nmm_hri.session.examples import PAPER_SCENARIOS  # noqa: E402
+from nmm_hri.sim.world import SimWorld  # noqa: E402
+
+SCENARIOS = {s.name: s for s in PAPER_SCENARIOS}
+
+
+@pytest.fixture
+def system(tmp_path):
+    world = SimWorld("default", seed=0)
+    with Journal(tmp_path / "journal.db") as journal:
+        yield InteractionSystem(world, journal=journal)
+    world.close()
+
+
+def test_pointing_and_speech_pick_the_cup_physically(system) -> None:
+    outcome, _ = perform(system, SCENARIOS["pick_cup"], ScriptedSpeaker())
+    assert outcome.verdict is Verdict.OK, outcome.reason
+    assert outcome.sequence.subcommands[0].object_id == "cup_red"
+    result = system.execute(outcome)
+    assert result.status is ExecutionStatus.SUCCEEDED, result.message
+    assert system.world.held_object() == "cup_red"
+    kinds = [r.kind for r in system.journal.records()]
+    assert kinds.index("outcome") < kinds.index("execute") < kinds.index("result")
+
+
+def test_an_unverified_outcome_never_moves(system) -> None:
+    system.begin()
+    for i, text in enumerate(["pour", "it", "into", "that", "bowl", "finish"]):
+        system.hear(Word(text, i * 0.4, i * 0.4 + 0.3))
+    outcome = system.close()
+    assert outcome.verdict is not Verdict.OK
+    q_before = system.world.data.qpos[:6].copy()
+    result = system.execute(outcome)
+    assert result.status is ExecutionStatus.FAILED and "not executed" in result.message
+    assert (system.world.data.qpos[:6] == q_before).all()
+
+
+def test_a_question_is_answered_and_then_runs(system) -> None:
+    system.begin()
+    for i, text in enumerate(["pick", "the", "cup", "finish"]):
+        system.hear(Word(text, i * 0.4, i * 0.4 + 0.3))
+    outcome = system.close()
+    assert outcome.verdict is Verdict.CLARIFY and "which cup" in outcome.reason
+    answered = system.answer([Word("blue", 3.0, 3.3)])
+    assert answered is not None and answered.verdict is Verdict.OK
+    assert answered.sequence.subcommands[0].object_id == "cup_blue"
+
+
+def test_stop_mid_motion_halts_and_the_system_takes_the_next_command(system) -> None:
+    outcome, _ = perform(system, SCENARIOS["pick_cup"], ScriptedSpeaker())
+    world = system.world
+    t_go = world.time
+
+    def stop_soon(w: SimWorld) -> None:
+        if w.time > t_go + 0.8:
+            system.stop()
+
+    world.add_frame_hook(stop_soon, 0.02)
+    result = system.execute(outcome)
+    world.clear_frame_hooks()
+    assert result.status is ExecutionStatus.STOPPED
+    world.advance(0.2)
+    assert abs(world.data.qvel[:6]).max() < 0.05  # the arm is still
+    # ready for the next command without a restart
+    system.begin()
+    system.hear(Word("home", world.time, world.time + 0.3))
+    home = system.close()
+    assert home.verdict is Verdict.OK
+    assert system.execute(home).status is ExecutionStatus.SUCCEEDED
+    assert threading.active_count() >= 1
