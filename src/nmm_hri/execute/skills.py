@@ -397,6 +397,23 @@ def _path_ok(poses: Sequence[Mat4], q_ref: Sequence[float]) -> bool:
     return True
 
 
+def _pour_room(poses: Sequence[Mat4], held: Held, others: Sequence[SceneObject]) -> float:
+    """Smallest horizontal gap between the gripper or the tilted vessel and any other
+    object tall enough to be met, along a pour path (metres; bigger is better)."""
+    room = math.inf
+    for T in poses:
+        R, p = T[:3, :3], T[:3, 3]
+        centre = p + R @ np.array([0.0, 0.0, held.tcp_above_bottom_m - held.obj.height_m / 2])
+        for pt in (p, centre, p + R @ np.array([0.0, 0.0, held.tcp_above_bottom_m])):
+            for o in others:
+                if o.top_z < pt[2] - 0.06:
+                    continue
+                gap = math.hypot(pt[0] - o.position[0], pt[1] - o.position[1]) \
+                    - 0.6 * o.width_m - held.obj.width_m / 2
+                room = min(room, gap)
+    return room
+
+
 def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPlan:
     if state.held is None:
         raise SkillPlanningError("pour needs a container in the gripper")
@@ -408,12 +425,18 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     hold = float(hold_v) if isinstance(hold_v, int | float) else 2.0
     speed = _speed(call)
     chosen: list[Mat4] | None = None
+    best_room = -math.inf
+    others = state.obstacles(exclude=(target.id,))
     for beta_deg in POUR_BETAS_DEG:
         poses = pour_poses(held, target, angle, math.radians(beta_deg))
         # IK along the path from a reference that is the upright pose's own solution
         start = ik_tool(poses[0], Q_HOME)
-        if start.q is not None and _path_ok(poses, start.q):
-            chosen = poses
+        if start.q is None or not _path_ok(poses, start.q):
+            continue
+        room = _pour_room(poses, held, others)
+        if room > best_room + 0.01:
+            chosen, best_room = poses, room
+        if room >= 0.08:
             break
     if chosen is None:
         raise SkillPlanningError(f"the arm cannot tilt {held.obj.id} to "
