@@ -18,7 +18,6 @@ from nmm_hri.execute.skills import (
     Grip,
     Held,
     Move,
-    Pause,
     PlanState,
     Primitive,
     SkillPlan,

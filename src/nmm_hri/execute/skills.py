@@ -166,10 +166,8 @@ def transit_z(state: PlanState, xy_points: Sequence[tuple[float, float]],
 def grasp_tcp_height(o: SceneObject) -> float:
     """Where the TCP goes to grasp o: vessels and tall things near the top (rim 2 cm below
     the palm), low things at mid height, fingertips never below 4 mm over the table."""
-    if o.height_m > 0.06:
-        z = o.top_z + RIM_BELOW_PALM_M - PALM_ABOVE_TCP
-    else:
-        z = o.position[2]
+    tall = o.height_m > 0.06
+    z = o.top_z + RIM_BELOW_PALM_M - PALM_ABOVE_TCP if tall else o.position[2]
     return max(z, o.bottom_z + TIP_BELOW_TCP + 0.004)
 
 

@@ -8,6 +8,7 @@ lagging its command by more than ``max_tracking_error_rad`` is a protective stop
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -169,8 +170,9 @@ class SimRobot(Robot):
         j = int(np.argmax(err))
         if err[j] > self.max_tracking_error_rad:
             self._halt()
-            raise RobotFault(f"protective stop: joint {j + 1} was blocked ({math.degrees(err[j]):.0f}"
-                             " degrees behind its command), the arm probably hit something")
+            raise RobotFault(f"protective stop: joint {j + 1} was blocked "
+                             f"({math.degrees(err[j]):.0f} degrees behind its command), the "
+                             "arm probably hit something")
         held = None
         for geom, obj in self.world.robot_object_contacts():
             if obj in self.allowed_contacts:
@@ -247,7 +249,7 @@ class SimRobot(Robot):
         if qs is None:
             raise RobotFault(f"cannot move there: {reason}")
         lengths = [0.0]
-        for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+        for a, b in itertools.pairwise(waypoints):
             lengths.append(lengths[-1] + float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
                            + ROT_WEIGHT_M_PER_RAD * rotation_angle(a[:3, :3], b[:3, :3]))
         total = lengths[-1]
@@ -305,4 +307,3 @@ class SimRobot(Robot):
 
 
 __all__ = ["SimRobot", "cartesian_waypoints", "quintic_duration", "solve_waypoints"]
-_ = (ik_tool,)

@@ -8,7 +8,6 @@ see FACTS.md). The ground-truth skeleton and pointing ray are available at any t
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -206,4 +205,3 @@ def ray_distance_to_point(ray: PointingRay, p: Sequence[float]) -> float:
 
 
 __all__ = ["Gesture", "SimHuman", "ray_distance_to_point"]
-_ = math

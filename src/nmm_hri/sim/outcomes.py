@@ -6,6 +6,7 @@ with a plain-words reason.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -170,7 +171,7 @@ def judge_wipe(trace: Sequence[tuple[float, float, float, float]], centre: Seque
         return Outcome(False, f"the towel moved only {(s.max() - s.min()) * 100:.1f} cm over "
                        "the area", 0.0)
     zones = [1 if v > reach else -1 for v in s if abs(v) > reach]
-    strokes = sum(1 for a, b in zip(zones[:-1], zones[1:], strict=True) if a != b)
+    strokes = sum(1 for a, b in itertools.pairwise(zones) if a != b)
     ok = strokes >= passes
     return Outcome(ok, f"the towel made {strokes} strokes over the area (asked {passes})",
                    float(strokes))

@@ -30,7 +30,7 @@ from nmm_hri.vocabulary import default_vocabulary
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco  # noqa: E402  (MUJOCO_GL must be set before the import)
+import mujoco
 
 StepHook = Callable[["SimWorld"], None]
 
@@ -377,12 +377,12 @@ def _render_rgb_and_depth(renderer: mujoco.Renderer, model: mujoco.MjModel
     h, w = renderer.height, renderer.width
     rgb = np.empty((h, w, 3), dtype=np.uint8)
     raw = np.empty((h, w), dtype=np.float32)
-    ctx = renderer._mjr_context  # noqa: SLF001
-    gl = renderer._gl_context  # noqa: SLF001
+    ctx = renderer._mjr_context
+    gl = renderer._gl_context
     if gl:
         gl.make_current()
-    mujoco.mjr_render(renderer._rect, renderer._scene, ctx)  # noqa: SLF001
-    mujoco.mjr_readPixels(rgb, raw, renderer._rect, ctx)  # noqa: SLF001
+    mujoco.mjr_render(renderer._rect, renderer._scene, ctx)
+    mujoco.mjr_readPixels(rgb, raw, renderer._rect, ctx)
     extent = model.stat.extent
     znear = np.float32(model.vis.map.znear * extent)
     zfar = np.float32(model.vis.map.zfar * extent)

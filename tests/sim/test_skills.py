@@ -1,0 +1,96 @@
+"""Skills checked physically: the outcome is read from the simulation, not the plan."""
+
+from __future__ import annotations
+
+import pytest
+
+from nmm_hri.execute.executor import Executor
+from nmm_hri.messages import ActionProgram, ExecutionStatus, SkillCall
+from nmm_hri.robot.sim_robot import SimRobot
+from nmm_hri.sim import outcomes as oc
+from nmm_hri.sim.checks import sim_checks
+from nmm_hri.sim.world import SimWorld
+from nmm_hri.verify import Verifier
+
+
+def program(*steps: tuple[str, dict[str, object]]) -> ActionProgram:
+    return ActionProgram(tuple(SkillCall(s, tuple(a.items())) for s, a in steps))
+
+
+def run(world: SimWorld, prog: ActionProgram) -> tuple[Executor, SimRobot, object]:
+    scene = world.scene_state()
+    report, verified = Verifier(extra_checks=sim_checks(world)).verify(prog, scene)
+    assert verified is not None, report.reason
+    robot = SimRobot(world)
+    ex = Executor(robot, world)
+    result = ex.run(verified, scene)
+    assert result.status is ExecutionStatus.SUCCEEDED, result.message
+    assert robot.unplanned_contacts == []
+    world.advance(0.3)
+    return ex, robot, result
+
+
+def test_pick_and_place_on_plate() -> None:
+    w = SimWorld("default")
+    run(w, program(("pick", {"object": "cup_red"}), ("place", {"target": "plate"})))
+    out = oc.judge_on(w, "cup_red", "plate")
+    assert out.ok, out.reason
+    assert oc.water_inside(w, "cup_red", "cup_red") >= 9  # carried without spilling
+
+
+def test_pour_90_degrees_moves_most_water() -> None:
+    w = SimWorld("default")
+    before = oc.water_inside(w, "cup_red", "cup_red")
+    run(w, program(("pick", {"object": "cup_red"}),
+                   ("pour", {"target": "bowl_green", "angle_deg": 90.0}),
+                   ("put_down", {})))
+    out = oc.judge_pour(w, "cup_red", "bowl_green", before)
+    assert out.ok, out.reason
+    start = w.objects["cup_red"]
+    assert oc.judge_at(w, "cup_red", (start.x, start.y)).ok
+
+
+def test_throw_rubbish_then_home() -> None:
+    w = SimWorld("default")
+    run(w, program(("pick", {"object": "rubbish"}), ("throw", {"bin": "bin"}), ("home", {})))
+    assert oc.judge_in(w, "rubbish", "bin").ok
+    assert oc.judge_home(w).ok
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_push_on_random_layouts(seed: int) -> None:
+    w = SimWorld("random", seed)
+    start = w.scene_state().get("cup_blue")
+    assert start is not None
+    for direction, vec in (("left", (0, -1)), ("right", (0, 1)), ("away", (-1, 0)),
+                           ("toward_user", (1, 0))):
+        prog = program(("push", {"object": "cup_blue", "direction": direction,
+                                 "distance_m": 0.08}))
+        report, verified = Verifier(extra_checks=sim_checks(w)).verify(prog, w.scene_state())
+        if verified is None:
+            continue
+        robot = SimRobot(w)
+        result = Executor(robot, w).run(verified, w.scene_state())
+        assert result.status is ExecutionStatus.SUCCEEDED, result.message
+        w.advance(0.3)
+        out = oc.judge_push(w, "cup_blue", start.position[:2], vec, 0.08)
+        assert out.ok, out.reason
+        return
+    pytest.skip("no push direction feasible in this layout")
+
+
+def test_wipe_with_the_towel() -> None:
+    w = SimWorld("default")
+    trace = oc.TraceRecorder("towel")
+    w.add_step_hook(trace)
+    ex, _, _ = run(w, program(("pick", {"object": "towel"}), ("wipe", {"passes": 3}),
+                              ("put_down", {})))
+    e = next(p for p in ex.plans if p.call.skill == "wipe").expect
+    out = oc.judge_wipe(trace.points, e["centre"], e["amplitude_m"], 3)
+    assert out.ok, out.reason
+
+
+def test_hand_over() -> None:
+    w = SimWorld("default")
+    run(w, program(("pick", {"object": "cup_blue"}), ("hand_over", {})))
+    assert oc.judge_hand_over(w, "cup_blue").ok
