@@ -61,7 +61,7 @@ class TabletopConfig:
     base_exclusion_radius_m: float = 0.11  # the robot's own base stands here
     max_reach_m: float = 0.70  # cluster centres farther than this from the base are ignored
     grid_m: float = 0.004  # top-view clustering grid
-    merge_gap_cells: int = 2  # clusters closer than this many cells are one object
+    merge_gap_cells: int = 1  # clusters closer than this many cells are one object
     min_points: int = 25
     min_width_m: float = 0.02
     max_width_m: float = 0.45

@@ -202,7 +202,7 @@ class Perception:
         other = self._second_pose.detect(img)
         if other is None:
             return False
-        vis = [other.visibility.get(n, 0.0) for n in ("left_shoulder", "right_shoulder", "nose")]
+        vis = [other.visibility.get(n, 0.0) for n in ("left_shoulder", "right_shoulder")]
         return min(vis) >= self.config.second_person_min_visibility
 
 
