@@ -54,12 +54,9 @@ class Stages:
 
 def sim_checks(world: SimWorld) -> list[Check]:
     """The simulator's verifier checks (reachability, clearance), when available."""
-    try:
-        import nmm_hri.sim.checks as checks
-    except ImportError:
-        return []
-    factory = getattr(checks, "make_sim_checks", None)
-    return list(factory(world)) if factory is not None else []
+    from nmm_hri.sim import checks
+
+    return list(checks.sim_checks(world))
 
 
 class InteractionSystem:
