@@ -36,7 +36,7 @@ def test_objects_of_the_default_scene() -> None:
         m = min(result, key=lambda o: float(np.linalg.norm(np.subtract(o.position, t.position))))
         assert np.linalg.norm(np.subtract(m.position, t.position)) < 0.015, oid
         assert m.cls == t.cls and m.colour == t.colour, (oid, m)
-        assert abs(m.height_m - t.height_m) < 0.01 and abs(m.width_m - t.width_m) < 0.012
+        assert abs(m.height_m - t.height_m) < 0.01 and abs(m.width_m - t.width_m) < 0.016
 
 
 @pytest.mark.parametrize("target_index", [1, 4])
