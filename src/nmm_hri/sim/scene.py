@@ -148,8 +148,8 @@ class HumanSpec:
 class CameraSpec:
     """A RealSense D435i-like colour stream: 640x480, vertical field of view 42.5 deg."""
 
-    pos: tuple[float, float, float] = (-0.12, -0.78, 0.78)
-    target: tuple[float, float, float] = (0.55, 0.06, 0.12)
+    pos: tuple[float, float, float] = (-0.32, -0.98, 0.92)
+    target: tuple[float, float, float] = (0.50, 0.04, 0.16)
     width: int = 640
     height: int = 480
     fovy_deg: float = 42.5
