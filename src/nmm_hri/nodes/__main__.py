@@ -1,0 +1,5 @@
+import sys
+
+from nmm_hri.nodes.cli import cli
+
+sys.exit(cli())
