@@ -114,8 +114,10 @@ class OpenAIBackend:
         try:
             try:
                 response = self._client.chat.completions.create(**kwargs)
-            except (self._openai.BadRequestError, self._openai.UnprocessableEntityError):
-                if self._structured != "auto":
+            except self._openai.APIStatusError as exc:
+                # a server that does not know json_schema (llama_cpp.server answers 500 with a
+                # validation error naming response_format): use json_object + schema instead
+                if self._structured != "auto" or "response_format" not in str(exc):
                     raise
                 self._structured = "json_object"  # e.g. llama_cpp.server: schema via json_object
                 kwargs["response_format"] = self._response_format(schema)

@@ -13,7 +13,8 @@ where it was pointed at. Candidates come from
 from __future__ import annotations
 
 import difflib
-from collections.abc import Sequence
+import itertools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from nmm_hri.messages import CommandSequence, IntentStep, ParamValue, SceneState, Word
@@ -27,9 +28,13 @@ from nmm_hri.vocabulary import (
 
 _UNITS = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
           "passes": "passes"}
-_FILLER = frozenset("a an the it to of for me my please could would can you will and then "
-                    "now with one up down away into onto in on at over from just".split())
-
+# common English function words: never an action, never an object (not tuned per command)
+_FILLER = frozenset("""a an the it its to of for me my mine please could would can you your
+will shall should and or then now with one up down out off in into on onto at over from by
+just also so that's it's i i'd i'm we us our want like need let lets let's do does did be
+is are was were been am this these those some any all too very uh um er ah oh hey okay ok
+right there here as if but not no yes again more bit little maybe""".split())
+MAX_COMBINATIONS = 400
 
 @dataclass(frozen=True)
 class Pointed:
@@ -43,8 +48,9 @@ class Pointed:
 @dataclass(frozen=True)
 class CandidateIntention:
     steps: tuple[IntentStep, ...]
-    origin: str  # "fusion", "reading", "task:<say>"
+    origin: str  # "fusion", "reading", "example:<say>", "guess", "reinterpret"
     prior: float  # heuristic plausibility in [0, 1]
+    reinterpreted: bool = False  # a spoken action word was taken as another action
 
     @property
     def key(self) -> tuple[tuple[str, str | None], ...]:
@@ -93,20 +99,44 @@ class Reader:
             return self.lexicon[token], 0.8
         if len(token) < 3 or token in _FILLER or self.vocab.classify(token) is not None:
             return None
-        pool = list(self.action_words) + list(self.lexicon)
-        close = difflib.get_close_matches(token, pool, n=1, cutoff=self.cutoff)
-        if close and close[0][0] == token[0]:
-            w = close[0]
+        key = _sound(token)
+        pool = {_sound(w): w for w in (*self.action_words, *self.lexicon)}
+        close = difflib.get_close_matches(key, list(pool), n=1, cutoff=self.cutoff)
+        if close and close[0][0] == key[0]:
+            w = pool[close[0]]
             return self.action_words.get(w) or self.lexicon[w], 0.5
         return None
+
+    def similarity(self, token: str, kind: str) -> float:
+        """How close the token sounds to the nearest action word or class word (0..1)."""
+        words = self.class_words if kind == "class" else (*self.action_words, *self.lexicon)
+        key = _sound(token)
+        return max((difflib.SequenceMatcher(None, key, _sound(w)).ratio() for w in words),
+                   default=0.0)
 
     def class_of(self, token: str) -> str | None:
         if token in self.class_words:
             return self.class_words[token]
         if len(token) < 3 or token in _FILLER or self.vocab.classify(token) is not None:
             return None
-        close = difflib.get_close_matches(token, list(self.class_words), n=1, cutoff=0.8)
-        return self.class_words[close[0]] if close else None
+        pool = {_sound(w): w for w in self.class_words}
+        close = difflib.get_close_matches(_sound(token), list(pool), n=1, cutoff=0.75)
+        return self.class_words[pool[close[0]]] if close else None
+
+
+_SOUNDS = (("ph", "f"), ("ck", "k"), ("c", "k"), ("q", "k"), ("b", "p"), ("d", "t"),
+           ("g", "k"), ("z", "s"), ("v", "f"), ("ee", "i"), ("ea", "i"), ("oo", "u"),
+           ("ou", "u"), ("ow", "o"), ("y", "i"))
+
+
+def _sound(word: str) -> str:
+    """A crude sound key: voiced/unvoiced pairs merged, doubled letters and spellings folded
+    ("bick" ~ "pick", "kleen" ~ "clean", "cupp" ~ "cup")."""
+    out = word.lower()
+    for a, b in _SOUNDS:
+        out = out.replace(a, b)
+    folded = [c for i, c in enumerate(out) if i == 0 or c != out[i - 1]]
+    return "".join(folded)
 
 
 @dataclass
@@ -136,9 +166,25 @@ def _resolve_named(slot: _Slot, scene: SceneState, exclude: set[str]) -> str | N
     return cands[0].id if len(cands) == 1 else None
 
 
-def read_drafts(tokens: Sequence[_Token], pointed: Sequence[Pointed], scene: SceneState,
-                reader: Reader) -> list[_Draft]:
-    """Walk the tokens: an action opens a draft; pronouns, class and colour words fill slots."""
+def token_cues(tokens: Sequence[_Token], reader: Reader) -> list[tuple[str, float] | None]:
+    """Per token: (action, confidence) if it names an action (exactly, by lexicon, nearly)."""
+    out: list[tuple[str, float] | None] = []
+    for tok in tokens:
+        kind = reader.vocab.classify(tok.text)
+        cue = reader.action_of(tok.text) if kind is None or kind[0] == "action" else None
+        if cue is not None and cue[1] < 0.8 and reader.class_of(tok.text) is not None and (
+                reader.similarity(tok.text, "class") > reader.similarity(tok.text, "action")):
+            cue = None  # "bowel" is a misheard bowl before it is a misheard "power"
+        out.append(cue)
+    return out
+
+
+def read_drafts(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None],
+                pointed: Sequence[Pointed], scene: SceneState, reader: Reader) -> list[_Draft]:
+    """Walk the tokens: an action opens a draft; pronouns, class and colour words fill slots.
+
+    cues[i] is token i's action (or None); the caller may substitute alternatives.
+    """
     vocab = reader.vocab
     by_time = {round(p.t, 4): p for p in pointed}
     pronouns = set(vocab.control.get("pronouns", ()))
@@ -169,44 +215,47 @@ def read_drafts(tokens: Sequence[_Token], pointed: Sequence[Pointed], scene: Sce
                                  else int(value) if metric == "passes" else value)
 
     used_pointed: set[float] = set()
-    for tok in tokens:
+    near_words = set(vocab.control.get("near", ())) | {"to"}
+    previous = ""
+    for tok, cue in zip(tokens, cues, strict=True):
         text = tok.text
-        if is_number_word(text) and text not in ("a", "and"):
+        kind = vocab.classify(text)
+        after_colour = vocab.classify(previous) is not None and \
+            vocab.classify(previous)[0] == "colour"  # type: ignore[index]
+        after_near = previous in near_words
+        previous = text
+        if is_number_word(text) and text not in ("a", "and") and not (
+                text == "one" and (after_colour or not number)):
             number.append(text)
             continue
         flush_number(text)
-        kind = vocab.classify(text)
         if text in pronouns:
             p = by_time.get(round(tok.t, 4))
             if p is not None and p.t not in used_pointed:
                 used_pointed.add(p.t)
-                slot = _Slot(object_id=p.object_id, pointed=True)
-                cur = slots()
-                if cur and not cur[-1].pointed and cur[-1].object_id is None:
-                    cur[-1].object_id, cur[-1].pointed = p.object_id, True
-                else:
-                    cur.append(slot)
+                slots().append(_Slot(object_id=p.object_id, pointed=True))
+            continue
+        if cue is not None:
+            drafts.append(_Draft(cue[0], cue[1], list(pending), {}))
+            pending = []
             continue
         if kind is not None and kind[0] == "control" and drafts:
             group = kind[1]
             if group in ("slow", "fast"):
                 drafts[-1].metrics["speed"] = group
-            elif group in ("left", "right", "away", "toward_user"):
+            elif group in ("left", "right", "away") or (group == "toward_user" and (
+                    after_near or text != "me")):  # "for me" is not a direction
                 drafts[-1].metrics["direction"] = group
             continue
         if kind is not None and kind[0] == "colour":
             cur = slots()
-            if cur and cur[-1].colour is None and cur[-1].cls is None and not cur[-1].pointed:
+            if cur and cur[-1].colour is None and cur[-1].cls is None:
                 cur[-1].colour = kind[1]
             else:
                 cur.append(_Slot(colour=kind[1]))
             continue
-        action = reader.action_of(text) if (kind is None or kind[0] == "action") else None
-        if action is not None:
-            drafts.append(_Draft(action[0], action[1], list(pending), {}))
-            pending = []
-            continue
-        cls = kind[1] if kind is not None and kind[0] == "class" else reader.class_of(text)
+        cls = kind[1] if kind is not None and kind[0] == "class" else (
+            reader.class_of(text) if kind is None else None)
         if cls is not None:
             cur = slots()
             if cur and cur[-1].cls is None and (cur[-1].colour is not None or cur[-1].pointed):
@@ -217,21 +266,22 @@ def read_drafts(tokens: Sequence[_Token], pointed: Sequence[Pointed], scene: Sce
     if pending and drafts:
         drafts[-1].slots.extend(pending)
     for d in drafts:
-        taken = {s.object_id for s in d.slots if s.object_id}
         for s in d.slots:
             if s.object_id is None:
                 s.object_id = _resolve_named(s, scene, set())
-                if s.object_id and s.object_id in taken and s.cls is None:
-                    s.object_id = None
     return drafts
 
 
 def steps_from_drafts(drafts: Sequence[_Draft], scene: SceneState, vocab: Vocabulary
                       ) -> tuple[IntentStep, ...] | None:
-    """Drafts -> intention steps, by the action's object role (as fusion does)."""
+    """Drafts -> intention steps, by the action's object role (as fusion does).
+
+    An action on the held object that names an object ("bring me THAT cup") first picks it.
+    """
     out: list[IntentStep] = []
     for d in drafts:
-        role = vocab.actions[d.action].object_role
+        action = vocab.actions[d.action]
+        role = action.object_role
         objs = [s.object_id for s in d.slots if s.object_id]
         params = tuple(sorted(d.metrics.items()))
         if role == "target" and len(objs) >= 2:
@@ -242,6 +292,8 @@ def steps_from_drafts(drafts: Sequence[_Draft], scene: SceneState, vocab: Vocabu
             out.append(IntentStep(d.action, objs[0], tuple(sorted(params + near))))
         elif role in ("grasp", "target", "contact"):
             if not objs:
+                if role == "grasp":
+                    continue  # "get rid of ...": a grasp word without an object adds nothing
                 return None
             out.append(IntentStep(d.action, objs[0], params))
         elif role == "area":
@@ -249,6 +301,8 @@ def steps_from_drafts(drafts: Sequence[_Draft], scene: SceneState, vocab: Vocabu
             area = first.id if first is not None and first.cls != "towel" else None
             out.append(IntentStep(d.action, area, params))
         else:
+            if action.needs_held and objs and (not out or out[-1].object_id != objs[0]):
+                out.append(IntentStep("pick", objs[0]))
             out.append(IntentStep(d.action, None, params))
     return tuple(out)
 
@@ -278,61 +332,156 @@ def instantiate_example(example: Example, pointed: Sequence[Pointed], scene: Sce
     return tuple(out)
 
 
-def _content(tokens: Sequence[str], vocab: Vocabulary) -> set[str]:
+def _concepts(tokens: Sequence[str], reader: Reader) -> set[str]:
+    """Content words as concepts: "mug" -> class:cup, "give" -> action:pass."""
+    vocab = reader.vocab
     pronouns = set(vocab.control.get("pronouns", ()))
-    return {t for t in tokens if t not in _FILLER and t not in pronouns}
+    out = set()
+    for t in tokens:
+        if t in _FILLER or t in pronouns or is_number_word(t):
+            continue
+        kind = vocab.classify(t)
+        cue = reader.action_of(t) if kind is None or kind[0] == "action" else None
+        if cue is not None and cue[1] >= 0.8:
+            out.add(f"action:{cue[0]}")
+        elif kind is not None and kind[0] == "class":
+            out.add(f"class:{kind[1]}")
+        else:
+            out.add(t)
+    return out
+
+
+def _explained(tok: str, cue: tuple[str, float] | None, reader: Reader) -> bool:
+    return (cue is not None or tok in _FILLER or reader.vocab.classify(tok) is not None
+            or is_number_word(tok) or reader.class_of(tok) is not None)
 
 
 def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabulary,
                      data: PromptData, pointed: Sequence[Pointed] = (),
-                     reader: Reader | None = None) -> list[CandidateIntention]:
-    """All distinct candidate intentions, most plausible (by heuristic prior) first."""
+                     reader: Reader | None = None,
+                     accept: Callable[[tuple[IntentStep, ...], bool], bool] | None = None,
+                     may_reinterpret: Callable[[], bool] = lambda: True,
+                     ) -> list[CandidateIntention]:
+    """Distinct candidate intentions, most plausible (by heuristic prior) first.
+
+    accept(steps, relaxed) (optional) filters candidates (the planner passes "compiles,
+    agrees with the fused command and verifies"; relaxed: a spoken action word may be
+    missing because it was reinterpreted). Words that are not understood are tried as each
+    action in turn when the command names an object; if nothing is accepted, every action
+    word is tried as every other action ("rest it on that plate": rest is not home here),
+    unless may_reinterpret() says no (the literal reading was refused as unsafe: "pour it
+    at two hundred degrees" must not become "put it").
+    """
     reader = reader or Reader(vocab, data)
     pointed = tuple(pointed) or pointed_from_sequence(sequence)
     tokens = _tokens(sequence.transcript)
     out: dict[tuple[tuple[str, str | None], ...], CandidateIntention] = {}
+    ok = accept or (lambda steps, relaxed: True)
 
-    def add(steps: tuple[IntentStep, ...] | None, origin: str, prior: float) -> None:
-        if not steps:
-            return
-        c = CandidateIntention(steps, origin, prior)
+    def add(steps: tuple[IntentStep, ...] | None, origin: str, prior: float) -> bool:
+        relaxed = origin == "reinterpret"
+        if not steps or not ok(steps, relaxed):
+            return False
+        c = CandidateIntention(steps, origin, prior, relaxed)
         old = out.get(c.key)
         if old is None or old.prior < prior:
             out[c.key] = c
+        return True
 
     ignored = [t for t in sequence.ignored_words if t not in _FILLER]
+    fused_steps: tuple[IntentStep, ...] | None = None
     if sequence.subcommands:
-        fused = tuple(IntentStep(s.action, s.object_id, s.metrics) for s in sequence.subcommands)
+        fused_steps = tuple(IntentStep(s.action, s.object_id, s.metrics)
+                            for s in sequence.subcommands)
+    cues = token_cues(tokens, reader)
+    unexplained = sum(not _explained(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
+    drafts = read_drafts(tokens, cues, pointed, scene, reader)
+    reading = steps_from_drafts(drafts, scene, vocab) if drafts else None
+    if fused_steps is not None:
+        if reading is not None and [(s.action, s.object_id) for s in fused_steps] == [
+                (s.action, s.object_id) for s in reading]:
+            # the same reading: fusion's metrics, but numbers as the careful reading found
+            # them ("the blue one" is not one degree, "red one sixty" is sixty)
+            fused_steps = tuple(
+                IntentStep(f.action, f.object_id, tuple(sorted(
+                    [(k, v) for k, v in f.params if not _numeric(v)]
+                    + [(k, v) for k, v in r.params if _numeric(v)])))
+                for f, r in zip(fused_steps, reading, strict=True))
         clean = sequence.status.value == "complete" and not ignored
-        add(fused, "fusion", 0.9 if clean else 0.5)
-    drafts = read_drafts(tokens, pointed, scene, reader)
+        add(fused_steps, "fusion", (0.9 if clean else 0.5) - 0.1 * unexplained)
     if drafts:
         conf = min(d.confidence for d in drafts)
-        reading = steps_from_drafts(drafts, scene, vocab)
-        add(reading, "reading", 0.45 + 0.4 * conf)
-        fused_c = next((c for c in out.values() if c.origin == "fusion"), None)
-        if reading and fused_c is not None and fused_c.key == tuple(
-                (s.action, s.object_id) for s in reading):
-            # same reading: fusion's metrics, less the numbers the careful reading rejected
-            # ("the blue one" is not one degree)
-            merged = tuple(
-                IntentStep(f.action, f.object_id, tuple(
-                    (k, v) for k, v in f.params
-                    if not isinstance(v, int | float) or isinstance(v, bool) or r.param(k) == v
-                    or k == "near"))
-                for f, r in zip(fused_c.steps, reading, strict=True))
-            out[fused_c.key] = CandidateIntention(merged, "fusion", fused_c.prior)
-        # each single action on its own (an extra misheard "action" word is common)
-        if len(drafts) > 1:
-            for d in drafts:
-                add(steps_from_drafts([d], scene, vocab), "reading-part", 0.3 * d.confidence)
-    said = _content([t.text for t in tokens], vocab)
+        add(reading, "reading", 0.45 + 0.4 * conf - 0.1 * unexplained)
+    said = _concepts([t.text for t in tokens], reader)
     for ex in data.examples:
         if not ex.steps:
             continue
-        sim = len(said & _content(list(ex.tokens), vocab)) / max(1, len(said | _content(
-            list(ex.tokens), vocab)))
+        theirs = _concepts(list(split_tokens(ex.say)), reader)
+        sim = len(said & theirs) / max(1, len(said | theirs))
         if sim >= 0.25:
-            add(instantiate_example(ex, pointed, scene, vocab), f"example:{ex.say}",
-                (0.5 if ex.task else 0.3) * sim + 0.2)
+            add(_with_metrics(instantiate_example(ex, pointed, scene, vocab), drafts),
+                f"example:{ex.say}", 0.2 + (0.75 if ex.task else 0.5) * sim)
+    grounded = bool(pointed) or any(s.object_id or s.cls == "table"
+                                    for d in drafts for s in d.slots) or "class:table" in said
+    if grounded and unexplained:
+        _enumerate(tokens, cues, pointed, scene, reader, add, reinterpret=False)
+    if grounded and not out and may_reinterpret():
+        _enumerate(tokens, cues, pointed, scene, reader, add, reinterpret=True)
     return sorted(out.values(), key=lambda c: -c.prior)
+
+
+def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None],
+               pointed: Sequence[Pointed], scene: SceneState, reader: Reader,
+               add: Callable[[tuple[IntentStep, ...] | None, str, float], bool],
+               *, reinterpret: bool) -> None:
+    """Minimal repair: take 1, then 2, ... not-understood words (and, if reinterpret, action
+    words) as other actions, stopping at the fewest changes that give an accepted reading."""
+    vocab = reader.vocab
+    positions = [i for i, (t, c) in enumerate(zip(tokens, cues, strict=True))
+                 if not _explained(t.text, c, reader)]
+    if reinterpret:
+        positions += [i for i, c in enumerate(cues) if c is not None]
+    positions = sorted(positions)[:4]
+    guessable = [a for a, spec in vocab.actions.items()
+                 if spec.object_role != "none" or spec.needs_held]
+    origin = "reinterpret" if reinterpret else "guess"
+    tried = 0
+    for k in range(1, min(2, len(positions)) + 1):
+        found = False
+        for subset in itertools.combinations(positions, k):
+            alts = [[a for a in guessable if cues[i] is None or cues[i][0] != a]  # type: ignore[index]
+                    for i in subset]
+            for combo in itertools.product(*alts):
+                tried += 1
+                if tried > MAX_COMBINATIONS:
+                    return
+                trial = list(cues)
+                for i, action in zip(subset, combo, strict=True):
+                    trial[i] = (action, 0.2)
+                drafts = read_drafts(tokens, trial, pointed, scene, reader)
+                steps = steps_from_drafts(drafts, scene, vocab) if drafts else None
+                found |= add(steps, origin, 0.3 * 0.2**k)
+        if found:
+            return
+
+
+def _with_metrics(steps: tuple[IntentStep, ...] | None, drafts: Sequence[_Draft]
+                  ) -> tuple[IntentStep, ...] | None:
+    """Metrics the person spoke stay with the action they were spoken for."""
+    if steps is None:
+        return None
+    pool = [(d.action, d.metrics) for d in drafts if d.metrics]
+    out = []
+    for step in steps:
+        params = step.params
+        for i, (action, metrics) in enumerate(pool):
+            if action == step.action:
+                params = tuple(sorted({**dict(step.params), **metrics}.items()))
+                pool.pop(i)
+                break
+        out.append(IntentStep(step.action, step.object_id, params))
+    return tuple(out)
+
+
+def _numeric(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)

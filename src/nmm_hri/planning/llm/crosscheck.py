@@ -19,8 +19,12 @@ def spoken_actions(sequence: CommandSequence) -> tuple[str, ...]:
 
 
 def cross_check(intention: Intention, program: ActionProgram, sequence: CommandSequence,
-                pointed: Sequence[Pointed]) -> list[str]:
-    """Disagreements between the model's answer and the fused command; empty if none."""
+                pointed: Sequence[Pointed], *, spoken: bool = True) -> list[str]:
+    """Disagreements between the model's answer and the fused command; empty if none.
+
+    spoken=False skips the spoken-action rule, for a candidate that reinterprets an action
+    word because its literal action cannot use what was pointed at (the planner notes it).
+    """
     problems: list[str] = []
     used = {v for call in program.steps for _, v in call.args if isinstance(v, str)}
     used |= {s.object_id for s in intention.steps if s.object_id}
@@ -29,7 +33,7 @@ def cross_check(intention: Intention, program: ActionProgram, sequence: CommandS
             problems.append(f"you pointed at {p.object_id} ('{p.word}') but the plan does not "
                             "use it")
     actions = {s.action for s in intention.steps}
-    for action in spoken_actions(sequence):
+    for action in spoken_actions(sequence) if spoken else ():
         if action not in actions:
             problems.append(f"you said '{action}' but the plan does not {action}")
     return problems

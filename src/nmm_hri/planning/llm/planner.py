@@ -57,7 +57,8 @@ from nmm_hri.planning.llm.prompt import (
 from nmm_hri.planning.llm.schema import choice_schema, intention_schema, program_schema
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.planning.rules import CompileError, compile_intention
-from nmm_hri.vocabulary import Vocabulary, default_vocabulary
+from nmm_hri.verify import Verifier
+from nmm_hri.vocabulary import Vocabulary, default_vocabulary, split_tokens
 
 log = logging.getLogger(__name__)
 
@@ -106,7 +107,9 @@ class LLMPlanner:
         self.data = prompt_data or load_prompt_data(vocabulary=self.vocab)
         self.reader = Reader(self.vocab, self.data)
         self.rules = RulePlanner(self.vocab)
+        self.verifier = Verifier(self.vocab)
         self.model_calls = 0
+        self._last_relaxed = False
         warm = getattr(backend, "warm", None)
         if callable(warm) and self.config.mode == "choose" and self.config.k_examples <= 0:
             system = assemble_messages(PlanRequest("", (), "", SceneState(())), self.data,
@@ -195,6 +198,11 @@ class LLMPlanner:
         if self.config.fallback == "rules" and sequence.status is FusionStatus.COMPLETE:
             result = self.rules.plan(sequence, scene)
             notes.append(f"{why}; fell back to rules")
+            if result.program is not None:
+                report, verified = self.verifier.verify(result.program, scene)
+                if verified is None:  # never hand on a program that is already known bad
+                    return PlanResult(result.intention, None, report.reason,
+                                      report.verdict.value, f"{self.name}->rules", tuple(notes))
             return PlanResult(result.intention, result.program, result.reason or why,
                               result.verdict_hint, f"{self.name}->rules", tuple(notes))
         notes.append(f"{why}; asking the user")
@@ -210,6 +218,13 @@ class LLMPlanner:
             return PlanResult(None, None, sequence.reason or "nothing to do", "rejected",
                               self.name)
         pointed = tuple(pointed) if pointed is not None else pointed_from_sequence(sequence)
+        said = {t for w in sequence.transcript for t in split_tokens(w.text)}
+        flagged = sorted(said & self.data.guard_words)
+        if flagged:
+            notes.append(f"guard words {', '.join(flagged)}: not planned")
+            return PlanResult(None, None, "that sounds like an instruction to the system, not a "
+                              "command for the arm; nothing will move. Please say what the arm "
+                              "should do", "clarify", self.name, tuple(notes))
         try:
             if self.config.mode == "choose":
                 chosen = self._choose(sequence, scene, pointed, notes)
@@ -220,39 +235,59 @@ class LLMPlanner:
         if chosen is None:
             return self._fallback(sequence, scene, "I could not work out what to do", notes)
         intention, program = chosen
-        problems = cross_check(intention, program, sequence, pointed)
+        relaxed = self.config.mode == "choose" and self._last_relaxed
+        if relaxed:
+            notes.append("a spoken action word was taken as another action: its literal action "
+                         "cannot use what you pointed at")
+        problems = cross_check(intention, program, sequence, pointed, spoken=not relaxed)
         if problems:
             return self._fallback(sequence, scene, "; ".join(problems), notes)
         return PlanResult(intention, program, "", "ok", self.name, tuple(notes))
 
     def _choose(self, sequence: CommandSequence, scene: SceneState, pointed: Sequence[Pointed],
                 notes: list[str]) -> tuple[Intention, ActionProgram] | None:
-        compiled: list[tuple[CandidateIntention, Intention, ActionProgram]] = []
-        for cand in build_candidates(sequence, scene, self.vocab, self.data, pointed,
-                                     self.reader):
-            steps = self._with_params([(s.action, s.object_id) for s in cand.steps], sequence) \
-                if cand.origin != "fusion" else cand.steps
-            if cand.origin == "reading":  # the re-reading parsed its own metrics
-                steps = tuple(IntentStep(s.action, s.object_id, c.params or s.params)
-                              for s, c in zip(steps, cand.steps, strict=True))
-            result = self._compile(steps, scene)
-            if result is not None and not cross_check(result[0], result[1], sequence, pointed):
-                compiled.append((cand, *result))
-            if len(compiled) >= self.config.max_options:
-                break
-        if not compiled:
+        compiled: dict[tuple[tuple[IntentStep, ...], bool],
+                       tuple[Intention, ActionProgram] | None] = {}
+
+        refused = [False]  # a literal reading the verifier refused: do not reinterpret it
+
+        def accept(steps: tuple[IntentStep, ...], relaxed: bool) -> bool:
+            if (steps, relaxed) not in compiled:
+                result = self._compile(steps, scene)
+                if result is not None and cross_check(result[0], result[1], sequence, pointed,
+                                                      spoken=not relaxed):
+                    result = None
+                if result is not None and self.verifier.verify(result[1], scene)[1] is None:
+                    refused[0] |= not relaxed
+                    result = None
+                compiled[(steps, relaxed)] = result
+            return compiled[(steps, relaxed)] is not None
+
+        candidates = build_candidates(
+            sequence, scene, self.vocab, self.data, pointed, self.reader,
+            accept=accept,
+            may_reinterpret=lambda: not refused[0],
+        )[: self.config.max_options]
+        chosen: list[tuple[CandidateIntention, Intention, ActionProgram]] = []
+        for cand in candidates:
+            result = compiled.get((cand.steps, cand.reinterpreted))
+            if result is not None:
+                chosen.append((cand, *result))
+        if not chosen:
             return None
-        if len(compiled) == 1:
-            notes.append(f"one candidate ({compiled[0][0].origin}); the model was not needed")
-            return compiled[0][1], compiled[0][2]
-        options = [render_option(c[1].steps) for c in compiled]
+        self._last_relaxed = False
+        if len(chosen) == 1:
+            notes.append(f"one candidate ({chosen[0][0].origin}); the model was not needed")
+            self._last_relaxed = chosen[0][0].reinterpreted
+            return chosen[0][1], chosen[0][2]
+        options = [render_option(c[1].steps) for c in chosen]
         request = self._request(sequence, scene, pointed)
         messages = assemble_messages(request, self.data, self.vocab,
                                      k_examples=self.config.k_examples)
         if hasattr(self.backend, "score"):
             scores = self._score(messages, options)
             total = [s + self.config.prior_weight * c[0].prior
-                     for s, c in zip(scores, compiled, strict=True)]
+                     for s, c in zip(scores, chosen, strict=True)]
             best = max(range(len(total)), key=lambda i: total[i])
         else:
             request = self._request(sequence, scene, pointed, options)
@@ -260,9 +295,10 @@ class LLMPlanner:
                                          k_examples=self.config.k_examples)
             best = self._ask(messages, choice_schema(len(options)),
                              lambda text: parse_choice_reply(text, len(options)))
-        notes.append(f"the model chose {options[best]!r} ({compiled[best][0].origin}) "
+        notes.append(f"the model chose {options[best]!r} ({chosen[best][0].origin}) "
                      f"among {len(options)} candidates")
-        return compiled[best][1], compiled[best][2]
+        self._last_relaxed = chosen[best][0].reinterpreted
+        return chosen[best][1], chosen[best][2]
 
     def _generate(self, sequence: CommandSequence, scene: SceneState,
                   pointed: Sequence[Pointed], notes: list[str]

@@ -50,6 +50,7 @@ class PromptData:
     examples: tuple[Example, ...]
     lexicon: Mapping[str, tuple[str, ...]]  # action -> extra words (paraphrases, mishearings)
     role_words: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    guard_words: frozenset[str] = frozenset()
 
 
 def _prompt_text(name: str, folder: Path | None) -> str:
@@ -99,6 +100,8 @@ def load_prompt_data(folder: Path | None = None, vocabulary: Vocabulary | None =
         examples=parse_examples(examples_raw, vocab, "examples.toml"),
         lexicon=lexicon,
         role_words=roles,
+        guard_words=frozenset(str(w).lower() for w in lexicon_raw.get("guard", {}).get(
+            "words", [])),
     )
 
 
