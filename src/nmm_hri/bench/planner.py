@@ -41,6 +41,7 @@ from nmm_hri.messages import (
     SceneState,
     Verdict,
     Word,
+    vec3,
 )
 from nmm_hri.planning.base import Planner, PlanResult
 from nmm_hri.planning.rules import CompileError, compile_intention
@@ -120,7 +121,7 @@ def render_session(item: EvalItem, rng: np.random.Generator, noise_deg: float = 
                 aim = np.asarray(obj.position) - np.asarray(ELBOW)
                 for k in range(int(1.0 * 30)):
                     d = aim / np.linalg.norm(aim) + rng.normal(0, math.radians(noise_deg), 3)
-                    rays.append(PointingRay(round(t - 0.3 + k / 30, 4), ELBOW, tuple(d)))  # type: ignore[arg-type]
+                    rays.append(PointingRay(round(t - 0.3 + k / 30, 4), ELBOW, vec3(d)))
             t += word_s + gap_s
         t += 0.2
     return words, rays
@@ -180,7 +181,7 @@ def _n(split: str, cls: str, rng: np.random.Generator, category: str) -> str:
     return cls
 
 
-Builder = Callable[[str, str, np.random.Generator], EvalItem | None]
+Builder = Callable[[str, str, np.random.Generator], EvalItem]
 
 
 def _frame(split: str, text: str, rng: np.random.Generator, category: str) -> str:
@@ -208,7 +209,8 @@ def b_pick_place(split: str, cat: str, rng: np.random.Generator) -> EvalItem:
     a = _obj(scene, "cup", rng)
     target = _obj(scene, _pick(rng, ("bowl", "plate")), rng)
     v1, v2 = _v(split, "pick", rng, cat), _v(split, "put", rng, cat)
-    script = [(f"{v1} this", a.id), (f"{_n(split, 'cup', rng, cat)} and {v2} it on that", target.id),
+    cup = _n(split, "cup", rng, cat)
+    script = [(f"{v1} this", a.id), (f"{cup} and {v2} it on that", target.id),
               (_n(split, target.cls, rng, cat), None)]
     return _item(split, cat, script, scene,
                  (IntentStep("pick", a.id), IntentStep("put", target.id)))
@@ -278,7 +280,8 @@ def b_pass(split: str, cat: str, rng: np.random.Generator) -> EvalItem:
     scene = random_scene(rng)
     o = _obj(scene, _pick(rng, ("cup", "bottle")), rng)
     verb = _v(split, "pass", rng, cat)
-    script = [(_frame(split, f"{verb} me that", rng, cat), o.id), (_n(split, o.cls, rng, cat), None)]
+    script = [(_frame(split, f"{verb} me that", rng, cat), o.id),
+              (_n(split, o.cls, rng, cat), None)]
     return _item(split, cat, script, scene, (IntentStep("pick", o.id), IntentStep("pass", None)))
 
 
@@ -295,9 +298,11 @@ TASKS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # task -> (tune, 
     "rubbish": (("throw the rubbish away", "throw away the rubbish"),
                 ("get rid of the rubbish", "discard the garbage")),
     "water": (("add water to this cup and pass it to me", "add water to this cup and give it"),
-              ("fill this cup with water and hand it to me", "some water in this mug then give it to me")),
+              ("fill this cup with water and hand it to me",
+               "some water in this mug then give it to me")),
     "muesli": (("pour muesli into this bowl and add milk", "muesli into this bowl then milk"),
-               ("breakfast please cereal and milk in this bowl", "prepare cereal with milk in this bowl")),
+               ("breakfast please cereal and milk in this bowl",
+                "prepare cereal with milk in this bowl")),
 }
 
 
@@ -374,6 +379,7 @@ def generate_eval_set(n: int = 320, seed: int = 0, heldout_fraction: float = 0.5
         else:
             cat = ("canonical", "paraphrase", "corrupted")[int(rng.integers(3))]
             item = BUILDERS[names[int(rng.integers(len(names)))]](split, cat, rng)
+        assert item is not None
         items.append(EvalItem(f"{split}-{i:04d}", item.split, item.category, item.script,
                               item.scene, item.gold))
     return items
@@ -427,8 +433,9 @@ def evaluate(planner: Planner, items: Iterable[EvalItem], *, seed: int = 0,
         t0 = time.perf_counter()
         if sequence.status in (FusionStatus.CANCELLED,):
             result = PlanResult(None, None, sequence.reason, "rejected", planner.name)
-        elif getattr(planner, "name", "") == "rules" and sequence.status is not FusionStatus.COMPLETE:
-            result = PlanResult(None, None, sequence.reason, "clarify", "rules")  # the pipeline
+        elif planner.name == "rules" and sequence.status is not FusionStatus.COMPLETE:
+            # as the pipeline does: rules only plan a complete sequence
+            result = PlanResult(None, None, sequence.reason, "clarify", "rules")
         elif use_all_pointing and hasattr(planner, "reader"):
             result = planner.plan(sequence, item.scene, pointed)  # type: ignore[call-arg]
         else:

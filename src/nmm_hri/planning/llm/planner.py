@@ -80,9 +80,22 @@ class LLMPlannerConfig:
     fallback: str = "rules"
 
 
-def render_option(steps: Sequence[IntentStep]) -> str:
-    """A candidate as the model reads (and scores) it: 'pick cup_red, then pour bowl_2'."""
-    return ", then ".join(s.action + (f" {s.object_id}" if s.object_id else "") for s in steps)
+def render_option(steps: Sequence[IntentStep], pointed: Sequence[Pointed] = (),
+                  scene: SceneState | None = None) -> str:
+    """A candidate as the model reads (and scores) it, in the examples' words:
+    'pick @1, then pour @2' (@k: the k-th object pointed at), 'pick bottle' (by class)."""
+    refs: dict[str, str] = {}
+    for k, p in enumerate(pointed, start=1):
+        refs.setdefault(p.object_id, f"@{k}")
+
+    def name(oid: str) -> str:
+        if oid in refs:
+            return refs[oid]
+        obj = scene.get(oid) if scene is not None else None
+        return obj.cls if obj is not None else oid
+
+    return ", then ".join(s.action + (f" {name(s.object_id)}" if s.object_id else "")
+                          for s in steps)
 
 
 class LLMPlanner:
@@ -113,7 +126,7 @@ class LLMPlanner:
         warm = getattr(backend, "warm", None)
         if callable(warm) and self.config.mode == "choose" and self.config.k_examples <= 0:
             system = assemble_messages(PlanRequest("", (), "", SceneState(())), self.data,
-                                       self.vocab)[0]
+                                       self.vocab, answer="text")[0]
             warm([system])
 
     # ------------------------------------------------------------------ model calls
@@ -280,11 +293,13 @@ class LLMPlanner:
             notes.append(f"one candidate ({chosen[0][0].origin}); the model was not needed")
             self._last_relaxed = chosen[0][0].reinterpreted
             return chosen[0][1], chosen[0][2]
-        options = [render_option(c[1].steps) for c in chosen]
+        options = [render_option(c[1].steps, pointed, scene) for c in chosen]
+        if len(set(options)) < len(options):  # two objects of one class: name them by id
+            options = [render_option(c[1].steps) for c in chosen]
         request = self._request(sequence, scene, pointed)
-        messages = assemble_messages(request, self.data, self.vocab,
-                                     k_examples=self.config.k_examples)
         if hasattr(self.backend, "score"):
+            messages = assemble_messages(request, self.data, self.vocab, answer="text",
+                                         k_examples=self.config.k_examples)
             scores = self._score(messages, options)
             total = [s + self.config.prior_weight * c[0].prior
                      for s, c in zip(scores, chosen, strict=True)]

@@ -160,7 +160,12 @@ def retrieve_examples(examples: Sequence[Example], utterance: str, k: int = 4
     return tuple(e for _, e in scored[:k])
 
 
-def render_example(example: Example) -> str:
+def render_example(example: Example, answer: str = "json") -> str:
+    """One example; answer "text" writes it as the options are scored: 'pick @1, then pour @2'."""
+    if answer == "text":
+        text = ", then ".join(s.action + (f" {s.object}" if s.object else "")
+                              for s in example.steps) or "nothing (not a command)"
+        return f'Said: "{example.say}"\nAnswer: {text}'
     steps = [{"action": s.action, **({"object": s.object} if s.object else {})}
              for s in example.steps]
     return f'Said: "{example.say}"\nAnswer: {render_steps(steps)}'
@@ -188,12 +193,18 @@ class PlanRequest:
 
 
 def system_prompt(data: PromptData, vocab: Vocabulary, examples: Sequence[Example],
-                  skills: Mapping[str, SkillSpec] = SKILLS) -> str:
-    """The three parts: API (from the code), action definitions, example tasks."""
+                  skills: Mapping[str, SkillSpec] = SKILLS, answer: str = "json") -> str:
+    """The three parts: API (from the code), action definitions, example tasks.
+
+    answer "json": the model writes {"steps": [...]}; "text": it is scored on options written
+    'pick cup_red, then pour bowl_green' (@1, @2: the objects pointed at, in order).
+    """
+    tail = ('\n\nAnswer with JSON only: {"steps":[{"action":...,"object":...}]}.'
+            if answer == "json" else
+            "\n\nAnswer with the actions in order (@1, @2: the objects pointed at).")
     return (f"{data.system}\n\n## Robot API\n{render_api(skills)}\n\n"
             f"## Actions\n{render_actions(vocab)}\n\n## Examples\n"
-            + "\n".join(render_example(e) for e in examples)
-            + '\n\nAnswer with JSON only: {"steps":[{"action":...,"object":...}]}.')
+            + "\n".join(render_example(e, answer) for e in examples) + tail)
 
 
 def render_objects(scene: SceneState) -> str:
@@ -203,25 +214,29 @@ def render_objects(scene: SceneState) -> str:
 
 
 def assemble_messages(request: PlanRequest, data: PromptData, vocab: Vocabulary,
-                      *, k_examples: int = 0, skills: Mapping[str, SkillSpec] = SKILLS
-                      ) -> list[dict[str, str]]:
+                      *, k_examples: int = 0, skills: Mapping[str, SkillSpec] = SKILLS,
+                      answer: str = "json") -> list[dict[str, str]]:
     """Chat messages for a request: system = the three parts, user = this command.
 
     k_examples <= 0 puts every example in the system message, which then never changes
     between requests (the local backend keeps it in its KV cache); k > 0 retrieves the k
-    closest examples instead (shorter, for endpoints that bill by token).
+    closest examples instead (shorter, for endpoints that bill by token). answer "text"
+    (scoring): a short user message, what was said and pointed at; the options carry the rest.
     """
     examples = (data.examples if k_examples <= 0
                 else retrieve_examples(data.examples, request.utterance, k_examples))
     pointed = ", ".join(f"'{w}' -> {oid}" for w, oid in request.pointed) or "nothing"
+    system = system_prompt(data, vocab, examples, skills, answer)
+    if answer == "text":
+        return [{"role": "system", "content": system},
+                {"role": "user", "content": f'Said: "{request.utterance}"\nPointed: {pointed}'}]
     user = (f"{render_objects(request.scene)}\n"
             f'Said: "{request.utterance}"\nPointed: {pointed}\nFusion understood: '
             f"{request.fused or 'nothing'}")
     if request.options:
         user += "\n\nChoose one answer:\n" + "\n".join(
             f"{i}: {opt}" for i, opt in enumerate(request.options))
-    return [{"role": "system", "content": system_prompt(data, vocab, examples, skills)},
-            {"role": "user", "content": user}]
+    return [{"role": "system", "content": system}, {"role": "user", "content": user}]
 
 
 _WS = re.compile(r"\s+")
