@@ -96,7 +96,9 @@ def random_layout(seed: int = 0, *, objects: tuple[tuple[str, str, str, int], ..
                 r_lo = max(MIN_RADIUS_M, 0.08 + fr)
                 r_hi = MAX_RADIUS_M - (0.03 if cls == "bin" else 0.0)
                 r = float(rng.uniform(r_lo, r_hi))
-                a = float(rng.uniform(-math.radians(95), math.radians(95)))
+                # the tall bin stays out of the arm's own sweep near its sides
+                a_max = math.radians(60 if cls == "bin" else 95)
+                a = float(rng.uniform(-a_max, a_max))
                 x, y = r * math.cos(a), r * math.sin(a)
                 if x < -0.05:
                     continue

@@ -75,7 +75,9 @@ def judge_at(world: SimWorld, oid: str, xy: Sequence[float], tol_m: float = 0.03
     return Outcome(d <= tol_m, f"{oid} is {d * 100:.1f} cm from where it should be", d)
 
 
-def judge_hand_over(world: SimWorld, oid: str, min_x_m: float = 0.3) -> Outcome:
+def judge_hand_over(world: SimWorld, oid: str, min_x_m: float = 0.22) -> Outcome:
+    """Set down upright on the user's side of the reach (x >= min_x_m; the hand-over spots
+    are 0.36-0.42 m out, within 48 degrees of the user's direction)."""
     if world.held_object() == oid:
         return Outcome(False, f"{oid} is still in the gripper")
     xy = _xy(world, oid)
