@@ -128,12 +128,24 @@ def _bench_planner(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def _bench_paper(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.paper.run import run_paper_bench
+
+    folder = Path(args.out) / "paper"
+    results = run_paper_bench(folder, quick=args.quick, seed=args.seed)
+    if not args.json:
+        print(f"report: {folder / 'report.md'}", file=sys.stderr)
+    headline: dict[str, Any] = results["headline"]
+    return headline
+
+
 BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "fusion": _bench_fusion,
     "replay": _bench_replay,
     "skills": _bench_skills,
     "speech": _bench_speech,
     "planner": _bench_planner,
+    "paper": _bench_paper,
 }
 
 
@@ -185,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print only the JSON result")
     p.add_argument("--out", default="out/bench", help="folder for results.json")
+    p.add_argument("--quick", action="store_true", help="paper: a run under 10 minutes")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("journal", help="list or export a session journal")

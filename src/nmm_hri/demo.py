@@ -129,6 +129,26 @@ def judge(world: SimWorld, program: Sequence[dict[str, Any]], before: dict[str, 
     return Judgement(ok, checks)
 
 
+def record_before(world: SimWorld, holding: str | None) -> dict[str, Any]:
+    """What the judges compare against: positions now, what is held, and from now on the
+    distance the towel travels (a frame hook; cleared with world.clear_frame_hooks())."""
+    before: dict[str, Any] = {
+        "holding": holding,
+        "xy": {oid: _xy(world, oid) for oid in world.objects},
+        "towel_path": 0.0,
+    }
+    if "towel" in world.objects:
+        last = [_xy(world, "towel")]
+
+        def track(w: SimWorld) -> None:
+            p = _xy(w, "towel")
+            before["towel_path"] += float(np.linalg.norm(p - last[0]))
+            last[0] = p
+
+        world.add_frame_hook(track, 0.05)
+    return before
+
+
 # ---------------------------------------------------------------------- one scenario
 @dataclass
 class ScenarioResult:
@@ -189,18 +209,7 @@ def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
         world.add_frame_hook(lambda w: frames.append(_video_frame(w, scenario.name)), 0.25)
     if scenario.holding:
         _setup_holding(system, scenario.holding)
-    before: dict[str, Any] = {
-        "holding": system.holding(),
-        "xy": {oid: _xy(world, oid) for oid in world.objects},
-    }
-    towel_path = [0.0]
-    last = [_xy(world, "towel")] if "towel" in world.objects else []
-    if last:
-        def track(w: SimWorld) -> None:
-            p = _xy(w, "towel")
-            towel_path[0] += float(np.linalg.norm(p - last[0]))
-            last[0] = p
-        world.add_frame_hook(track, 0.05)
+    before = record_before(world, system.holding())
     outcome, t_first = perform(system, scenario, speaker)
     result_json = outcome.to_json()
     program = result_json["program"] or []
@@ -211,7 +220,6 @@ def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
         interaction = t_motion - t_first
         result = system.execute(outcome)
         execution = f"{result.status.value}: {result.message}"
-        before["towel_path"] = towel_path[0]
         if result.status is ExecutionStatus.SUCCEEDED:
             j = judge(world, program, before)
             judged, checks = j.ok, j.checks
