@@ -1,0 +1,234 @@
+"""`nmm-hri serve`: the web page and its live feed (FastAPI + websockets, localhost).
+
+    run_server(port=8765)                 # blocks; Ctrl-C stops the world and the server
+    serve(args)                           # the CLI entry: args from add_serve_arguments()
+
+Everything the page loads is served from nmm_hri/ui/static (no CDN, no external request:
+the Content-Security-Policy forbids any). One websocket per page carries JSON messages
+(state, events), binary camera frames (server -> page) and microphone PCM (page -> server).
+"""
+
+
+import argparse
+import asyncio
+import contextlib
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+from nmm_hri.errors import NmmHriError
+from nmm_hri.ui.hub import FRAME, Hub
+from nmm_hri.ui.speech_service import SpeechService, detect
+from nmm_hri.ui.world_thread import UiConfig, WorldThread
+
+log = logging.getLogger(__name__)
+STATIC_DIR = Path(__file__).with_name("static")
+CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' blob: data:; "
+       "connect-src 'self'; media-src 'self' blob:; object-src 'none'; base-uri 'none'; "
+       "form-action 'self'; frame-ancestors 'self'")
+INSTALL_HINT = "pip install 'nmm-hri[ui]'  (fastapi, uvicorn, websockets)"
+
+
+class UiError(NmmHriError):
+    """The web interface cannot start (a missing package, a port in use...)."""
+
+
+def _require() -> None:
+    missing = []
+    for mod in ("fastapi", "uvicorn", "websockets"):
+        try:
+            __import__(mod)
+        except ImportError:
+            missing.append(mod)
+    if missing:
+        raise UiError(f"the web interface needs {', '.join(missing)}: {INSTALL_HINT}")
+
+
+def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
+    """The FastAPI application for a running world thread."""
+    from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
+    from fastapi.responses import FileResponse, JSONResponse, Response
+    from fastapi.staticfiles import StaticFiles
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Any) -> Any:
+        hub.bind(asyncio.get_running_loop())
+        yield
+
+    app = FastAPI(title="NMM-HRI", docs_url=None, redoc_url=None, openapi_url=None,
+                  lifespan=lifespan)
+
+    @app.middleware("http")
+    async def security_headers(request: Request, call_next: Any) -> Any:
+        response = await call_next(request)
+        response.headers["Content-Security-Policy"] = CSP
+        response.headers["Cache-Control"] = "no-store"
+        return response
+
+    @app.get("/")
+    async def index() -> Any:
+        return FileResponse(STATIC_DIR / "index.html", media_type="text/html")
+
+    @app.get("/favicon.ico")
+    async def favicon() -> Any:
+        return FileResponse(STATIC_DIR / "favicon.svg", media_type="image/svg+xml")
+
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/api/info")
+    async def info() -> Any:
+        return JSONResponse({"ready": world.ready.is_set(), "error": world.error,
+                             "info": world.info, "speech": speech.status(),
+                             "examples": _examples()})
+
+    @app.get("/api/stats")
+    async def stats() -> Any:
+        lat = world.stop_latencies_s
+        return JSONResponse({"frames": world.frame_count, "state": world.state,
+                             "stop_latencies_ms": [round(x * 1000, 1) for x in lat],
+                             "sim_time": round(world._sim_t, 3)})
+
+    @app.get("/api/frame.jpg")
+    async def frame() -> Any:
+        if hub.latest_frame is None:
+            return Response(status_code=503)
+        return Response(hub.latest_frame, media_type="image/jpeg")
+
+    @app.post("/api/stop")
+    async def stop() -> Any:
+        world.stop_now("http")
+        return JSONResponse({"stopped": True})
+
+    @app.websocket("/ws")
+    async def ws(socket: WebSocket) -> None:
+        await socket.accept()
+        client = hub.add()
+        state, history = hub.snapshot()
+        await socket.send_text(json.dumps({"type": "hello", "info": world.info,
+                                           "speech": speech.status(),
+                                           "examples": _examples(), "error": world.error}))
+        for msg in history[-100:]:
+            await socket.send_text(json.dumps({**msg, "replay": True}, default=str))
+        if state:
+            await socket.send_text(json.dumps(state, default=str))
+
+        async def sender() -> None:
+            while True:
+                item = await client.queue.get()
+                if item is FRAME:
+                    data = client.take_frame()
+                    if data is not None:
+                        await socket.send_bytes(data)
+                else:
+                    await socket.send_text(item)
+
+        task = asyncio.create_task(sender())
+        try:
+            while True:
+                msg = await socket.receive()
+                if msg.get("type") == "websocket.disconnect":
+                    break
+                if msg.get("bytes") is not None:
+                    speech.add_pcm16(msg["bytes"])
+                elif msg.get("text") is not None:
+                    _handle(json.loads(msg["text"]), world, speech)
+        except (WebSocketDisconnect, RuntimeError):
+            pass
+        finally:
+            task.cancel()
+            hub.remove(client)
+
+    return app
+
+
+def _examples() -> list[dict[str, str]]:
+    from nmm_hri.session.examples import PAPER_SCENARIOS
+
+    return [{"name": s.name, "said": " ".join(t for t, _ in s.script), "kind": s.kind}
+            for s in PAPER_SCENARIOS if s.holding is None and not s.no_rays]
+
+
+def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> None:
+    kind = str(msg.get("type", ""))
+    if kind == "stop":
+        world.stop_now(str(msg.get("source", "button")))
+    elif kind == "text":
+        world.submit("text", text=str(msg.get("text", ""))[:500])
+    elif kind == "tap":
+        if msg.get("object"):
+            world.submit("tap", object_id=str(msg["object"]))
+        else:
+            world.submit("tap", u=float(msg.get("u", -1)), v=float(msg.get("v", -1)))
+    elif kind in ("confirm", "cancel"):
+        world.submit(kind)
+    elif kind == "act":
+        world.submit("act", name=str(msg.get("name", "")))
+    elif kind == "mic_start":
+        speech.start()
+        world.submit("mic_start")
+    elif kind == "mic_stop":
+        def on_words(words: list[tuple[str, float, float, float]]) -> None:
+            if any(w[0].strip(".,!?").lower() in ("stop", "halt", "freeze") for w in words):
+                world.stop_now("word")
+            world.submit("heard", words=words)
+
+        def on_error(reason: str) -> None:
+            world.hub.publish_event({"type": "event", "kind": "notice",
+                                     "payload": {"text": reason}})
+            world.submit("heard", words=[])
+
+        speech.finish(on_words, on_error)
+
+
+def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | None = None,
+               log_level: str = "warning") -> int:
+    """Start the simulated system and the web server; block until interrupted."""
+    _require()
+    import uvicorn
+
+    config = config or UiConfig()
+    hub = Hub()
+    objects_cls: list[str] = []
+    recogniser, reason = detect(objects_cls)
+    speech = SpeechService(recogniser, reason)
+    world = WorldThread(config, hub, speech.status)
+    world.start()
+    world.ready.wait(120)
+    if world.error:
+        raise UiError(f"the simulated world did not start: {world.error}")
+    app = create_app(world, hub, speech)
+    print(f"NMM-HRI web interface: http://{host}:{port}/  (Ctrl-C to quit)", flush=True)
+    try:
+        uvicorn.run(app, host=host, port=port, log_level=log_level, ws="websockets-sansio")
+    finally:
+        world.shutdown()
+        world.join(5)
+    return 0
+
+
+def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--port", type=int, default=8765, help="port (default 8765)")
+    parser.add_argument("--host", default="127.0.0.1",
+                        help="address to bind (default 127.0.0.1: this computer only)")
+    parser.add_argument("--layout", default="default", help="simulated scene layout")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fps", type=float, default=15.0, help="camera frames per second")
+    parser.add_argument("--width", type=int, default=480, help="camera image width (px)")
+    parser.add_argument("--time-scale", type=float, default=1.0,
+                        help="simulated seconds per wall second (default 1: real time)")
+    parser.add_argument("--no-confirm", action="store_true",
+                        help="run verified programs without asking for confirmation")
+    parser.add_argument("--journal", type=Path, default=None, help="session journal file")
+
+
+def serve(args: argparse.Namespace) -> int:
+    """`nmm-hri serve [--port N] ...`"""
+    config = UiConfig(layout=args.layout, seed=args.seed, fps=args.fps,
+                      image_width=args.width, time_scale=args.time_scale,
+                      confirm=not args.no_confirm, journal=args.journal)
+    try:
+        return run_server(args.port, args.host, config)
+    except UiError as exc:
+        print(f"nmm-hri: error: {exc}", flush=True)
+        return 2
