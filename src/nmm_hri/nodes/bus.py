@@ -7,7 +7,9 @@ monotonic clock per machine), so a receiver on the same machine can measure late
 from __future__ import annotations
 
 import json
+import queue
 import re
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -35,12 +37,13 @@ def load_zenoh() -> Any:
 
 
 class Meta:
-    """Where a message came from: key, sending stage, send time (perf_counter seconds)."""
+    """Where a message came from: key, sending stage, send time and origin time (when the
+    sensors first published what this message carries; perf_counter seconds)."""
 
-    __slots__ = ("key", "sent", "stage")
+    __slots__ = ("key", "origin", "sent", "stage")
 
-    def __init__(self, key: str, stage: str, sent: float) -> None:
-        self.key, self.stage, self.sent = key, stage, sent
+    def __init__(self, key: str, stage: str, sent: float, origin: float) -> None:
+        self.key, self.stage, self.sent, self.origin = key, stage, sent, origin
 
 
 def _pattern(key_expr: str) -> re.Pattern[str]:
@@ -84,26 +87,49 @@ class Bus:
         self._keep: list[Any] = []
         self._lock = threading.Lock()
         self._token: Any = None
+        # Zenoh's callbacks only enqueue; one thread runs the handlers, so handlers may
+        # publish (declaring inside a Zenoh callback can deadlock) and never run at once.
+        self._inbox: queue.SimpleQueue[tuple[Callable[..., None], tuple[Any, ...]] | None] = \
+            queue.SimpleQueue()
+        self._dispatcher = threading.Thread(target=self._dispatch, name=f"bus-{stage}",
+                                            daemon=True)
+        self._dispatcher.start()
 
-    def publish(self, key: str, msg: Any) -> None:
+    def _dispatch(self) -> None:
+        while True:
+            item = self._inbox.get()
+            if item is None:
+                return
+            fn, args = item
+            try:
+                fn(*args)
+            except Exception as exc:  # a bad message must not kill the node
+                print(f"[{self.stage}] handler failed: {type(exc).__name__}: {exc}",
+                      file=sys.stderr, flush=True)
+
+    def publish(self, key: str, msg: Any, origin: float | None = None) -> None:
+        """Send msg; origin: when its content first entered the system (forwarders pass
+        the origin of what they forward; default now)."""
         payload, encoding = encode(msg)
         with self._lock:
             pub = self._publishers.get(key)
             if pub is None:
                 pub = self.session.declare_publisher(key, encoding=encoding)
                 self._publishers[key] = pub
-        attachment = f"{self.stage} {time.perf_counter():.9f}".encode()
+        now = time.perf_counter()
+        attachment = f"{self.stage} {now:.9f} {origin or now:.9f}".encode()
         pub.put(payload, attachment=attachment)
 
     def subscribe(self, key: str, handler: Handler) -> None:
         def on_sample(sample: Any) -> None:
             att = sample.attachment
-            stage, sent = "?", 0.0
+            stage, sent, origin = "?", 0.0, 0.0
             if att is not None:
                 parts = att.to_bytes().decode().split()
-                if len(parts) == 2:
-                    stage, sent = parts[0], float(parts[1])
-            handler(decode(sample.payload.to_bytes()), Meta(str(sample.key_expr), stage, sent))
+                if len(parts) == 3:
+                    stage, sent, origin = parts[0], float(parts[1]), float(parts[2])
+            meta = Meta(str(sample.key_expr), stage, sent, origin)
+            self._inbox.put((lambda: handler(decode(sample.payload.to_bytes()), meta), ()))
 
         self._keep.append(self.session.declare_subscriber(key, on_sample))
 
@@ -132,7 +158,8 @@ class Bus:
         put = self.zenoh.SampleKind.PUT
 
         def on_sample(sample: Any) -> None:
-            on_change(self.keys.stage_of(str(sample.key_expr)), sample.kind == put)
+            self._inbox.put((on_change, (self.keys.stage_of(str(sample.key_expr)),
+                                         sample.kind == put)))
 
         self._keep.append(self.session.liveliness().declare_subscriber(
             self.keys.alive("*"), on_sample, history=True))
@@ -143,6 +170,7 @@ class Bus:
                      {"type": "event", "stage": self.stage, "text": text, **fields})
 
     def close(self) -> None:
+        self._inbox.put(None)
         try:
             if self._token is not None:
                 self._token.undeclare()

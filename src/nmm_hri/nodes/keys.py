@@ -65,6 +65,11 @@ class Keys:
         return self._k("speech/words")
 
     @property
+    def speech_clock(self) -> str:
+        """Speech's clock: audio up to this time is transcribed (silence counts)."""
+        return self._k("speech/clock")
+
+    @property
     def speech_eos(self) -> str:
         return self._k("speech/eos")
 

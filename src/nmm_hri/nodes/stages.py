@@ -195,8 +195,8 @@ class SpeechNode(Node):
     def setup(self) -> None:
         k = self.keys
         self.bus.route(k.replay_all, [
-            (k.replay_words, lambda w, m: self.bus.publish(k.words, w)),
-            (k.eos, lambda e, m: self.bus.publish(k.speech_eos, e))])
+            (k.replay_words, lambda w, m: self.bus.publish(k.words, w, m.origin)),
+            (k.eos, lambda e, m: self.bus.publish(k.speech_eos, e, m.origin))])
         self.bus.subscribe(k.audio("*"), self._on_audio)
 
     def _on_audio(self, chunk: AudioChunk, meta: Meta) -> None:
@@ -206,7 +206,9 @@ class SpeechNode(Node):
                 self.bus.report("audio arrives but this speech node has no recogniser")
             return
         for word in self.transcribe(chunk):
-            self.bus.publish(self.keys.words, word)
+            self.bus.publish(self.keys.words, word, meta.origin)
+        end = chunk.t + len(chunk.samples) / chunk.sample_rate_hz
+        self.bus.publish(self.keys.speech_clock, {"type": "clock", "t": end}, meta.origin)
 
 
 # --------------------------------------------------------------------------- perception
@@ -228,16 +230,16 @@ class PerceptionNode(Node):
     def setup(self) -> None:
         k = self.keys
         self.bus.route(k.replay_all, [
-            (k.replay_scene, lambda m, _: self.bus.publish(k.scene, m)),
+            (k.replay_scene, lambda s, m: self.bus.publish(k.scene, s, m.origin)),
             (k.replay_rays, self._pointing),
             (k.replay_skeletons, self._pointing),
-            (k.replay_taps, lambda m, _: self.bus.publish(k.perception_taps, m)),
-            (k.eos, lambda e, m: self.bus.publish(k.perception_eos, e))])
+            (k.replay_taps, lambda t, m: self.bus.publish(k.perception_taps, t, m.origin)),
+            (k.eos, lambda e, m: self.bus.publish(k.perception_eos, e, m.origin))])
         self.bus.subscribe(k.rgbd("*"), self._on_frame)
 
     def _pointing(self, msg: PointingRay | Skeleton, meta: Meta) -> None:
         key = self.keys.rays if isinstance(msg, PointingRay) else self.keys.skeletons
-        self.bus.publish(key, msg)
+        self.bus.publish(key, msg, meta.origin)
 
     def _on_frame(self, frame: RGBDFrame, meta: Meta) -> None:
         if self.perceive is None:
@@ -286,6 +288,8 @@ class FusionNode(Node):
         self.eos: dict[str, dict[str, Any]] = {}
         self.done = scene is None
         self.last_word_t: float | None = None
+        self.origin = 0.0  # origin time of the newest input fused (see Bus.publish)
+        self.speech_clock = float("-inf")  # speech has heard everything up to here
 
     def setup(self) -> None:
         k = self.keys
@@ -296,20 +300,24 @@ class FusionNode(Node):
             (k.skeletons, self._on_pointing),
             (k.clock, self._on_clock),
             (k.perception_taps, self._on_tap),
-            (k.perception_eos, lambda e, m: self._on_eos("perception", e))])
+            (k.perception_eos, lambda e, m: self._on_eos("perception", e, m))])
         self.bus.route(k.speech_all, [
             (k.words, self._on_word),
-            (k.speech_eos, lambda e, m: self._on_eos("speech", e))])
+            (k.speech_clock, self._on_speech_clock),
+            (k.speech_eos, lambda e, m: self._on_eos("speech", e, m))])
         self.bus.subscribe(k.taps, self._on_tap)
 
     def _on_scene(self, msg: dict[str, Any], meta: Meta) -> None:
         with self.lock:
             self._reset(msg.get("run"), scene_from_dict(msg["scene"]))
+            self.origin = meta.origin
 
     def _on_word(self, word: Word, meta: Meta) -> None:
         with self.lock:
             if not self.done:
+                self.speech_clock = max(self.speech_clock, word.t_end)
                 self.pending.append(word)
+                self.origin = max(self.origin, meta.origin)
                 self._flush()
 
     def _on_pointing(self, msg: PointingRay | Skeleton, meta: Meta) -> None:
@@ -321,11 +329,18 @@ class FusionNode(Node):
             else:
                 self.fuser.add_skeleton(msg)
             self.watermark = max(self.watermark, msg.t)
+            self.origin = max(self.origin, meta.origin)
             self._flush()
 
     def _on_clock(self, msg: dict[str, Any], meta: Meta) -> None:
         with self.lock:
             self.watermark = max(self.watermark, float(msg["t"]))
+            self.origin = max(self.origin, meta.origin)
+            self._flush()
+
+    def _on_speech_clock(self, msg: dict[str, Any], meta: Meta) -> None:
+        with self.lock:
+            self.speech_clock = max(self.speech_clock, float(msg["t"]))
             self._flush()
 
     def _on_tap(self, msg: dict[str, Any], meta: Meta) -> None:
@@ -333,11 +348,12 @@ class FusionNode(Node):
             if self.fuser is not None and not self.done:
                 self.fuser.add_selection(msg["object"], float(msg["t"]))
 
-    def _on_eos(self, source: str, msg: dict[str, Any]) -> None:
+    def _on_eos(self, source: str, msg: dict[str, Any], meta: Meta) -> None:
         with self.lock:
             if msg.get("run") != self.run or self.done:
                 return
             self.eos[source] = msg
+            self.origin = max(self.origin, meta.origin)
             if "perception" in self.eos:
                 self.watermark = float("inf")
             self._flush()
@@ -356,10 +372,12 @@ class FusionNode(Node):
             if fuser.poll(word.t_end) is not None:
                 self._finish("closed")
                 return
+        # a pause closes a complete command only when both paths have passed it: speech
+        # has heard silence (its clock) and pointing is in (the watermark)
+        now = min(self.watermark, self.speech_clock)
         if (not self.pending and self.last_word_t is not None and
-                self.watermark - self.last_word_t >= fuser.config.pause_s + self.pause_margin_s
-                and self.watermark != float("inf")
-                and fuser.poll(self.watermark) is not None):
+                now - self.last_word_t >= fuser.config.pause_s + self.pause_margin_s
+                and now != float("inf") and fuser.poll(now) is not None):
             self._finish("pause")
 
     def _finish(self, why: str) -> None:
@@ -369,11 +387,10 @@ class FusionNode(Node):
         self.done = True
         sequence = self.fuser.finish()
         outcome = plan_and_verify(sequence, self.scene, planner=self.planner)
-        eos = self.eos.get("speech") or self.eos.get("perception") or {}
         self.bus.publish(self.keys.outcome, {
             "type": "outcome", "run": self.run, "closed": why,
             "outcome": outcome.to_json(), "scene": scene_to_dict(self.scene),
-            "t_eos_sent": eos.get("t_sent"), "t_decided": time.perf_counter()})
+            "t_origin": self.origin, "t_decided": time.perf_counter()}, self.origin)
         _log(self.stage, f"run {self.run}: {outcome.verdict.value}: {outcome.reason}")
 
     def on_lost(self, stage: str) -> None:
@@ -450,8 +467,8 @@ class ExecutionNode(Node):
 
     def _on_outcome(self, msg: dict[str, Any], meta: Meta) -> None:
         received = time.perf_counter()
-        t_eos = msg.get("t_eos_sent")
-        timing = {"pipeline_latency_s": (received - t_eos) if t_eos else None,
+        t_origin = msg.get("t_origin")
+        timing = {"pipeline_latency_s": (received - t_origin) if t_origin else None,
                   "hop_s": received - meta.sent}
         run, outcome = msg.get("run"), msg["outcome"]
         if outcome["verdict"] != Verdict.OK.value or not outcome["program"]:
@@ -557,12 +574,17 @@ class ExecutionNode(Node):
                 self.world.close()
 
     def _robot_still(self) -> bool:
-        if self.world is None:
+        """Is the arm holding still? (sim: 0.3 s more physics with the last command held;
+        the joints must not drift; a real arm: the controller's own report)."""
+        if self.world is None:  # a real arm: halted by stopJ/stopL, or by its own fault
             return True
         import numpy as np
 
-        qvel = np.abs(np.asarray(self.world.data.qvel[:6]))
-        return bool(qvel.max() < 0.05)
+        q0 = np.array(self.world.data.qpos[:6])
+        self.world.step(max(1, round(0.3 / self.world.timestep)))
+        drift = float(np.max(np.abs(np.asarray(self.world.data.qpos[:6]) - q0)))
+        speed = float(np.max(np.abs(np.asarray(self.world.data.qvel[:6]))))
+        return drift < 0.01 and speed < 0.02
 
     def _state(self, run: Any, step: int, skill: str) -> None:
         self.bus.publish(self.keys.robot_state, {"type": "robot_state", "run": run,
