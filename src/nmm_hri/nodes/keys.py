@@ -65,6 +65,11 @@ class Keys:
         return self._k("speech/words")
 
     @property
+    def speech_begin(self) -> str:
+        """A replay's words start here (carries the run id, in order with the words)."""
+        return self._k("speech/begin")
+
+    @property
     def speech_clock(self) -> str:
         """Speech's clock: audio up to this time is transcribed (silence counts)."""
         return self._k("speech/clock")

@@ -195,6 +195,8 @@ class SpeechNode(Node):
     def setup(self) -> None:
         k = self.keys
         self.bus.route(k.replay_all, [
+            (k.replay_scene, lambda b, m: self.bus.publish(
+                k.speech_begin, {"type": "begin", "run": b.get("run")}, m.origin)),
             (k.replay_words, lambda w, m: self.bus.publish(k.words, w, m.origin)),
             (k.eos, lambda e, m: self.bus.publish(k.speech_eos, e, m.origin))])
         self.bus.subscribe(k.audio("*"), self._on_audio)
@@ -262,8 +264,10 @@ class PerceptionNode(Node):
 class FusionNode(Node):
     """Streaming fusion, planning and verification; publishes each command's outcome.
 
-    A word is fused only once pointing up to ``word.t_end + lag_s`` has arrived (the arm
-    lags speech, and the two reach this node by different paths), or at end of stream."""
+    A word is fused only once pointing up to its end has arrived, a pronoun once pointing
+    up to ``t_end + lag_s`` has (the arm lags speech; the gesture's hold counts; the two
+    paths reach this node by different routes), or at end of stream. Words keep their
+    order, so a held pronoun holds the words after it."""
 
     stage = "fusion"
 
@@ -275,6 +279,10 @@ class FusionNode(Node):
         cfg = FusionConfig()
         self.lag_s = cfg.ray_window_after_s + cfg.hold_extend_s
         self.pause_margin_s = 0.5
+        self.speech_run: Any = None
+        self.early: list[tuple[Any, Callable[[Any, Meta], None], Any, Meta]] = []
+        self.finished_runs: deque[Any] = deque(maxlen=100)
+        self.next_scene: SceneState | None = None
         self._reset(None, None)
 
     def _reset(self, run: Any, scene: SceneState | None) -> None:
@@ -302,18 +310,51 @@ class FusionNode(Node):
             (k.perception_taps, self._on_tap),
             (k.perception_eos, lambda e, m: self._on_eos("perception", e, m))])
         self.bus.route(k.speech_all, [
-            (k.words, self._on_word),
-            (k.speech_clock, self._on_speech_clock),
-            (k.speech_eos, lambda e, m: self._on_eos("speech", e, m))])
+            (k.speech_begin, self._on_speech_begin),
+            (k.words, self._speech(self._on_word)),
+            (k.speech_clock, self._speech(self._on_speech_clock)),
+            (k.speech_eos, self._speech(lambda e, m: self._on_eos("speech", e, m)))])
         self.bus.subscribe(k.taps, self._on_tap)
+
+    # The speech path and the perception path race: words of a new replay can arrive
+    # before its scene. Speech-path messages carry the run they belong to (from the last
+    # speech/begin); those of a run whose scene has not arrived yet wait in `early`.
+    def _on_speech_begin(self, msg: dict[str, Any], meta: Meta) -> None:
+        with self.lock:
+            self.speech_run = msg.get("run")
+
+    def _speech(self, handler: Callable[[Any, Meta], None]) -> Callable[[Any, Meta], None]:
+        def guarded(msg: Any, meta: Meta) -> None:
+            with self.lock:
+                run = self.speech_run
+                if run is not None and run != self.run:
+                    if run not in self.finished_runs:
+                        self.early.append((run, handler, msg, meta))
+                    return
+            handler(msg, meta)
+        return guarded
 
     def _on_scene(self, msg: dict[str, Any], meta: Meta) -> None:
         with self.lock:
-            self._reset(msg.get("run"), scene_from_dict(msg["scene"]))
+            scene = scene_from_dict(msg["scene"])
+            run = msg.get("run")
+            if run is None and self.fuser is not None and not self.done and \
+                    self.last_word_t is not None:
+                self.next_scene = scene  # live update mid-command: used by the next one
+                return
+            self._reset(run, scene)
             self.origin = meta.origin
+            waiting = [e for e in self.early if e[0] == run]
+            self.early = [e for e in self.early if e[0] != run and
+                          e[0] not in self.finished_runs]
+        for _, handler, m, mt in waiting:
+            handler(m, mt)
 
     def _on_word(self, word: Word, meta: Meta) -> None:
         with self.lock:
+            if self.done and self.next_scene is not None and self.run is None:
+                self._reset(None, self.next_scene)  # live: a new command starts
+                self.next_scene = None
             if not self.done:
                 self.speech_clock = max(self.speech_clock, word.t_end)
                 self.pending.append(word)
@@ -364,7 +405,7 @@ class FusionNode(Node):
         fuser = self.fuser
         if fuser is None or self.done:
             return
-        while self.pending and self.watermark >= self.pending[0].t_end + self.lag_s:
+        while self.pending and self.watermark >= self._needs(self.pending[0]):
             word = self.pending.popleft()
             fuser.poll(word.t_start)
             fuser.add_word(word)
@@ -380,11 +421,22 @@ class FusionNode(Node):
                 and now != float("inf") and fuser.poll(now) is not None):
             self._finish("pause")
 
+    def _needs(self, word: Word) -> float:
+        """Pointing must be in up to this time before the word can be fused."""
+        from nmm_hri.vocabulary import split_tokens
+
+        assert self.fuser is not None
+        pronouns = self.fuser.vocab.control.get("pronouns", ())
+        deictic = any(t in pronouns for t in split_tokens(word.text))
+        return word.t_end + (self.lag_s if deictic else 0.0)
+
     def _finish(self, why: str) -> None:
         from nmm_hri.pipeline import plan_and_verify
 
         assert self.fuser is not None and self.scene is not None
         self.done = True
+        if self.run is not None:
+            self.finished_runs.append(self.run)
         sequence = self.fuser.finish()
         outcome = plan_and_verify(sequence, self.scene, planner=self.planner)
         self.bus.publish(self.keys.outcome, {
