@@ -12,6 +12,7 @@ backend here expects) with ``AudioChunk.t`` = session time of the chunk's first 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 from collections.abc import Iterator
@@ -217,10 +218,9 @@ class MicrophoneSource:
     def start(self) -> MicrophoneSource:
         def on_audio(indata: npt.NDArray[np.float32], frames: int, t: object, status: object
                      ) -> None:
-            try:
+            # the consumer is too slow: drop, never block the device
+            with contextlib.suppress(queue.Full):
                 self._queue.put_nowait(indata[:, 0].copy())
-            except queue.Full:  # the consumer is too slow: drop, never block the device
-                pass
 
         stream = self._sd.InputStream(samplerate=SAMPLE_RATE_HZ, channels=1, dtype="float32",
                                       blocksize=int(CHUNK_S * SAMPLE_RATE_HZ),

@@ -1,0 +1,206 @@
+"""Streaming recognition: audio chunks in, partial then final :class:`Word` events out.
+
+The :class:`StreamingRecogniser` runs the VAD on every chunk. While the person speaks it
+may decode the speech so far (partial words, ``final=False``, replaced by later events);
+when the VAD sees the pause that ends a fragment it decodes the fragment, re-times the
+words by forced alignment (Whisper backends), repairs them against the vocabulary, and
+emits them as final. Times are on the session clock (the chunks' ``t``).
+
+Bounded memory: only the current segment (at most ``VadConfig.max_segment_s``) and a short
+pre-roll are buffered, so a 10-minute recording streams in constant memory.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from nmm_hri.messages import AudioChunk, Word
+from nmm_hri.speech.align import get_aligner, spoken_tokens
+from nmm_hri.speech.audio import SAMPLE_RATE_HZ, AudioError, resample, to_mono
+from nmm_hri.speech.backends import Backend, RawWord, get_backend
+from nmm_hri.speech.context import SpeechContext
+from nmm_hri.speech.repair import VocabularyRepair
+from nmm_hri.speech.vad import VadConfig, VadEvent, VoiceActivityDetector
+
+
+@dataclass(frozen=True)
+class WordEvent:
+    """A word the recogniser is sure of (final) or still revising (partial)."""
+
+    word: Word
+    final: bool
+    segment: int  # index of the speech segment it belongs to
+
+
+@dataclass(frozen=True)
+class SegmentReport:
+    """Diagnostics of one decoded segment (all times on the session clock)."""
+
+    index: int
+    t_start: float
+    t_speech_end: float
+    t_decided: float  # when the VAD knew the fragment was over
+    decode_s: float  # wall time spent decoding, aligning and repairing it
+    n_words: int
+    cut: bool = False
+
+    @property
+    def finalize_latency_s(self) -> float:
+        """End of speech to final words: VAD hangover + decoding time."""
+        return (self.t_decided - self.t_speech_end) + self.decode_s
+
+
+@dataclass(frozen=True)
+class StreamConfig:
+    vad: VadConfig = field(default_factory=VadConfig)
+    partial_every_s: float | None = None  # decode the open segment this often (None: never)
+    align: bool = True  # re-time Whisper words by forced alignment
+    min_confidence: float = 0.0  # final words below this are dropped
+
+
+class StreamingRecogniser:
+    def __init__(self, backend: str | Backend = "default", context: SpeechContext | None = None,
+                 config: StreamConfig | None = None) -> None:
+        self.backend = get_backend(backend) if isinstance(backend, str) else backend
+        self.context = context or SpeechContext()
+        self.config = config or StreamConfig()
+        self.repair = VocabularyRepair(self.context)
+        self.vad = VoiceActivityDetector(self.config.vad)
+        self.reports: list[SegmentReport] = []
+        self._t0: float | None = None  # session time of stream sample 0
+        self._buffer = np.zeros(0, np.float32)
+        self._buffer_t = 0.0  # stream time of _buffer[0]
+        self._segment = 0
+        self._last_partial = 0.0
+
+    # ----------------------------------------------------------------- input
+    def feed(self, chunk: AudioChunk) -> list[WordEvent]:
+        samples = np.asarray(chunk.samples, np.float32)
+        if chunk.sample_rate_hz != SAMPLE_RATE_HZ:
+            samples = resample(to_mono(samples), chunk.sample_rate_hz)
+        samples = np.nan_to_num(samples, nan=0.0, posinf=1.0, neginf=-1.0)
+        if self._t0 is None:
+            self._t0 = chunk.t
+        self._buffer = np.concatenate([self._buffer, samples])
+        events: list[WordEvent] = []
+        for seg in self.vad.feed(samples):
+            events.extend(self._finalise(seg))
+        if self.config.partial_every_s and self.vad.in_speech:
+            now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
+            if now - max(self._last_partial, self.vad.speech_start) >= self.config.partial_every_s:
+                self._last_partial = now
+                events.extend(self._partial(now))
+        self._trim()
+        return events
+
+    def flush(self) -> list[WordEvent]:
+        """End of stream: finalise an open segment."""
+        events: list[WordEvent] = []
+        for seg in self.vad.flush():
+            events.extend(self._finalise(seg))
+        return events
+
+    def run(self, chunks: Iterable[AudioChunk]) -> Iterator[WordEvent]:
+        for chunk in chunks:
+            yield from self.feed(chunk)
+        yield from self.flush()
+
+    # ----------------------------------------------------------------- decoding
+    def _slice(self, t_from: float, t_to: float) -> tuple[npt.NDArray[np.float32], float]:
+        a = max(0, int(round((t_from - self._buffer_t) * SAMPLE_RATE_HZ)))
+        b = max(a, int(round((t_to - self._buffer_t) * SAMPLE_RATE_HZ)))
+        return self._buffer[a:b], self._buffer_t + a / SAMPLE_RATE_HZ
+
+    def _decode(self, t_from: float, t_to: float, align: bool) -> list[Word]:
+        audio, t_audio = self._slice(t_from, t_to)
+        if len(audio) < SAMPLE_RATE_HZ * 0.1:
+            return []
+        peak = float(np.max(np.abs(audio)))
+        if peak < 1e-4:  # digital silence: nothing to hear
+            return []
+        raw = self.backend.recognise(audio, self.context)
+        if align and self.config.align and raw and not self.backend.name.startswith("sphinx"):
+            raw = _retime(audio, raw)
+        assert self._t0 is not None
+        offset = self._t0 + t_audio
+        words = [Word(r.text, offset + r.t_start, offset + max(r.t_end, r.t_start),
+                      r.confidence, r.text) for r in raw]
+        return [w for w in self.repair.repair(words) if w.confidence >= self.config.min_confidence]
+
+    def _finalise(self, seg: VadEvent) -> list[WordEvent]:
+        pad = self.config.vad.pad_s
+        start = time.perf_counter()
+        words = self._decode(seg.t_start - pad, seg.t_speech_end + pad, align=True)
+        decode_s = time.perf_counter() - start
+        assert self._t0 is not None
+        self.reports.append(SegmentReport(
+            self._segment, self._t0 + seg.t_start, self._t0 + seg.t_speech_end,
+            self._t0 + seg.t_decided, decode_s, len(words), seg.cut))
+        events = [WordEvent(w, True, self._segment) for w in words]
+        self._segment += 1
+        # drop what is decoded (keep the pre-roll for the next onset)
+        self._drop_before(seg.t_speech_end)
+        return events
+
+    def _partial(self, now: float) -> list[WordEvent]:
+        pad = self.config.vad.pad_s
+        words = self._decode(self.vad.speech_start - pad, now, align=False)
+        return [WordEvent(w, False, self._segment) for w in words]
+
+    def _drop_before(self, t: float) -> None:
+        n = int((t - self._buffer_t) * SAMPLE_RATE_HZ)
+        if n > 0:
+            self._buffer = self._buffer[n:]
+            self._buffer_t += n / SAMPLE_RATE_HZ
+
+    def _trim(self) -> None:
+        """Keep the open segment (if any) and a pre-roll; bound the buffer."""
+        cfg = self.config.vad
+        end = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
+        keep_from = self.vad.speech_start - cfg.pad_s if self.vad.in_speech else end - cfg.pad_s
+        keep_from = max(keep_from, end - cfg.max_segment_s - 2 * cfg.pad_s)
+        self._drop_before(keep_from)
+
+
+def _retime(audio: npt.NDArray[np.float32], raw: list[RawWord]) -> list[RawWord]:
+    aligner = get_aligner()
+    if aligner is None:
+        return raw
+    per_word = [spoken_tokens(r.text) for r in raw]
+    tokens = [t for ts in per_word for t in ts]
+    spans = aligner.align(audio, tokens)
+    if spans is None:
+        return raw
+    out: list[RawWord] = []
+    k = 0
+    for r, ts in zip(raw, per_word, strict=True):
+        mine = [s for s in spans[k:k + len(ts)] if not math.isnan(s[0])]
+        k += len(ts)
+        if mine:
+            out.append(RawWord(r.text, mine[0][0], mine[-1][1], r.confidence))
+        else:
+            out.append(r)
+    return out
+
+
+def recognise_samples(samples: npt.NDArray[np.float32], t_start: float = 0.0,
+                      backend: str | Backend = "default", context: SpeechContext | None = None,
+                      config: StreamConfig | None = None,
+                      sample_rate_hz: int = SAMPLE_RATE_HZ) -> tuple[list[Word],
+                                                                     list[SegmentReport]]:
+    """Final words of a whole recording (streamed through VAD and ASR) and segment reports."""
+    from nmm_hri.speech.audio import ArraySource
+
+    x = np.asarray(samples, np.float32)
+    if x.size == 0:
+        raise AudioError("no samples to recognise")
+    rec = StreamingRecogniser(backend, context, config)
+    words = [e.word for e in rec.run(ArraySource(x, t_start, sample_rate_hz).chunks())
+             if e.final]
+    return words, rec.reports
