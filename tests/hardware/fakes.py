@@ -533,7 +533,7 @@ class FakeSoundDevice:
                     tone = 0.5 * np.sin(2 * np.pi * 440.0 * t).astype(np.float32)
                     self.kw["callback"](np.stack([tone, tone], axis=1), n, None, None)
                     k += 1
-                    time.sleep(0.001)
+                    time.sleep(n / rate)  # real time, like a device
 
             def stop(self) -> None:
                 self.alive = False

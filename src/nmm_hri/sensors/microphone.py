@@ -118,6 +118,7 @@ class Microphone:
         rate = int(self.config.device_rate_hz or info.get("default_samplerate") or 48_000)
         self.device_rate_hz, self.device_name = rate, str(info.get("name", index))
         blocksize = max(1, round(rate * self.config.chunk_s))
+        self._samples_in = self._samples_out = 0  # before start: the callback counts them
         try:
             stream = sd.InputStream(device=index, samplerate=rate, channels=self.config.channels,
                                     dtype="float32", blocksize=blocksize,
@@ -131,7 +132,6 @@ class Microphone:
             raise MicrophoneError(f"could not open the microphone {self.device_name!r} at "
                                   f"{rate} Hz: {text}") from None
         self._stream = stream
-        self._samples_in = self._samples_out = 0
 
     def _callback(self, indata: Any, frames: int, time_info: Any, status: Any) -> None:
         if status and getattr(status, "input_overflow", False):
