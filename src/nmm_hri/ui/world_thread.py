@@ -98,6 +98,7 @@ class WorldThread(threading.Thread):
         self._sim_t = 0.0  # latest physics time, written by the world thread only
         self._stop_request_t: float | None = None
         self._stop_tcp: np.ndarray | None = None
+        self._stop_speed = 0.0
         self._halt_t: float | None = None
         self._halt_watch_until: float | None = None
         self.stop_latencies_s: list[float] = []
@@ -151,6 +152,7 @@ class WorldThread(threading.Thread):
             self._publish_state()
         finally:
             self.world.clear_frame_hooks()
+            self._renderer.close()
             self.world.close()
             if self.journal is not None:
                 self.journal.close()
@@ -178,6 +180,13 @@ class WorldThread(threading.Thread):
         width = cfg.image_width
         height = round(width * intr.height / intr.width)
         self.projector = Projector(intr, self.world.T_base_camera(), width, height)
+        # the page's own renderer, without multisampling: half the cost on a software GL
+        quality = m.vis.quality
+        samples, quality.offsamples = int(quality.offsamples), 0
+        try:
+            self._renderer = mujoco.Renderer(m, height, width)
+        finally:
+            quality.offsamples = samples
         self._frame_period = cfg.time_scale / cfg.fps  # simulated seconds between frames
         self._wall0 = time.perf_counter()
         self._sim0 = self.world.time
@@ -211,6 +220,7 @@ class WorldThread(threading.Thread):
         if self._halt_t is None:
             if self._stop_tcp is None:
                 self._stop_tcp = world.tcp_pose()[:3, 3].copy()
+                self._stop_speed = qd
             if qd < HALT_SPEED_RAD_S and not getattr(self.system.robot, "_stop_requested",
                                                      False):
                 self._halt_t = t
@@ -223,6 +233,7 @@ class WorldThread(threading.Thread):
             self._publish("stop_report", {
                 "latency_ms": round(latency * 1000.0, 1),
                 "tcp_travel_mm": round(drift * 1000.0, 1),
+                "joint_speed_at_stop_rad_s": round(self._stop_speed, 3),
                 "t_request": round(self._stop_request_t, 3),
                 "t_halted": round(self._halt_t, 3)})
             self._stop_request_t = None
@@ -276,8 +287,8 @@ class WorldThread(threading.Thread):
             return self._last_jpeg
         from PIL import Image
 
-        p = self.projector
-        rgb = world.render_camera_rgb(p.width, p.height)
+        self._renderer.update_scene(d, camera="rgbd")
+        rgb = np.asarray(self._renderer.render(), dtype=np.uint8)
         buf = io.BytesIO()
         Image.fromarray(rgb).save(buf, "JPEG", quality=self.config.jpeg_quality)
         self._last_sig, self._last_jpeg, self._last_render_wall = sig, buf.getvalue(), now

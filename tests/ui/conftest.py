@@ -1,0 +1,182 @@
+"""Fixtures for the web interface tests: a served simulated system and headless Chromium.
+
+The browser tests need Debian's chromium and PyPI's playwright (never `playwright install`);
+they are skipped, with the reason, only when those are absent.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+CHROMIUM = os.environ.get("NMM_HRI_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                  "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync"]
+SCREENSHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
+
+
+def _missing(*modules: str) -> list[str]:
+    return [m for m in modules if importlib.util.find_spec(m) is None]
+
+
+def require_server_packages() -> None:
+    missing = _missing("fastapi", "uvicorn", "websockets", "mujoco", "PIL")
+    if missing:
+        pytest.skip(f"the web interface needs {', '.join(missing)}: pip install 'nmm-hri[ui,sim]'")
+
+
+def require_browser() -> None:
+    if _missing("playwright"):
+        pytest.skip("playwright is not installed (pip install playwright; the browser is "
+                    "Debian's chromium, never `playwright install`)")
+    if not (Path(CHROMIUM).exists() or shutil.which("chromium")):
+        pytest.skip(f"no chromium at {CHROMIUM}: apt-get install -y chromium chromium-driver")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Served:
+    def __init__(self, url: str, proc: subprocess.Popen[bytes], log: Path) -> None:
+        self.url, self.proc, self.log = url, proc, log
+
+    def get(self, path: str) -> Any:
+        with urllib.request.urlopen(self.url + path, timeout=5) as r:
+            return json.loads(r.read())
+
+
+@pytest.fixture(scope="session")
+def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
+    """`python -m nmm_hri.ui` in a subprocess, at twice real time."""
+    require_server_packages()
+    port = _free_port()
+    log = tmp_path_factory.mktemp("ui") / "server.log"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    with open(log, "wb") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "nmm_hri.ui", "--port", str(port),
+                                 "--time-scale", "2", "--fps", "15"],
+                                stdout=out, stderr=subprocess.STDOUT, env=env)
+    served = Served(f"http://127.0.0.1:{port}", proc, log)
+    deadline = time.monotonic() + 90
+    while True:
+        if proc.poll() is not None:
+            pytest.fail(f"the server exited ({proc.returncode}):\n{log.read_text()}")
+        try:
+            if served.get("/api/info")["ready"]:
+                break
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"the server did not start in 90 s:\n{log.read_text()}")
+        time.sleep(0.3)
+    yield served
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="session")
+def browser_context() -> Iterator[Any]:
+    require_browser()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
+        # bypass_csp: Playwright's own wait_for_function evaluates strings, which the page's
+        # Content-Security-Policy (rightly) forbids; external requests are checked below.
+        ctx = p.chromium.launch_persistent_context(
+            profile, executable_path=CHROMIUM, headless=True, args=CHROMIUM_FLAGS,
+            bypass_csp=True, viewport={"width": 1280, "height": 980})
+        yield ctx
+        ctx.close()
+
+
+class PageWatch:
+    """A page with every console error, page error and request recorded."""
+
+    def __init__(self, page: Any, origin: str) -> None:
+        self.page = page
+        self.origin = origin
+        self.errors: list[str] = []
+        self.requests: list[str] = []
+        page.on("console", lambda m: self.errors.append(f"console.{m.type}: {m.text}")
+                if m.type == "error" else None)
+        page.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
+        page.on("request", lambda r: self.requests.append(r.url))
+
+    def external_requests(self) -> list[str]:
+        return [u for u in self.requests
+                if not (u.startswith(self.origin + "/") or u.startswith("ws://127.0.0.1")
+                        or u.startswith(("data:", "blob:")))]
+
+    def tap(self, object_id: str) -> None:
+        """Click the middle of the object's box on the camera view."""
+        page = self.page
+        box = page.evaluate(
+            f"nmm.header.overlay.objects.find(o => o.id === {json.dumps(object_id)}).box")
+        w, h = page.evaluate("[nmm.header.overlay.w, nmm.header.overlay.h]")
+        r = page.locator("#camera").bounding_box()
+        page.mouse.click(r["x"] + (box[0] + box[2]) / 2 * r["width"] / w,
+                         r["y"] + (box[1] + box[3]) / 2 * r["height"] / h)
+
+    def wait_state(self, *states: str, timeout_s: float = 20.0) -> str:
+        self.page.wait_for_function(f"{json.dumps(list(states))}.indexOf(nmm.state) >= 0",
+                                    timeout=timeout_s * 1000)
+        return str(self.page.evaluate("nmm.state"))
+
+    def event_count(self, kind: str) -> int:
+        return int(self.page.evaluate(
+            f"nmm.events.filter(e => e.kind === {json.dumps(kind)} && !e.replay).length"))
+
+    def wait_event(self, kind: str, after: int = 0, timeout_s: float = 60.0) -> Any:
+        k = json.dumps(kind)
+        self.page.wait_for_function(
+            f"nmm.events.filter(e => e.kind === {k} && !e.replay).length > {after}",
+            timeout=timeout_s * 1000)
+        return self.page.evaluate(
+            f"nmm.events.filter(e => e.kind === {k} && !e.replay).slice(-1)[0].payload")
+
+    def screenshot(self, name: str) -> Path:
+        """A small PNG (256-colour palette) under docs/screenshots/."""
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        path = SCREENSHOTS / f"{name}.png"
+        raw = self.page.screenshot()
+        try:
+            import io
+
+            from PIL import Image
+
+            img = Image.open(io.BytesIO(raw)).convert("RGB")
+            img.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+        except ImportError:
+            path.write_bytes(raw)
+        return path
+
+
+@pytest.fixture()
+def ui(served: Served, browser_context: Any) -> Iterator[PageWatch]:
+    page = browser_context.new_page()
+    watch = PageWatch(page, served.url)
+    page.goto(served.url + "/")
+    page.wait_for_function("window.nmm && nmm.frames > 2 && nmm.state !== ''", timeout=30000)
+    yield watch
+    page.close()
