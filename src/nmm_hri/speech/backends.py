@@ -115,7 +115,11 @@ class WhisperBackend:
                   ) -> list[RawWord]:
         if len(samples) < SAMPLE_RATE_HZ * 0.1:
             return []
+        duration = len(samples) / SAMPLE_RATE_HZ
         with self._lock:
+            # No Whisper word timestamps: they cost a second alignment pass, make faster-whisper
+            # re-decode the padding (hallucinated "thank you"), and are 100-300 ms off anyway.
+            # The stream re-times words by forced alignment; here they are spread evenly.
             segments, _ = self._model.transcribe(
                 np.asarray(samples, np.float32),
                 language="en",
@@ -125,24 +129,30 @@ class WhisperBackend:
                 temperature=0.0,
                 condition_on_previous_text=False,
                 initial_prompt=context.whisper_prompt if self.use_prompt else None,
-                word_timestamps=True,
+                word_timestamps=False,
                 without_timestamps=True,
                 vad_filter=False,
                 suppress_blank=True,
-                no_speech_threshold=0.6,
-                log_prob_threshold=-1.0,
-                compression_ratio_threshold=2.4,
-                hallucination_silence_threshold=None,
             )
-            words: list[RawWord] = []
+            texts: list[tuple[str, float]] = []
             for seg in segments:
                 # a segment Whisper itself thinks is not speech: drop (no invented words)
                 if seg.no_speech_prob > 0.6 and seg.avg_logprob < -0.7:
                     continue
-                for w in seg.words or []:
-                    words.append(RawWord(w.word.strip(), float(w.start), float(w.end),
-                                         float(w.probability)))
-        return words
+                if seg.compression_ratio > 2.4:  # repetition loop
+                    continue
+                conf = float(np.exp(min(seg.avg_logprob, 0.0)))
+                texts.extend((t, conf) for t in seg.text.split() if any(c.isalnum() for c in t))
+        return _spread(texts, 0.1, max(duration - 0.1, 0.2))
+
+
+def _spread(texts: list[tuple[str, float]], t0: float, t1: float) -> list[RawWord]:
+    """Words over [t0, t1] in proportion to their length (a first guess before alignment)."""
+    if not texts:
+        return []
+    weights = np.array([max(len(t), 2) for t, _ in texts], float)
+    edges = t0 + (t1 - t0) * np.concatenate([[0.0], np.cumsum(weights) / weights.sum()])
+    return [RawWord(t, float(edges[i]), float(edges[i + 1]), c) for i, (t, c) in enumerate(texts)]
 
 
 # --------------------------------------------------------------------------- pocketsphinx
