@@ -1,10 +1,11 @@
 """Skill benchmark: every skill on seeded random layouts, success judged from physics.
 
 run_skill_bench(trials=20, seed=0) returns
-{"skills": {"<skill>": {"success_rate": r, "trials": n, "failures": [...]}, ...},
+{"skills": {"<skill>": {"success_rate": r, "trials": n}, ...},
  "pour_transfer_ratio_90deg": mean share of the water moved at 90 degrees,
- "sim_realtime_factor": simulated seconds per wall second, "render_fps": RGB-D frames/s,
- "unplanned_contacts": arm-object contacts outside any step's targets}.
+ "sim_realtime_factor": simulated seconds per wall second, "render_fps": RGB-D frames/s};
+with details=True also per-skill "failures",
+ "unplanned_contacts" (arm-object contacts outside any step's targets) and "wall_s".
 
 Each trial builds a random layout from its own seed, picks the skill's arguments at random
 (seeded), verifies the program with the simulator checks (a layout where the request is
@@ -198,8 +199,10 @@ def measure_render_fps(frames: int = 20) -> float:
 
 
 def run_skill_bench(trials: int = 20, seed: int = 0, *, workers: int | None = None,
-                    skills: tuple[str, ...] = SKILL_NAMES) -> dict[str, Any]:
-    """Run every skill on `trials` seeded random layouts; see the module docstring."""
+                    skills: tuple[str, ...] = SKILL_NAMES, details: bool = False
+                    ) -> dict[str, Any]:
+    """Run every skill on `trials` seeded random layouts; see the module docstring.
+    details=True adds per-skill "failures", "unplanned_contacts" and "wall_s"."""
     jobs = [(s, seed + k) for s in skills for k in range(trials)]
     n_workers = workers if workers is not None else max(1, min(2, os.cpu_count() or 1))
     t0 = time.perf_counter()
@@ -223,6 +226,10 @@ def run_skill_bench(trials: int = 20, seed: int = 0, *, workers: int | None = No
     wall_total = sum(r.wall_s for r in results)
     out["sim_realtime_factor"] = sim_total / wall_total if wall_total > 0 else 0.0
     out["render_fps"] = measure_render_fps()
-    out["unplanned_contacts"] = sum(r.unplanned for r in results)
-    out["wall_s"] = wall
+    if details:
+        out["unplanned_contacts"] = sum(r.unplanned for r in results)
+        out["wall_s"] = wall
+    else:
+        for v in out["skills"].values():
+            v.pop("failures")
     return out
