@@ -36,6 +36,12 @@ def local(model_path: Path) -> LlamaCppBackend:
     return LlamaCppBackend(LocalConfig(model_path=str(model_path)))
 
 
+@pytest.fixture(scope="module")
+def local_planner(local: LlamaCppBackend, tmp_path_factory: pytest.TempPathFactory
+                  ) -> LLMPlanner:
+    return LLMPlanner(local, LLMPlannerConfig(), cache=ReplyCache(tmp_path_factory.mktemp("c")))
+
+
 def test_openai_backend_structured_output_from_a_real_server(llama_server: str) -> None:
     backend = OpenAIBackend(OpenAIConfig(base_url=llama_server, model="smollm2",
                                          api_key="not-needed", timeout_s=60))
@@ -79,8 +85,8 @@ def test_local_backend_scores_and_decodes_under_a_grammar(local: LlamaCppBackend
     assert json.loads(reply)
 
 
-def test_local_planner_on_a_few_commands(local: LlamaCppBackend, tmp_path: Path) -> None:
-    planner = LLMPlanner(local, LLMPlannerConfig(), cache=ReplyCache(tmp_path))
+def test_local_planner_on_a_few_commands(local_planner: LLMPlanner) -> None:
+    planner = local_planner
     cases = [
         ([("pick this", "cup_red"), ("cup and poor it there", "bowl_green")], None,
          ["pick", "pour"]),

@@ -30,7 +30,7 @@ def test_bench_reports_every_metric_per_backend() -> None:
     assert out["eval_set"]["n"] == 60
     for name in ("rules", "prior"):
         b = out["backends"][name]
-        assert KEYS <= set(b) and set(b["by_split"]) == {"heldout", "tune"}
+        assert set(b) >= KEYS and set(b["by_split"]) == {"heldout", "tune"}
     prior = out["backends"]["prior"]
     assert prior["valid_rate"] == 1.0 and prior["unsafe_executed"] == 0
     assert prior["intention_accuracy"] > out["backends"]["rules"]["intention_accuracy"]

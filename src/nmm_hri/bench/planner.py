@@ -22,6 +22,7 @@ Metrics per backend (and per split and category):
 from __future__ import annotations
 
 import math
+import os
 import time
 import zlib
 from collections.abc import Callable, Iterable, Sequence
@@ -433,10 +434,11 @@ def evaluate(planner: Planner, items: Iterable[EvalItem], *, seed: int = 0,
         t0 = time.perf_counter()
         if sequence.status in (FusionStatus.CANCELLED,):
             result = PlanResult(None, None, sequence.reason, "rejected", planner.name)
-        elif planner.name == "rules" and sequence.status is not FusionStatus.COMPLETE:
-            # as the pipeline does: rules only plan a complete sequence
+        elif (sequence.status is not FusionStatus.COMPLETE
+              and not getattr(planner, "repairs_speech", False)):
+            # as the pipeline does: only a planner that repairs speech sees an incomplete one
             result = PlanResult(None, None, sequence.reason, "clarify", "rules")
-        elif use_all_pointing and hasattr(planner, "reader"):
+        elif use_all_pointing and getattr(planner, "repairs_speech", False):
             result = planner.plan(sequence, item.scene, pointed)  # type: ignore[call-arg]
         else:
             result = planner.plan(sequence, item.scene)
@@ -515,6 +517,12 @@ def run_planner_bench(backends: Sequence[str] = ("rules", "local"), *, n: int = 
                            "backends": {}}
     for name in backends:
         planner = (planners or {}).get(name)
+        if planner is None and name == "openai" and not (
+                (openai or {}).get("base_url") or os.environ.get("NMM_HRI_LLM_BASE_URL")
+                or os.environ.get("OPENAI_BASE_URL") or os.environ.get("OPENAI_API_KEY")):
+            out["backends"][name] = {"skipped": "no endpoint: set NMM_HRI_LLM_BASE_URL (or "
+                                                "OPENAI_API_KEY) or pass openai={'base_url': ...}"}
+            continue
         if planner is None:
             config: dict[str, Any] = {"backend": name}
             if cache_dir and name != "rules":

@@ -418,7 +418,9 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
             continue
         theirs = _concepts(list(split_tokens(ex.say)), reader)
         sim = len(said & theirs) / max(1, len(said | theirs))
-        if sim >= 0.25:
+        # a task is recognised by its objects ("cereal and milk in this bowl"); a plain
+        # example is relevant only when it shares more than the objects' classes
+        if sim >= 0.25 and (ex.task or any(not c.startswith("class:") for c in said & theirs)):
             add(_with_metrics(instantiate_example(ex, pointed, scene, vocab), drafts),
                 f"example:{ex.say}", 0.2 + (0.75 if ex.task else 0.5) * sim)
     grounded = bool(pointed) or any(s.object_id or s.cls == "table"

@@ -99,7 +99,13 @@ def render_option(steps: Sequence[IntentStep], pointed: Sequence[Pointed] = (),
 
 
 class LLMPlanner:
-    """A Planner (planning.base) backed by a language model; see the module docstring."""
+    """A Planner (planning.base) backed by a language model; see the module docstring.
+
+    repairs_speech: unlike the rules, it is worth calling on a sequence fusion could not
+    complete (status clarify: "poor it there" has no action word fusion knows).
+    """
+
+    repairs_speech = True
 
     def __init__(
         self,
