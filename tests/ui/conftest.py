@@ -104,7 +104,9 @@ def browser_context() -> Iterator[Any]:
         # bypass_csp: Playwright's own wait_for_function evaluates strings, which the page's
         # Content-Security-Policy (rightly) forbids; external requests are checked below.
         ctx = p.chromium.launch_persistent_context(
-            profile, executable_path=CHROMIUM, headless=True, args=CHROMIUM_FLAGS,
+            profile, executable_path=CHROMIUM, headless=True,
+            args=[*CHROMIUM_FLAGS, "--use-fake-device-for-media-stream",
+                  "--use-fake-ui-for-media-stream"],  # a synthetic microphone (a beep)
             bypass_csp=True, viewport={"width": 1280, "height": 980})
         yield ctx
         ctx.close()

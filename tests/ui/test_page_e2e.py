@@ -111,6 +111,29 @@ def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Ser
     assert ui.errors == []
 
 
+def test_microphone_streams_audio_to_the_speech_stage(ui: PageWatch, served: Served) -> None:
+    page = ui.page
+    speech = served.get("/api/info")["speech"]
+    if not speech["available"]:  # the page must say so, and typing must still work
+        assert "not installed" in page.inner_text("#micstatus")
+        assert page.is_disabled("#mic")
+        return
+    n0 = speech["samples_received"]
+    page.hover("#mic")
+    page.mouse.down()
+    ui.wait_state("listening", timeout_s=10)
+    time.sleep(1.5)
+    page.mouse.up()
+    assert page.evaluate("nmm.audioChunks || 0") >= 5
+    ui.wait_state("idle", "clarify", "confirm", timeout_s=90)  # the ASR answered
+    received = served.get("/api/info")["speech"]["samples_received"] - n0
+    assert received >= 16000, f"only {received} samples reached the server"
+    if page.evaluate("nmm.state") != "idle":
+        page.click("#cancel")
+        ui.wait_state("idle")
+    assert ui.errors == []
+
+
 def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served: Served
                                                           ) -> None:
     page = ui.page
@@ -123,8 +146,8 @@ def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served:
     reports = ui.event_count("stop_report")
     page.click("#confirm")
     ui.wait_event("step", after=steps, timeout_s=30)
-    page.wait_for_function("nmm.header.scene3d.tcp[2] < 0.25", timeout=30000)
-    time.sleep(0.3)  # well into the approach
+    time.sleep(0.5)
+    page.wait_for_function("nmm.header.arm_speed > 0.2", timeout=30000)  # mid-motion
     assert page.evaluate("nmm.state") == "running"
     tcp0 = page.evaluate("nmm.header.scene3d.tcp")
     page.click("#stop")

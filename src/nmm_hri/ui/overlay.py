@@ -86,12 +86,13 @@ def pointed_object(ray: PointingRay | None, objects: Sequence[SceneObject],
 def ray_end(ray: PointingRay, table_z: float = 0.0, max_len_m: float = 1.6
             ) -> npt.NDArray[np.float64]:
     """Where the ray meets the table plane (or max_len_m along it)."""
-    o = np.asarray(ray.origin)
-    u = np.asarray(ray.direction)
+    o = np.asarray(ray.origin, dtype=np.float64)
+    u = np.asarray(ray.direction, dtype=np.float64)
     length = max_len_m
     if u[2] < -1e-6:
         length = min(max_len_m, (table_z - o[2]) / u[2])
-    return o + max(length, 0.0) * u
+    end: npt.NDArray[np.float64] = o + max(length, 0.0) * u
+    return end
 
 
 def _r(v: float) -> float:
@@ -118,7 +119,7 @@ def overlay(projector: Projector, objects: Sequence[SceneObject],
     bones = [[a, b] for a, b in BONES if a in skel and b in skel]
     ray_px = None
     if ray is not None:
-        uv, front = projector.project([ray.origin, ray_end(ray)])
+        uv, front = projector.project(np.stack([np.asarray(ray.origin), ray_end(ray)]))
         if front.all():
             ray_px = [[_r(uv[0, 0]), _r(uv[0, 1])], [_r(uv[1, 0]), _r(uv[1, 1])]]
     return {"w": projector.width, "h": projector.height, "objects": boxes,

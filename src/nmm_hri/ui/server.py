@@ -108,8 +108,8 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
         await socket.send_text(json.dumps({"type": "hello", "info": world.info,
                                            "speech": speech.status(),
                                            "examples": _examples(), "error": world.error}))
-        for msg in history[-100:]:
-            await socket.send_text(json.dumps({**msg, "replay": True}, default=str))
+        for old in history[-100:]:
+            await socket.send_text(json.dumps({**old, "replay": True}, default=str))
         if state:
             await socket.send_text(json.dumps(state, default=str))
 
@@ -126,7 +126,7 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
         task = asyncio.create_task(sender())
         try:
             while True:
-                msg = await socket.receive()
+                msg = dict(await socket.receive())
                 if msg.get("type") == "websocket.disconnect":
                     break
                 if msg.get("bytes") is not None:

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nmm_hri.messages import ExecutionStatus, PointingRay, SceneState, Verdict, Word
 from nmm_hri.pipeline import Outcome
@@ -97,8 +98,9 @@ class WorldThread(threading.Thread):
         self._boxes: list[dict[str, Any]] = []
         self._sim_t = 0.0  # latest physics time, written by the world thread only
         self._stop_request_t: float | None = None
-        self._stop_tcp: np.ndarray | None = None
+        self._stop_tcp: npt.NDArray[np.float64] | None = None
         self._stop_speed = 0.0
+        self._stop_excursion = 0.0
         self._halt_t: float | None = None
         self._halt_watch_until: float | None = None
         self.stop_latencies_s: list[float] = []
@@ -190,7 +192,7 @@ class WorldThread(threading.Thread):
         self._frame_period = cfg.time_scale / cfg.fps  # simulated seconds between frames
         self._wall0 = time.perf_counter()
         self._sim0 = self.world.time
-        self._last_sig: np.ndarray | None = None
+        self._last_sig: npt.NDArray[np.float64] | None = None
         self._last_jpeg: bytes | None = None
         self._last_render_wall = 0.0
         self.world.add_frame_hook(self._on_frame, self._frame_period)
@@ -217,22 +219,26 @@ class WorldThread(threading.Thread):
         if self._stop_request_t is None:
             return
         qd = float(np.max(np.abs(world.data.qvel[:6])))
+        tcp = world.tcp_pose()[:3, 3]
+        if self._stop_tcp is None:
+            self._stop_tcp = tcp.copy()
+            self._stop_speed = qd
+            self._stop_excursion = 0.0
+        self._stop_excursion = max(self._stop_excursion,
+                                   float(np.linalg.norm(tcp - self._stop_tcp)))
         if self._halt_t is None:
-            if self._stop_tcp is None:
-                self._stop_tcp = world.tcp_pose()[:3, 3].copy()
-                self._stop_speed = qd
             if qd < HALT_SPEED_RAD_S and not getattr(self.system.robot, "_stop_requested",
                                                      False):
                 self._halt_t = t
                 self._halt_watch_until = t + 0.5
         elif self._halt_watch_until is not None and t >= self._halt_watch_until:
-            assert self._stop_tcp is not None
-            drift = float(np.linalg.norm(world.tcp_pose()[:3, 3] - self._stop_tcp))
+            offset = float(np.linalg.norm(tcp - self._stop_tcp))
             latency = self._halt_t - self._stop_request_t
             self.stop_latencies_s.append(latency)
             self._publish("stop_report", {
                 "latency_ms": round(latency * 1000.0, 1),
-                "tcp_travel_mm": round(drift * 1000.0, 1),
+                "tcp_max_excursion_mm": round(self._stop_excursion * 1000.0, 2),
+                "tcp_offset_after_0_5s_mm": round(offset * 1000.0, 2),
                 "joint_speed_at_stop_rad_s": round(self._stop_speed, 3),
                 "t_request": round(self._stop_request_t, 3),
                 "t_halted": round(self._halt_t, 3)})
@@ -260,6 +266,7 @@ class WorldThread(threading.Thread):
         header = {
             "t": round(t, 3), "n": self.frame_count, "overlay": ov, "state": self.state,
             "candidates": cands, "selected": selected,
+            "arm_speed": round(float(np.max(np.abs(world.data.qvel[:6]))), 3),  # rad/s
             "scene3d": {
                 "objects": [{"id": o.id, "colour": o.colour, "cls": o.cls,
                              "p": [round(v, 4) for v in o.position],

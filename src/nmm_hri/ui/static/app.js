@@ -291,6 +291,8 @@
     badge.textContent = msg.state;
     badge.className = "badge " + msg.state;
     if (msg.message) setStatus(msg.message);
+    if (msg.state !== "listening" && $("micstatus").textContent === "Recognising...")
+      $("micstatus").textContent = "";
     $("confirm").disabled = msg.state !== "confirm";
     $("cancel").disabled = ["confirm", "clarify", "listening"].indexOf(msg.state) < 0;
     $("act").disabled = ["running", "acting", "confirm"].indexOf(msg.state) >= 0;

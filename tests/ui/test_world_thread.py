@@ -1,0 +1,82 @@
+"""The world thread without a browser: requests in, events out, STOP timing (no server)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("PIL")
+
+from nmm_hri.ui.hub import Hub  # noqa: E402
+from nmm_hri.ui.world_thread import UiConfig, WorldThread  # noqa: E402
+
+
+def _events(hub: Hub, kind: str) -> list[dict[str, Any]]:
+    return [m["payload"] for m in hub.snapshot()[1] if m.get("kind") == kind]
+
+
+def _wait(pred: Any, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError("timed out")
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def world() -> Iterator[tuple[WorldThread, Hub]]:
+    hub = Hub(history=2000)
+    wt = WorldThread(UiConfig(time_scale=4.0, fps=8.0, image_width=320), hub)
+    wt.start()
+    assert wt.ready.wait(90) and wt.error is None, wt.error
+    yield wt, hub
+    wt.shutdown()
+    wt.join(10)
+
+
+def test_frames_are_published_with_an_overlay(world: tuple[WorldThread, Hub]) -> None:
+    wt, hub = world
+    n0 = hub.frames_published
+    _wait(lambda: hub.frames_published >= n0 + 3, 20)
+    assert hub.latest_frame is not None and hub.latest_frame[:2] == b"\xff\xd8"  # a JPEG
+
+
+def test_ambiguous_then_tap_answers(world: tuple[WorldThread, Hub]) -> None:
+    wt, hub = world
+    wt.submit("text", text="pick the cup")
+    _wait(lambda: wt.state == "clarify", 20)
+    q = hub.snapshot()[0]["question"]
+    assert {c["id"] for c in q["candidates"]} == {"cup_red", "cup_blue"}
+    wt.submit("tap", object_id="cup_red")
+    _wait(lambda: wt.state == "confirm", 20)
+    view = _events(hub, "outcome_view")[-1]
+    assert view["program"][0] == {"skill": "pick", "object": "cup_red", "speed": "normal"} \
+        or view["program"][0]["object"] == "cup_red"
+    wt.submit("text", text="no")
+    _wait(lambda: wt.state == "idle", 20)
+
+
+def test_stop_during_motion_halts_within_200_ms_of_simulated_time(
+        world: tuple[WorldThread, Hub]) -> None:
+    wt, hub = world
+    wt.submit("tap", object_id="cup_blue")
+    wt.submit("text", text="pick this")
+    _wait(lambda: wt.state == "confirm", 20)
+    wt.submit("text", text="yes")  # the spoken/typed confirmation
+    _wait(lambda: wt.state == "running", 20)
+    _wait(lambda: len(_events(hub, "step")) > 0, 30)
+    time.sleep(0.3)
+    n = len(_events(hub, "stop_report"))
+    wt.stop_now("test")
+    _wait(lambda: len(_events(hub, "stop_report")) > n, 30)
+    report = _events(hub, "stop_report")[-1]
+    print(report)
+    assert report["joint_speed_at_stop_rad_s"] > 0.05
+    assert report["latency_ms"] <= 200.0
+    _wait(lambda: wt.state == "idle", 20)
+    result = _events(hub, "result_view")[-1]
+    assert result["status"] == "stopped"
