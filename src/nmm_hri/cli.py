@@ -128,6 +128,13 @@ def _bench_planner(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def _bench_nodes(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.nodes import run_nodes_bench
+
+    result: dict[str, Any] = run_nodes_bench(repeats=args.trials or 5)
+    return result
+
+
 def _bench_paper(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.paper.run import run_paper_bench
 
@@ -145,6 +152,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "skills": _bench_skills,
     "speech": _bench_speech,
     "planner": _bench_planner,
+    "nodes": _bench_nodes,
     "paper": _bench_paper,
 }
 
@@ -164,6 +172,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"{name}: written to {path}")
     _print_json(combined[names[0]] if len(names) == 1 else combined)
     return 0
+
+
+def cmd_doctor(args: argparse.Namespace) -> int:
+    from nmm_hri.doctor import main as doctor_main
+
+    return doctor_main(args)
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from nmm_hri.sensors.calibration import main as calibrate_main
+
+    return calibrate_main(args)
+
+
+def cmd_node(args: argparse.Namespace) -> int:
+    from nmm_hri.nodes.cli import main as node_main
+
+    return node_main(args)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -206,6 +232,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kind", help="only records of this kind")
     p.add_argument("--out", help="export: the JSON Lines file to write")
     p.set_defaults(func=cmd_journal)
+
+    from nmm_hri import doctor
+    from nmm_hri.nodes import cli as node_cli
+    from nmm_hri.sensors import calibration
+
+    p = sub.add_parser("doctor", help="what hardware, models and extras this machine has")
+    doctor.add_arguments(p)
+    p.set_defaults(func=cmd_doctor)
+    p = sub.add_parser("calibrate", help="camera-to-base transform from a ChArUco board")
+    calibration.add_arguments(p)
+    p.set_defaults(func=cmd_calibrate)
+    p = sub.add_parser("node", help="run one stage (or a router) as a Zenoh node")
+    node_cli.add_arguments(p)
+    p.set_defaults(func=cmd_node)
 
     p = sub.add_parser("schema", help="print the session file JSON Schema")
     p.set_defaults(func=cmd_schema)

@@ -244,7 +244,7 @@ def slerp_rotation(R1: npt.NDArray[np.float64], R2: npt.NDArray[np.float64],
     """Rotation a fraction s of the way from R1 to R2 (about the fixed relative axis)."""
     R = R1.T @ R2
     angle = rotation_angle(R1, R2)
-    if angle < 1e-9:
+    if angle < 1e-6:  # acos is only good to ~1e-8 near 1: below this the axis is noise
         return R1.copy()
     if math.pi - angle < 1e-6:
         # axis from the symmetric part
