@@ -35,7 +35,7 @@ _GROUPS: tuple[frozenset[str], ...] = (
 _SPELLING = {"ok": "okay", "90°": "90"}
 # vowels that sound alike (front high, front low, open/central, back rounded, r-coloured)
 _VOWEL_GROUPS: tuple[frozenset[str], ...] = (
-    frozenset("IY IH EY".split()), frozenset("EH AE EY".split()),
+    frozenset("IY IH".split()), frozenset("EH AE EY".split()),
     frozenset("AH AA AO AE AW AY".split()), frozenset("AO OW UH UW OY".split()),
     frozenset("ER AH".split()),
 )
