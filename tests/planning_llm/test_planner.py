@@ -140,3 +140,21 @@ def test_factory_builds_backends_by_name() -> None:
     except PlannerConfigError as exc:
         assert "unknown option(s) url" in str(exc)
     assert load_prompt_data(vocabulary=default_vocabulary()).guard_words
+
+
+def test_orphan_pronouns_keep_their_pointing() -> None:
+    seq, sc, pointed = command([("poor it there", "bowl_green")], holding="cup_red")
+    assert not seq.subcommands  # fusion heard no action, so it kept no object
+    assert [(p.word, p.object_id) for p in pointed] == [("there", "bowl_green")]
+    result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
+    assert [c.as_dict()["skill"] for c in result.program.steps] == ["pour"]  # type: ignore[union-attr]
+    assert result.program.steps[0].arg("target") == "bowl_green"  # type: ignore[union-attr]
+
+
+def test_a_spoken_action_is_reinterpreted_only_when_it_cannot_apply_and_says_so() -> None:
+    seq, sc, pointed = command([("pick this", "cup_red"), ("cup and rest it on that", "plate"),
+                                ("plate", None)])
+    result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
+    assert program_dicts(result) == [{"skill": "pick", "object": "cup_red", "speed": 0.15},
+                                     {"skill": "place", "target": "plate", "speed": 0.15}]
+    assert any("taken as another action" in n for n in result.notes)

@@ -1,6 +1,7 @@
 """The cross-check: a model's program must agree with the fused command before the verifier.
 
-- every object chosen by pointing is used by the program (the model never overrides it);
+- every object chosen by pointing is used by the program's skill calls (the model never
+  overrides it, and an intention that names it but compiles to calls that ignore it fails);
 - every action the person spoke (an action word fusion recognised) appears in the intention.
 """
 
@@ -27,7 +28,6 @@ def cross_check(intention: Intention, program: ActionProgram, sequence: CommandS
     """
     problems: list[str] = []
     used = {v for call in program.steps for _, v in call.args if isinstance(v, str)}
-    used |= {s.object_id for s in intention.steps if s.object_id}
     for p in pointed:
         if p.object_id not in used:
             problems.append(f"you pointed at {p.object_id} ('{p.word}') but the plan does not "

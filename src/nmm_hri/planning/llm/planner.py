@@ -70,6 +70,9 @@ class LLMPlannerConfig:
     """mode: "choose" (score/choose candidates; the default, right for tiny models),
     "intention" (the model writes the action steps) or "program" (the skill calls).
     prior_weight: how much the candidates' heuristic prior adds to the model's score.
+    calibrate: weight of the calibration by the score of each option when nothing was said.
+    prior_weight 2.0 and calibrate 0.5 were chosen on the bench's tune split (the smallest
+    prior weight that reached the best tune accuracy); see the report in bench/planner.py.
     fallback: "rules" (use the rule compiler on disagreement or failure) or "clarify"."""
 
     mode: str = "choose"
@@ -78,6 +81,7 @@ class LLMPlannerConfig:
     max_tokens: int = 200
     prior_weight: float = 2.0
     fallback: str = "rules"
+    calibrate: float = 0.5  # subtract this times each option's score with nothing said
 
 
 def render_option(steps: Sequence[IntentStep], pointed: Sequence[Pointed] = (),
@@ -128,7 +132,6 @@ class LLMPlanner:
         self.rules = RulePlanner(self.vocab)
         self.verifier = Verifier(self.vocab)
         self.model_calls = 0
-        self._last_relaxed = False
         warm = getattr(backend, "warm", None)
         if callable(warm) and self.config.mode == "choose" and self.config.k_examples <= 0:
             system = assemble_messages(PlanRequest("", (), "", SceneState(())), self.data,
@@ -245,8 +248,11 @@ class LLMPlanner:
                               "command for the arm; nothing will move. Please say what the arm "
                               "should do", "clarify", self.name, tuple(notes))
         try:
+            relaxed = False
             if self.config.mode == "choose":
-                chosen = self._choose(sequence, scene, pointed, notes)
+                picked = self._choose(sequence, scene, pointed, notes)
+                chosen = None if picked is None else picked[0]
+                relaxed = picked is not None and picked[1]
             else:
                 chosen = self._generate(sequence, scene, pointed, notes)
         except (BackendError, ReplyError) as exc:
@@ -254,7 +260,6 @@ class LLMPlanner:
         if chosen is None:
             return self._fallback(sequence, scene, "I could not work out what to do", notes)
         intention, program = chosen
-        relaxed = self.config.mode == "choose" and self._last_relaxed
         if relaxed:
             notes.append("a spoken action word was taken as another action: its literal action "
                          "cannot use what you pointed at")
@@ -264,7 +269,9 @@ class LLMPlanner:
         return PlanResult(intention, program, "", "ok", self.name, tuple(notes))
 
     def _choose(self, sequence: CommandSequence, scene: SceneState, pointed: Sequence[Pointed],
-                notes: list[str]) -> tuple[Intention, ActionProgram] | None:
+                notes: list[str]) -> tuple[tuple[Intention, ActionProgram], bool] | None:
+        """The chosen candidate's (intention, program), and whether it reinterprets a spoken
+        action word."""
         compiled: dict[tuple[tuple[IntentStep, ...], bool],
                        tuple[Intention, ActionProgram] | None] = {}
 
@@ -294,11 +301,9 @@ class LLMPlanner:
                 chosen.append((cand, *result))
         if not chosen:
             return None
-        self._last_relaxed = False
         if len(chosen) == 1:
             notes.append(f"one candidate ({chosen[0][0].origin}); the model was not needed")
-            self._last_relaxed = chosen[0][0].reinterpreted
-            return chosen[0][1], chosen[0][2]
+            return (chosen[0][1], chosen[0][2]), chosen[0][0].reinterpreted
         options = [render_option(c[1].steps, pointed, scene) for c in chosen]
         if len(set(options)) < len(options):  # two objects of one class: name them by id
             options = [render_option(c[1].steps) for c in chosen]
@@ -307,6 +312,14 @@ class LLMPlanner:
             messages = assemble_messages(request, self.data, self.vocab, answer="text",
                                          k_examples=self.config.k_examples)
             scores = self._score(messages, options)
+            if self.config.calibrate:
+                # domain-conditional PMI: a tiny model's taste for some answers, whatever
+                # was said, is scored with an empty utterance and taken out
+                blank = assemble_messages(PlanRequest("", request.pointed, "", scene), self.data,
+                                          self.vocab, answer="text",
+                                          k_examples=self.config.k_examples)
+                base = self._score(blank, options)
+                scores = [s - self.config.calibrate * b for s, b in zip(scores, base, strict=True)]
             total = [s + self.config.prior_weight * c[0].prior
                      for s, c in zip(scores, chosen, strict=True)]
             best = max(range(len(total)), key=lambda i: total[i])
@@ -318,8 +331,7 @@ class LLMPlanner:
                              lambda text: parse_choice_reply(text, len(options)))
         notes.append(f"the model chose {options[best]!r} ({chosen[best][0].origin}) "
                      f"among {len(options)} candidates")
-        self._last_relaxed = chosen[best][0].reinterpreted
-        return chosen[best][1], chosen[best][2]
+        return (chosen[best][1], chosen[best][2]), chosen[best][0].reinterpreted
 
     def _generate(self, sequence: CommandSequence, scene: SceneState,
                   pointed: Sequence[Pointed], notes: list[str]
