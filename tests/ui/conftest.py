@@ -62,9 +62,9 @@ class Served:
             return json.loads(r.read())
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
-    """`python -m nmm_hri.ui` in a subprocess, at twice real time."""
+    """`python -m nmm_hri.ui` in a subprocess, at twice real time (one per test module)."""
     require_server_packages()
     port = _free_port()
     log = tmp_path_factory.mktemp("ui") / "server.log"
@@ -95,7 +95,7 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
         proc.kill()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser_context() -> Iterator[Any]:
     require_browser()
     from playwright.sync_api import sync_playwright

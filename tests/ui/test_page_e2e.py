@@ -41,8 +41,8 @@ def test_live_frames_at_least_10_per_second_while_the_person_points(ui: PageWatc
     ui.wait_state("acting")
     page.wait_for_function("nmm.header && nmm.header.overlay.pointed === 'cup_red'",
                            timeout=20000)
-    fps = _fps(ui, 2.0)  # the arm is raised: every frame is rendered afresh
     ui.screenshot("pointing_highlight")
+    fps = _fps(ui, 1.5)  # the arm moves and holds: frames are rendered afresh
     print(f"frames/s while pointing: {fps:.1f}")
     assert fps >= 10.0, f"only {fps:.1f} frames/s"
     state = ui.wait_state("confirm", "clarify", "idle", timeout_s=30)

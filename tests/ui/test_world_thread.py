@@ -48,11 +48,11 @@ def test_frames_are_published_with_an_overlay(world: tuple[WorldThread, Hub]) ->
 def test_ambiguous_then_tap_answers(world: tuple[WorldThread, Hub]) -> None:
     wt, hub = world
     wt.submit("text", text="pick the cup")
-    _wait(lambda: wt.state == "clarify", 20)
+    _wait(lambda: hub.snapshot()[0].get("state") == "clarify", 20)
     q = hub.snapshot()[0]["question"]
     assert {c["id"] for c in q["candidates"]} == {"cup_red", "cup_blue"}
     wt.submit("tap", object_id="cup_red")
-    _wait(lambda: wt.state == "confirm", 20)
+    _wait(lambda: hub.snapshot()[0].get("state") == "confirm", 20)
     view = _events(hub, "outcome_view")[-1]
     assert view["program"][0] == {"skill": "pick", "object": "cup_red", "speed": "normal"} \
         or view["program"][0]["object"] == "cup_red"

@@ -49,7 +49,8 @@
     const now = performance.now();
     frameTimes.push(now);
     while (frameTimes.length && now - frameTimes[0] > 2000) frameTimes.shift();
-    nmm.fps = frameTimes.length / 2;
+    nmm.fps = frameTimes.length > 1 ?
+      1000 * (frameTimes.length - 1) / (now - frameTimes[0]) : 0;
     pending = { header: header, jpeg: jpeg };
     if (!drawing) drawPending();
   }
