@@ -192,6 +192,12 @@ def cmd_node(args: argparse.Namespace) -> int:
     return node_main(args)
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    from nmm_hri.ui.server import serve
+
+    return serve(args)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from nmm_hri.demo import run_demo
 
@@ -236,6 +242,11 @@ def build_parser() -> argparse.ArgumentParser:
     from nmm_hri import doctor
     from nmm_hri.nodes import cli as node_cli
     from nmm_hri.sensors import calibration
+    from nmm_hri.ui.server import add_serve_arguments  # imports no fastapi
+
+    p = sub.add_parser("serve", help="web interface: live view, tap-to-point, confirm, STOP")
+    add_serve_arguments(p)
+    p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("doctor", help="what hardware, models and extras this machine has")
     doctor.add_arguments(p)
