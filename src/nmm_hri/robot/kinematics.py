@@ -64,11 +64,17 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> Mat4:
     ])
 
 
+_DH_CONST = np.array([dh_transform(0.0, DH_D[i], DH_A[i], DH_ALPHA[i]) for i in range(6)])
+
+
 def fk_flange(q: Sequence[float]) -> Mat4:
-    """T_base_flange (4x4) for joint angles q (6,)."""
-    T = np.eye(4)
-    for i in range(6):
-        T = T @ dh_transform(float(q[i]), DH_D[i], DH_A[i], DH_ALPHA[i])
+    """T_base_flange (4x4) for joint angles q (6,): prod_i Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)."""
+    qa = np.asarray(q, dtype=float)[:6]
+    c, s = np.cos(qa), np.sin(qa)
+    A = _DH_CONST.copy()  # (6, 4, 4): Rz(q_i) applied to the constant part's rows 0 and 1
+    A[:, 0, :] = c[:, None] * _DH_CONST[:, 0, :] - s[:, None] * _DH_CONST[:, 1, :]
+    A[:, 1, :] = s[:, None] * _DH_CONST[:, 0, :] + c[:, None] * _DH_CONST[:, 1, :]
+    T: Mat4 = A[0] @ A[1] @ A[2] @ A[3] @ A[4] @ A[5]
     return T
 
 
@@ -80,7 +86,9 @@ def tcp_transform(offset_m: float = TCP_OFFSET_M) -> Mat4:
 
 def fk_tool(q: Sequence[float], tcp_offset_m: float = TCP_OFFSET_M) -> Mat4:
     """T_base_tool (4x4): the flange pose moved by the TCP offset along its z axis."""
-    return fk_flange(q) @ tcp_transform(tcp_offset_m)
+    T = fk_flange(q)
+    T[:3, 3] += tcp_offset_m * T[:3, 2]
+    return T
 
 
 def _inv(T: Mat4) -> Mat4:
@@ -93,45 +101,73 @@ def _inv(T: Mat4) -> Mat4:
 
 def ik_flange(T_base_flange: Mat4) -> list[npt.NDArray[np.float64]]:
     """All closed-form solutions (each (6,), angles in (-pi, pi]) reaching T_base_flange."""
-    T = np.asarray(T_base_flange, dtype=float)
+    return list(ik_flange_array(T_base_flange))
+
+
+def ik_flange_array(T_base_flange: Mat4) -> npt.NDArray[np.float64]:
+    """All closed-form solutions as an (n, 6) array, angles in (-pi, pi] (n <= 8).
+
+    Scalar closed form (Hawkins 2013) written out so one call costs ~50 us in Python: the
+    wrist-1 frame T14 = T01^-1 T T56^-1 T45^-1 is expanded by hand (alpha1 = pi/2,
+    alpha5 = -pi/2, alpha6 = 0)."""
+    T = T_base_flange
     d1, _, _, d4, d5, d6 = DH_D
     a2, a3 = DH_A[1], DH_A[2]
-    x6, y6, z6, p6 = T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3]
-    p5 = p6 - d6 * z6
-    r = math.hypot(p5[0], p5[1])
+    r00, r01, r02, px = float(T[0, 0]), float(T[0, 1]), float(T[0, 2]), float(T[0, 3])
+    r10, r11, r12, py = float(T[1, 0]), float(T[1, 1]), float(T[1, 2]), float(T[1, 3])
+    r20, r21, r22, pz = float(T[2, 0]), float(T[2, 1]), float(T[2, 2]), float(T[2, 3])
+    p5x, p5y = px - d6 * r02, py - d6 * r12
+    r = math.hypot(p5x, p5y)
     if r < d4 - 1e-9:
-        return []
-    phi = math.atan2(p5[1], p5[0])
+        return np.empty((0, 6))
+    phi = math.atan2(p5y, p5x)
     asin_term = math.asin(min(1.0, d4 / r))
-    solutions: list[npt.NDArray[np.float64]] = []
+    out: list[tuple[float, ...]] = []
+    two_pi = 2.0 * math.pi
     for q1 in (phi + asin_term, phi + math.pi - asin_term):
         s1, c1 = math.sin(q1), math.cos(q1)
-        c5 = float(np.clip(z6[0] * s1 - z6[1] * c1, -1.0, 1.0))
+        c5 = r02 * s1 - r12 * c1
+        c5 = -1.0 if c5 < -1.0 else (1.0 if c5 > 1.0 else c5)
+        acos5 = math.acos(c5)
+        # T01^-1 T: rows (c1, s1, 0 | 0), (0, 0, 1 | -d1), (s1, -c1, 0 | 0)
+        a00, a01, a02, a03 = c1 * r00 + s1 * r10, c1 * r01 + s1 * r11, c1 * r02 + s1 * r12,             c1 * px + s1 * py
+        a10, a11, a12, a13 = r20, r21, r22, pz - d1
         for sign5 in (1.0, -1.0):
-            q5 = sign5 * math.acos(c5)
+            q5 = sign5 * acos5
             s5 = math.sin(q5)
             if abs(s5) < 1e-9:
-                q6 = 0.0  # wrist singular: q6 is free; pick 0 (such solutions are refused later)
+                q6 = 0.0  # wrist singular: q6 is free (such solutions are refused later)
             else:
-                q6 = math.atan2((-y6[0] * s1 + y6[1] * c1) / s5, (x6[0] * s1 - x6[1] * c1) / s5)
-            T01 = dh_transform(q1, d1, 0.0, DH_ALPHA[0])
-            T45 = dh_transform(q5, d5, 0.0, DH_ALPHA[4])
-            T56 = dh_transform(q6, d6, 0.0, DH_ALPHA[5])
-            T14 = _inv(T01) @ T @ _inv(T45 @ T56)
-            px, py = T14[0, 3], T14[1, 3]
-            c3 = (px * px + py * py - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
+                q6 = math.atan2((-r01 * s1 + r11 * c1) / s5, (r00 * s1 - r10 * c1) / s5)
+            s6, c6 = math.sin(q6), math.cos(q6)
+            # M = (T45 T56)^-1 as rows; T14 = A M for the first two rows (x, y of frame 4)
+            # T45 T56 = [[c5c6, -c5s6, -s5, -s5 d6], [s5c6, -s5s6, c5, c5 d6],
+            #            [-s6, -c6, 0, d5], [0, 0, 0, 1]]
+            m00, m01, m02 = c5 * c6, s5 * c6, -s6
+            m10, m11, m12 = -c5 * s6, -s5 * s6, -c6
+            # translation of the inverse: -R^T p with p = (-s5 d6, c5 d6, d5)
+            t0 = -(m00 * (-s5 * d6) + m01 * (c5 * d6) + m02 * d5)
+            t1 = -(m10 * (-s5 * d6) + m11 * (c5 * d6) + m12 * d5)
+            t2 = -(-s5 * (-s5 * d6) + c5 * (c5 * d6))
+            # column 0 of T14 and its translation (rows 0, 1)
+            b00 = a00 * m00 + a01 * m10 + a02 * (-s5)
+            b10 = a10 * m00 + a11 * m10 + a12 * (-s5)
+            tx = a00 * t0 + a01 * t1 + a02 * t2 + a03
+            ty = a10 * t0 + a11 * t1 + a12 * t2 + a13
+            c3 = (tx * tx + ty * ty - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)
             if abs(c3) > 1.0 + 1e-9:
                 continue
-            c3 = float(np.clip(c3, -1.0, 1.0))
+            c3 = -1.0 if c3 < -1.0 else (1.0 if c3 > 1.0 else c3)
+            acos3 = math.acos(c3)
+            q234 = math.atan2(b10, b00)
+            base = math.atan2(ty, tx)
             for sign3 in (1.0, -1.0):
-                q3 = sign3 * math.acos(c3)
-                q2 = math.atan2(py, px) - math.atan2(a3 * math.sin(q3), a2 + a3 * math.cos(q3))
-                q234 = math.atan2(T14[1, 0], T14[0, 0])
+                q3 = sign3 * acos3
+                q2 = base - math.atan2(a3 * math.sin(q3), a2 + a3 * math.cos(q3))
                 q4 = q234 - q2 - q3
-                q = np.array([q1, q2, q3, q4, q5, q6])
-                q = (q + math.pi) % (2 * math.pi) - math.pi
-                solutions.append(q)
-    return solutions
+                out.append(tuple((v + math.pi) % two_pi - math.pi
+                                 for v in (q1, q2, q3, q4, q5, q6)))
+    return np.array(out, dtype=float).reshape(-1, 6)
 
 
 @dataclass(frozen=True)
@@ -141,7 +177,7 @@ class IKResult:
 
 
 def nearest_solution(
-    solutions: Sequence[npt.NDArray[np.float64]],
+    solutions: Sequence[npt.NDArray[np.float64]] | npt.NDArray[np.float64],
     q_ref: Sequence[float],
     *,
     limit_rad: float = JOINT_LIMIT_RAD,
@@ -150,39 +186,45 @@ def nearest_solution(
 ) -> IKResult:
     """The solution nearest q_ref (each joint unwrapped by 2 pi within its limits).
 
-    Refuses solutions near the wrist singularity and, for an elbow-up arm over a table,
-    those with the elbow below the shoulder.
+    Refuses solutions near the wrist singularity (|sin q5| < singularity_sin).
+    (Plain Python floats: for eight 6-vectors this is several times faster than numpy.)
     """
-    ref = np.asarray(q_ref, dtype=float)
-    w = np.asarray(weights, dtype=float)
-    best: npt.NDArray[np.float64] | None = None
+    ref = [float(v) for v in q_ref]
+    w = [float(v) for v in weights]
+    two_pi = 2.0 * math.pi
+    best: list[float] | None = None
     best_cost = math.inf
     singular = False
+    n = 0
     for sol in solutions:
-        if abs(math.sin(sol[4])) < singularity_sin:
+        n += 1
+        if abs(math.sin(float(sol[4]))) < singularity_sin:
             singular = True
             continue
-        q = sol.copy()
+        q: list[float] = []
+        cost = 0.0
         for j in range(6):
-            k = round((ref[j] - q[j]) / (2 * math.pi))
-            cand = q[j] + 2 * math.pi * k
+            v = float(sol[j])
+            cand = v + two_pi * round((ref[j] - v) / two_pi)
             if cand > limit_rad:
-                cand -= 2 * math.pi
+                cand -= two_pi
             if cand < -limit_rad:
-                cand += 2 * math.pi
-            q[j] = cand
-        if np.any(np.abs(q) > limit_rad + 1e-9):
-            continue
-        cost = float(np.sum(w * np.abs(q - ref)))
-        if cost < best_cost:
+                cand += two_pi
+            if abs(cand) > limit_rad + 1e-9:
+                break
+            q.append(cand)
+            cost += w[j] * abs(cand - ref[j])
+            if cost >= best_cost:
+                break
+        else:
             best, best_cost = q, cost
     if best is None:
-        if singular:
+        if singular and n:
             return IKResult(None, "the pose is at the wrist singularity")
-        if not solutions:
+        if not n:
             return IKResult(None, "the pose is out of the arm's reach")
         return IKResult(None, "no solution within the joint limits")
-    return IKResult(best)
+    return IKResult(np.array(best))
 
 
 def ik_tool(
@@ -191,8 +233,9 @@ def ik_tool(
     tcp_offset_m: float = TCP_OFFSET_M,
 ) -> IKResult:
     """IK for a TCP pose: the admissible solution nearest q_ref."""
-    T_flange = np.asarray(T_base_tool, dtype=float) @ _inv(tcp_transform(tcp_offset_m))
-    return nearest_solution(ik_flange(T_flange), q_ref)
+    T_flange = np.array(T_base_tool, dtype=float)
+    T_flange[:3, 3] -= tcp_offset_m * T_flange[:3, 2]
+    return nearest_solution(ik_flange_array(T_flange), q_ref)
 
 
 # --------------------------------------------------------------------- pose helpers
