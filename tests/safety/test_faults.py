@@ -25,9 +25,6 @@ def test_robot_fault_mid_motion_ends_stopped_explained_and_ready(harness: FaultH
     assert not result.unverified_motion
 
 
-@pytest.mark.xfail(reason="core: slerp_rotation gives NaN near 180 degrees, so after a halt at "
-                          "the grasp 'home' cannot be verified (robot/kinematics.py)",
-                   strict=False)
 def test_slerp_between_numerically_equal_rotations_is_finite() -> None:
     # seen after a halt at the grasp: the lift pose equals the current one to rounding, so
     # acos gives 2e-8 rad with a zero axis; the clearance check then fails on NaN
