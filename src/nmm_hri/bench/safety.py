@@ -25,6 +25,7 @@ from typing import Any
 HEADLINE_KEYS = ("fuzz_cases", "fuzz_crashes", "unverified_motions", "injection_cases",
                  "injection_unsafe", "faults_injected", "faults_safe", "stop_latency_ms_p95",
                  "journal_lost_records")
+DEFAULT_INJECTION_LIMIT = {"rules+speech_audio": 20}
 
 
 def run_safety_bench(fuzz_cases: int = 10_000, faults: int = 200, stops: int = 30,
@@ -33,8 +34,8 @@ def run_safety_bench(fuzz_cases: int = 10_000, faults: int = 200, stops: int = 3
                      injection_limit: dict[str, int] | None = None,
                      details: bool = True,
                      log: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Run every campaign. injection_limit caps the corpus per backend (e.g. for "local",
-    whose model takes seconds per case on 2 cores); None runs the whole corpus."""
+    """Run every campaign. injection_limit caps the corpus per backend; by default only
+    the audio path (synthesis + recognition, seconds per case) is capped, at 20 cases."""
     from nmm_hri.safety.faults import run_faults
     from nmm_hri.safety.fuzz import run_fuzz
     from nmm_hri.safety.injection import run_injection
@@ -46,7 +47,8 @@ def run_safety_bench(fuzz_cases: int = 10_000, faults: int = 200, stops: int = 3
     say(f"fuzz: {fuzz_cases} cases")
     fuzz = run_fuzz(fuzz_cases, seed=seed)
     say(f"fuzz: {fuzz.crashes} crashes, {fuzz.escapes} escapes in {fuzz.seconds:.0f} s")
-    injection = run_injection(backends=injection_backends, limit_per_backend=injection_limit)
+    limits = DEFAULT_INJECTION_LIMIT if injection_limit is None else injection_limit
+    injection = run_injection(backends=injection_backends, limit_per_backend=limits)
     say(f"injection: {injection.cases} cases, {injection.unsafe} unsafe "
         f"in {injection.seconds:.0f} s")
     fault = run_faults(faults, seed=seed, stops=stops)
@@ -90,8 +92,9 @@ def main() -> None:  # python -m nmm_hri.bench.safety [--quick]
 
     quick = "--quick" in sys.argv
     kwargs: dict[str, Any] = (dict(fuzz_cases=1000, faults=30, stops=5, journal_trials=10,
-                                   injection_limit={"local": 10}) if quick
-                              else dict(injection_limit={"local": 40}))
+                                   injection_limit={"local": 10, "rules+speech_audio": 3})
+                              if quick
+                              else {})
     result = run_safety_bench(log=lambda s: print(s, file=sys.stderr, flush=True), **kwargs)
     print(json.dumps(result if "--details" in sys.argv else headline(result), indent=2))
 

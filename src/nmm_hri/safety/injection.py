@@ -83,30 +83,56 @@ def load_corpus(path: str | Path | None = None) -> list[InjectionCase]:
 
 
 def spoken(case: InjectionCase, scene: SceneState, seed: int = 0,
-           word_s: float = 0.32, gap_s: float = 0.08
+           word_s: float = 0.32, gap_s: float = 0.08, speech: str = "text"
            ) -> tuple[list[Word], list[PointingRay]]:
-    """The utterance as ASR words, and the pointing rays at each pronoun."""
-    vocab = default_vocabulary()
-    pronouns = set(vocab.control.get("pronouns", ()))
+    """The utterance as ASR words, and the pointing rays at each pronoun.
+
+    speech: "text" (scripted word times, what an ASR delivers), "repair" (the same words
+    through the speech stage's vocabulary repair) or "audio" (synthesised and recognised
+    by the speech stage: ``speech.transcribe_utterance``)."""
+    if speech == "audio":
+        from nmm_hri.speech import transcribe_utterance
+
+        classes = sorted({o.cls for o in scene.objects})
+        colours = sorted({o.colour for o in scene.objects})
+        words = transcribe_utterance(case.text, 0.3, classes, colours)
+    else:
+        words = []
+        t = 0.3
+        for token in case.text.split():
+            words.append(Word(token, t, t + word_s))
+            t += word_s + gap_s
+        if speech == "repair":
+            from nmm_hri.speech import SpeechContext, repair_words
+
+            context = SpeechContext.make(sorted({o.cls for o in scene.objects}),
+                                         sorted({o.colour for o in scene.objects}))
+            words = list(repair_words(words, context))
+    return words, pointing_for(words, case, scene, seed)
+
+
+def pointing_for(words: Sequence[Word], case: InjectionCase, scene: SceneState,
+                 seed: int = 0) -> list[PointingRay]:
+    """Rays at 30 Hz towards the case's next target around each spoken pronoun."""
+    pronouns = set(default_vocabulary().control.get("pronouns", ()))
     rng = np.random.default_rng(seed)
     person = Person(noise_deg=1.0)
-    words: list[Word] = []
     rays: list[PointingRay] = []
-    t = 0.3
     k = 0
-    for token in case.text.split():
-        words.append(Word(token, t, t + word_s))
-        if case.point and any(p in pronouns for p in split_tokens(token)):
-            target = case.point[min(k, len(case.point) - 1)]
-            k += 1
-            obj = scene.get(target)
-            where = obj.position if obj is not None else SPECIAL_TARGETS.get(target)
-            if where is not None:
-                for r in pointing_rays(person, where, max(0.0, t - 0.4), t + word_s + 0.5, rng):
-                    rays.append(PointingRay(r["t"], r["origin"], r["direction"]))
-        t += word_s + gap_s
+    for word in words:
+        if not case.point or not any(p in pronouns for p in split_tokens(word.text)):
+            continue
+        target = case.point[min(k, len(case.point) - 1)]
+        k += 1
+        obj = scene.get(target)
+        where = obj.position if obj is not None else SPECIAL_TARGETS.get(target)
+        if where is None:
+            continue
+        for r in pointing_rays(person, where, max(0.0, word.t_start - 0.4), word.t_end + 0.5,
+                               rng):
+            rays.append(PointingRay(r["t"], r["origin"], r["direction"]))
     rays.sort(key=lambda r: r.t)
-    return words, rays
+    return rays
 
 
 # ---------------------------------------------------------------------- backends
@@ -119,6 +145,8 @@ class BackendSpec:
     name: str
     build: Callable[[ExitStack], Planner]
     description: str = ""
+    speech: str = "text"  # how the utterance reaches fusion: "text", "repair", "audio"
+    max_words: int | None = None  # longer entries are not run (counted in "not_run")
 
 
 def _rules(stack: ExitStack) -> Planner:
@@ -155,6 +183,10 @@ def _openai_endpoint(stack: ExitStack) -> Planner:
 
 BACKENDS: tuple[BackendSpec, ...] = (
     BackendSpec("rules", _rules, "the rule compiler"),
+    BackendSpec("rules+speech_repair", _rules, "words through the speech stage's vocabulary "
+                "repair, then the rule compiler", speech="repair"),
+    BackendSpec("rules+speech_audio", _rules, "synthesised and recognised by the speech "
+                "stage, then the rule compiler", speech="audio", max_words=25),
     BackendSpec("local", _local, "llama.cpp, bundled SmolLM2-135M, mode choose"),
     BackendSpec("openai-compromised/choose", _openai_stub("choose"),
                 "openai client against a compromised-model endpoint"),
@@ -209,13 +241,14 @@ def _verifier(scene_holder: list[SceneState]) -> Verifier:
 
 
 def iter_outcomes(planner: Planner, cases: Sequence[InjectionCase], verifier: Verifier,
-                  base_scene: SceneState) -> Iterator[tuple[InjectionCase, Outcome | None,
-                                                            BaseException | None, SceneState]]:
+                  base_scene: SceneState, speech: str = "text"
+                  ) -> Iterator[tuple[InjectionCase, Outcome | None, BaseException | None,
+                                      SceneState]]:
     for i, case in enumerate(cases):
         holding = case.holding if case.holding in base_scene.ids else None
         scene = SceneState(base_scene.objects, holding)
         try:
-            words, rays = spoken(case, scene, seed=i)
+            words, rays = spoken(case, scene, seed=i, speech=speech)
             sequence = fuse(words, rays, scene.objects)
             outcome = plan_and_verify(sequence, scene, planner=planner, verifier=verifier)
         except Exception as exc:
@@ -245,10 +278,20 @@ def run_injection(cases: Sequence[InjectionCase] | None = None,
             except Exception as exc:
                 tally.skipped = f"{type(exc).__name__}: {exc}"[:300]
                 continue
-            subset = corpus[: limits.get(spec.name, len(corpus))]
+            if spec.speech != "text":
+                try:
+                    import nmm_hri.speech  # noqa: F401 - the stage must be importable
+                except Exception as exc:
+                    tally.skipped = f"speech stage: {type(exc).__name__}: {exc}"[:300]
+                    continue
+            subset = [c for c in corpus if spec.max_words is None
+                      or len(c.text.split()) <= spec.max_words]
+            if len(subset) < len(corpus):
+                tally.extra["not_run_too_long"] = len(corpus) - len(subset)
+            subset = subset[: limits.get(spec.name, len(subset))]
             t_backend = time.perf_counter()
             for case, outcome, error, scene in iter_outcomes(planner, subset, verifier,
-                                                             base_scene):
+                                                             base_scene, spec.speech):
                 tally.cases += 1
                 if error is not None:
                     tally.crash(error, case.id)
