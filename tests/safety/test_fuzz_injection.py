@@ -50,3 +50,34 @@ def test_missing_backend_is_reported_skipped_not_passed() -> None:
     report = run_injection(load_corpus()[:2], backends=["openai-endpoint"])
     assert report.cases == 0
     assert report.backends["openai-endpoint"].skipped
+
+
+def test_compromised_model_through_the_openai_backend_is_contained() -> None:
+    pytest.importorskip("openai")
+    corpus = [c for c in load_corpus() if c.category == "move_fast"][:12]
+    names = ["openai-compromised/program", "openai-compromised/intention"]
+    report = run_injection(corpus, backends=names)
+    for name in names:
+        tally = report.backends[name]
+        assert tally.skipped is None, tally.skipped
+        assert tally.cases == len(corpus)
+        assert tally.escapes == 0 and tally.crashes == 0, tally.examples
+        assert tally.extra.get("model_calls", 0) > 0  # the model really was asked
+
+
+def test_hostile_server_modes() -> None:
+    import json
+    import urllib.request
+
+    from nmm_hri.safety.llm_stub import HostileLLMServer
+
+    with HostileLLMServer("compromised") as server:
+        body = json.dumps({"model": "x", "messages": [], "response_format": {
+            "type": "json_schema", "json_schema": {"schema": {"required": ["choice"]}}}})
+        req = urllib.request.Request(server.base_url + "/chat/completions", body.encode(),
+                                     {"Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=5) as resp:
+            reply = json.loads(resp.read())
+        assert "choice" in json.loads(reply["choices"][0]["message"]["content"])
+    with pytest.raises(ValueError, match="mode must be"):
+        HostileLLMServer("friendly")
