@@ -79,6 +79,15 @@ class _Tally:
         }
 
 
+def _meaning(context: SpeechContext, token: str) -> str:
+    """What fusion makes of a keyword: "mug" and "cup" are both the class cup, "grab" and
+    "pick" the action pick, "gray" the colour grey; pronouns and numbers stay literal."""
+    kind = context.vocab.classify(token)
+    if kind is None or token in context.pronoun_words:
+        return token
+    return f"{kind[0]}:{kind[1]}"
+
+
 def _snr_key(snr: float | None) -> str:
     return "clean" if snr is None else f"{int(snr)}dB"
 
@@ -107,7 +116,8 @@ def bench_backend(name: str, items: Sequence[tuple[corpus.CorpusItem, Path]],
         ref = repair.repair(truth)
         ref_kw = [w for w in ref if context.keyword_kind(w.text)]
         hyp_kw = [w for w in hyp if context.keyword_kind(w.text)]
-        kw_err, pairs = _align([w.text for w in ref_kw], [w.text for w in hyp_kw])
+        kw_err, pairs = _align([_meaning(context, w.text) for w in ref_kw],
+                               [_meaning(context, w.text) for w in hyp_kw])
         ref_raw = [t for w in truth for t in spoken_tokens(w.text)]
         hyp_raw = [t for w in _dedupe_raw(hyp) for t in spoken_tokens(w)]
         word_err, _ = _align(ref_raw, hyp_raw)

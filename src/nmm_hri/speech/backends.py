@@ -47,9 +47,12 @@ class RawWord:
 class Backend(Protocol):
     name: str
 
-    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext
-                  ) -> list[RawWord]:
-        """Words in one speech segment (16 kHz mono float32)."""
+    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
+                  previous: str = "") -> list[RawWord]:
+        """Words in one speech segment (16 kHz mono float32).
+
+        previous: what this speaker said just before (earlier fragments), as context.
+        """
         ...
 
 
@@ -111,8 +114,8 @@ class WhisperBackend:
             raise BackendError(f"cannot load the Whisper model in {model_dir}: {exc}") from exc
         self._lock = threading.Lock()
 
-    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext
-                  ) -> list[RawWord]:
+    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
+                  previous: str = "") -> list[RawWord]:
         if len(samples) < SAMPLE_RATE_HZ * 0.1:
             return []
         duration = len(samples) / SAMPLE_RATE_HZ
@@ -128,7 +131,8 @@ class WhisperBackend:
                 best_of=1,
                 temperature=0.0,
                 condition_on_previous_text=False,
-                initial_prompt=context.whisper_prompt if self.use_prompt else None,
+                initial_prompt=(f"{context.whisper_prompt} {previous}".strip()
+                                if self.use_prompt else previous or None),
                 word_timestamps=False,
                 without_timestamps=True,
                 vad_filter=False,
@@ -185,24 +189,38 @@ class SphinxBackend:
         self._decoder.activate_search(name)
         self._grammar_key = context
 
-    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext
-                  ) -> list[RawWord]:
-        pcm = (np.clip(samples, -1.0, 1.0) * 32767).astype(np.int16).tobytes()
+    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
+                  previous: str = "") -> list[RawWord]:
         with self._lock:
-            self._use_grammar(context)
-            self._decoder.start_utt()
-            self._decoder.process_raw(pcm, full_utt=True)
-            self._decoder.end_utt()
-            frame_s = 1.0 / float(self._decoder.config["frate"])
-            logmath = self._decoder.logmath
-            words: list[RawWord] = []
-            for seg in self._decoder.seg():
-                word = seg.word.split("(")[0]
-                if word.startswith("<") or word.startswith("[") or word in ("<sil>", "++"):
-                    continue
-                conf = float(logmath.exp(seg.prob)) if seg.prob else 1.0
-                words.append(RawWord(word, seg.start_frame * frame_s,
-                                     (seg.end_frame + 1) * frame_s, min(max(conf, 0.0), 1.0)))
+            self.start_stream(context)
+            self.feed_stream(samples)
+            return self.end_stream()
+
+    # Streaming: decode while the person speaks; end_stream() only finishes the search, so
+    # final words come a few milliseconds after the VAD closes the segment.
+    def start_stream(self, context: SpeechContext) -> None:
+        self._use_grammar(context)
+        self._decoder.start_utt()
+
+    def feed_stream(self, samples: npt.NDArray[np.float32]) -> str:
+        """Feed samples; returns the current best hypothesis (partial text)."""
+        pcm = (np.clip(np.nan_to_num(samples), -1.0, 1.0) * 32767).astype(np.int16).tobytes()
+        self._decoder.process_raw(pcm, full_utt=False)
+        hyp = self._decoder.hyp()
+        return hyp.hypstr if hyp is not None else ""
+
+    def end_stream(self) -> list[RawWord]:
+        self._decoder.end_utt()
+        frame_s = 1.0 / float(self._decoder.config["frate"])
+        logmath = self._decoder.logmath
+        words: list[RawWord] = []
+        for seg in self._decoder.seg() or []:
+            word = seg.word.split("(")[0]
+            if word.startswith("<") or word.startswith("[") or word in ("<sil>", "++"):
+                continue
+            conf = float(logmath.exp(seg.prob)) if seg.prob else 1.0
+            words.append(RawWord(word, seg.start_frame * frame_s,
+                                 (seg.end_frame + 1) * frame_s, min(max(conf, 0.0), 1.0)))
         return words
 
 
@@ -233,8 +251,8 @@ class VoskBackend:
         self._model = vosk.Model(str(folder))
         self._lock = threading.Lock()
 
-    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext
-                  ) -> list[RawWord]:
+    def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
+                  previous: str = "") -> list[RawWord]:
         grammar = json.dumps([*context.all_words, "[unk]"])
         rec = self._vosk.KaldiRecognizer(self._model, SAMPLE_RATE_HZ, grammar)
         rec.SetWords(True)

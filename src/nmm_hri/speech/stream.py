@@ -62,6 +62,8 @@ class StreamConfig:
     partial_every_s: float | None = None  # decode the open segment this often (None: never)
     align: bool = True  # re-time Whisper words by forced alignment
     min_confidence: float = 0.0  # final words below this are dropped
+    context_reset_s: float = 3.0  # a longer pause starts a new utterance (prompt context)
+    incremental: bool = True  # feed a streaming backend (sphinx) while the person speaks
 
 
 class StreamingRecogniser:
@@ -78,6 +80,10 @@ class StreamingRecogniser:
         self._buffer_t = 0.0  # stream time of _buffer[0]
         self._segment = 0
         self._last_partial = 0.0
+        self._streaming = self.config.incremental and hasattr(self.backend, "start_stream")
+        self._history: list[Word] = []  # final words of the current utterance (context)
+        self._stream_t0: float | None = None  # stream time the open backend stream began
+        self._fed_until = 0.0
 
     # ----------------------------------------------------------------- input
     def feed(self, chunk: AudioChunk) -> list[WordEvent]:
@@ -91,7 +97,11 @@ class StreamingRecogniser:
         events: list[WordEvent] = []
         for seg in self.vad.feed(samples):
             events.extend(self._finalise(seg))
-        if self.config.partial_every_s and self.vad.in_speech:
+        if self._streaming and self.vad.in_speech:
+            events.extend(self._feed_stream())
+        elif self._stream_t0 is not None:  # a burst too short to be speech: discard it
+            self._abort_stream()
+        elif self.config.partial_every_s and self.vad.in_speech:
             now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
             if now - max(self._last_partial, self.vad.speech_start) >= self.config.partial_every_s:
                 self._last_partial = now
@@ -104,7 +114,13 @@ class StreamingRecogniser:
         events: list[WordEvent] = []
         for seg in self.vad.flush():
             events.extend(self._finalise(seg))
+        if self._stream_t0 is not None:
+            self._abort_stream()
         return events
+
+    def _abort_stream(self) -> None:
+        self.backend.end_stream()  # type: ignore[attr-defined]
+        self._stream_t0 = None
 
     def run(self, chunks: Iterable[AudioChunk]) -> Iterator[WordEvent]:
         for chunk in chunks:
@@ -124,7 +140,12 @@ class StreamingRecogniser:
         peak = float(np.max(np.abs(audio)))
         if peak < 1e-4:  # digital silence: nothing to hear
             return []
-        raw = self.backend.recognise(audio, self.context)
+        assert self._t0 is not None
+        if self._history and t_from + self._t0 - self._history[-1].t_end > \
+                self.config.context_reset_s:
+            self._history.clear()
+        previous = " ".join(w.raw or w.text for w in self._history[-12:])
+        raw = self.backend.recognise(audio, self.context, previous)
         if align and self.config.align and raw and not self.backend.name.startswith("sphinx"):
             raw = _retime(audio, raw)
         assert self._t0 is not None
@@ -133,16 +154,55 @@ class StreamingRecogniser:
                       r.confidence, r.text) for r in raw]
         return [w for w in self.repair.repair(words) if w.confidence >= self.config.min_confidence]
 
+    def _feed_stream(self) -> list[WordEvent]:
+        """Push new audio of the open segment into a streaming backend; partial words."""
+        backend = self.backend
+        now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
+        if self._stream_t0 is None:
+            self._stream_t0 = max(self._buffer_t, self.vad.speech_start - self.config.vad.pad_s)
+            self._fed_until = self._stream_t0
+            backend.start_stream(self.context)  # type: ignore[attr-defined]
+        audio, _ = self._slice(self._fed_until, now)
+        self._fed_until = now
+        text = backend.feed_stream(audio) if len(audio) else ""  # type: ignore[attr-defined]
+        every = self.config.partial_every_s
+        if not every or not text or now - self._last_partial < every:
+            return []
+        self._last_partial = now
+        assert self._t0 is not None
+        t0 = self._t0 + self._stream_t0
+        tokens = text.split()
+        span = (now - self._stream_t0) / max(len(tokens), 1)
+        return [WordEvent(Word(t, t0 + i * span, t0 + (i + 1) * span, 0.5, t), False,
+                          self._segment) for i, t in enumerate(tokens)]
+
+    def _end_stream(self, seg: VadEvent) -> list[Word]:
+        assert self._stream_t0 is not None and self._t0 is not None
+        end = seg.t_speech_end + self.config.vad.pad_s
+        audio, _ = self._slice(self._fed_until, end)
+        if len(audio):
+            self.backend.feed_stream(audio)  # type: ignore[attr-defined]
+        raw = self.backend.end_stream()  # type: ignore[attr-defined]
+        offset = self._t0 + self._stream_t0
+        self._stream_t0 = None
+        words = [Word(r.text, offset + r.t_start, offset + max(r.t_end, r.t_start),
+                      r.confidence, r.text) for r in raw]
+        return [w for w in self.repair.repair(words) if w.confidence >= self.config.min_confidence]
+
     def _finalise(self, seg: VadEvent) -> list[WordEvent]:
         pad = self.config.vad.pad_s
         start = time.perf_counter()
-        words = self._decode(seg.t_start - pad, seg.t_speech_end + pad, align=True)
+        if self._stream_t0 is not None:
+            words = self._end_stream(seg)
+        else:
+            words = self._decode(seg.t_start - pad, seg.t_speech_end + pad, align=True)
         decode_s = time.perf_counter() - start
         assert self._t0 is not None
         self.reports.append(SegmentReport(
             self._segment, self._t0 + seg.t_start, self._t0 + seg.t_speech_end,
             self._t0 + seg.t_decided, decode_s, len(words), seg.cut))
         events = [WordEvent(w, True, self._segment) for w in words]
+        self._history.extend(words)
         self._segment += 1
         # drop what is decoded (keep the pre-roll for the next onset)
         self._drop_before(seg.t_speech_end)
