@@ -132,6 +132,7 @@ class LLMPlanner:
         self.rules = RulePlanner(self.vocab)
         self.verifier = Verifier(self.vocab)
         self.model_calls = 0
+        self._blank: dict[str, float] = {}
         warm = getattr(backend, "warm", None)
         if callable(warm) and self.config.mode == "choose" and self.config.k_examples <= 0:
             system = assemble_messages(PlanRequest("", (), "", SceneState(())), self.data,
@@ -168,6 +169,17 @@ class LLMPlanner:
         if self.cache is not None:
             self.cache.put(request, scores)
         return scores
+
+    def _blank_scores(self, options: list[str]) -> list[float]:
+        """Each option's score when nothing was said or shown: one fixed prompt, so every
+        option is scored once per process (options name pointed objects as @1, @2)."""
+        missing = [o for o in dict.fromkeys(options) if o not in self._blank]
+        if missing:
+            blank = assemble_messages(PlanRequest("", (), "", SceneState(())), self.data,
+                                      self.vocab, answer="text",
+                                      k_examples=self.config.k_examples)
+            self._blank.update(zip(missing, self._score(blank, missing), strict=True))
+        return [self._blank[o] for o in options]
 
     def _ask(self, messages: list[dict[str, str]], schema: dict[str, Any], parse: Any) -> Any:
         """Complete and parse; a reply that does not parse is retried once, then raised."""
@@ -315,10 +327,7 @@ class LLMPlanner:
             if self.config.calibrate:
                 # domain-conditional PMI: a tiny model's taste for some answers, whatever
                 # was said, is scored with an empty utterance and taken out
-                blank = assemble_messages(PlanRequest("", request.pointed, "", scene), self.data,
-                                          self.vocab, answer="text",
-                                          k_examples=self.config.k_examples)
-                base = self._score(blank, options)
+                base = self._blank_scores(options)
                 scores = [s - self.config.calibrate * b for s, b in zip(scores, base, strict=True)]
             total = [s + self.config.prior_weight * c[0].prior
                      for s, c in zip(scores, chosen, strict=True)]
