@@ -19,32 +19,59 @@ from nmm_hri.messages import PointingRay, SceneObject
 from nmm_hri.perception.geometry import angle_between_deg
 from nmm_hri.perception.lowlight import LUX_LEVELS, simulate_low_light
 from nmm_hri.perception.pipeline import Perception, PerceptionConfig
+from nmm_hri.perception.self_filter import robot_mask_from_segmentation
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def _visible_objects(world: Any, min_pixels: int = 150) -> set[str]:
-    """Objects the camera sees whole enough to be measured: enough pixels, not cut by the
-    image border (from a segmentation render)."""
+def _segmentation(world: Any, hide_robot: bool) -> np.ndarray:
+    """(H, W) body id per pixel of the RGB-D camera (-1: none); hide_robot: as if the
+    arm were not there (its geoms moved out of view)."""
     import mujoco
 
+    from nmm_hri.perception.self_filter import _robot_body_ids
+
     cam = world.spec.camera
-    r = mujoco.Renderer(world.model, cam.height, cam.width)
+    m = world.model
+    r = mujoco.Renderer(m, cam.height, cam.width)
     try:
         r.enable_segmentation_rendering()
         r.update_scene(world.data, camera="rgbd")
+        if hide_robot:
+            robot = set(_robot_body_ids(m, None).tolist())
+            for i in range(r.scene.ngeom):
+                g = r.scene.geoms[i]
+                if g.objtype == int(mujoco.mjtObj.mjOBJ_GEOM) \
+                        and int(m.geom_bodyid[g.objid]) in robot:
+                    g.pos[:] = (0.0, 0.0, -50.0)
         seg = r.render()[..., 0]
     finally:
         r.close()
-    body = np.where(seg >= 0, world.model.geom_bodyid[np.clip(seg, 0, None)], -1)
-    out: set[str] = set()
+    return np.where(seg >= 0, m.geom_bodyid[np.clip(seg, 0, None)], -1)
+
+
+def object_visibility(world: Any) -> dict[str, float]:
+    """Per object, the fraction of its pixels the robot arm leaves visible (1: none
+    hidden); 0 for an object out of view or cut by the image border."""
+    seen = _segmentation(world, hide_robot=False)
+    free = _segmentation(world, hide_robot=True)
+    out: dict[str, float] = {}
     for oid, b in world.object_body.items():
-        mask = body == b
-        n = int(mask.sum())
+        mask = free == b
+        n_free = int(mask.sum())
         border = mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any()
-        if n >= min_pixels and not border:
-            out.add(oid)
+        out[oid] = 0.0 if n_free == 0 or border else float((seen == b).sum()) / n_free
     return out
+
+
+def _visible_objects(world: Any, min_pixels: int = 150, min_fraction: float = 0.5
+                     ) -> set[str]:
+    """Objects the camera sees whole enough to be measured: enough pixels, not cut by the
+    image border, at least min_fraction of them not hidden behind the robot arm."""
+    seen = _segmentation(world, hide_robot=False)
+    vis = object_visibility(world)
+    return {oid for oid, b in world.object_body.items()
+            if vis[oid] >= min_fraction and int((seen == b).sum()) >= min_pixels}
 
 
 def _match(perceived: tuple[SceneObject, ...], truth: SceneObject, gate_m: float = 0.05
@@ -58,22 +85,41 @@ def _match(perceived: tuple[SceneObject, ...], truth: SceneObject, gate_m: float
     return best
 
 
-def bench_objects(layouts: int = 10, seed: int = 0) -> dict[str, Any]:
+def _world(layout: str, seed: int, camera: Any | None = None) -> Any:
+    """A SimWorld of a named layout, optionally seen from another camera (a CameraSpec)."""
+    import dataclasses
+
+    from nmm_hri.sim.layouts import make_layout
+    from nmm_hri.sim.world import SimWorld
+
+    spec = make_layout(layout, seed)
+    if camera is not None:
+        spec = dataclasses.replace(spec, camera=camera)
+    return SimWorld(spec, seed)
+
+
+def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules",
+                  camera: Any | None = None) -> dict[str, Any]:
+    """Objects on seeded random layouts. self_filter: "capsules" (the arm from its joint
+    angles, as on real hardware), "mask" (the simulator's segmentation) or "none"."""
     from nmm_hri.sim.world import SimWorld
 
     pos_err: list[float] = []
     size_err: list[float] = []
-    found = total = correct = 0
+    found = total = correct = hidden = 0
     colour_ok = 0
     per_class: dict[str, list[int]] = {}
     ms: list[float] = []
     for k in range(layouts):
-        with SimWorld("random", seed + k) as world:
+        with _world("random", seed + k, camera) as world:
             frame = world.render_rgbd(noise=True)
             visible = _visible_objects(world)
+            hidden += sum(1 for oid in world.object_body if oid not in visible)
             perception = Perception(PerceptionConfig(people=False))
+            q = world.data.qpos[:6].copy() if self_filter == "capsules" else None
+            mask = robot_mask_from_segmentation(world) if self_filter == "mask" else None
             t0 = time.perf_counter()
-            result = perception.process(frame)
+            result = perception.process(frame, robot_q=q, robot_mask=mask)
             ms.append((time.perf_counter() - t0) * 1e3)
             for truth in world.scene_state().objects:
                 if truth.id not in visible or truth.width_m < 0.03:
@@ -95,6 +141,7 @@ def bench_objects(layouts: int = 10, seed: int = 0) -> dict[str, Any]:
         "object_layouts": layouts,
         "objects_scored": total,
         "object_recall": found / max(total, 1),
+        "objects_not_scored_hidden_or_cut": hidden,
         "object_position_error_m_median": float(np.median(pos_err)) if pos_err else None,
         "object_position_error_m_p90": float(np.percentile(pos_err, 90)) if pos_err else None,
         "object_size_error_m_median": float(np.median(size_err)) if size_err else None,
@@ -107,7 +154,7 @@ def bench_objects(layouts: int = 10, seed: int = 0) -> dict[str, Any]:
 
 
 def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
-                   lux: float | None = None) -> dict[str, Any]:
+                   lux: float | None = None, camera: Any | None = None) -> dict[str, Any]:
     """Clutter trials: the pointed cup among six, optionally at an illuminance (lux)."""
     from nmm_hri.sim.world import SimWorld
 
@@ -115,9 +162,10 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
     angle_err: list[float] = []
     correct = 0
     statuses: dict[str, int] = {}
+    failures: list[dict[str, Any]] = []
     stage: dict[str, list[float]] = {"objects_ms": [], "pose_ms": [], "lift_ms": [],
                                      "total_ms": []}
-    with SimWorld("six_cups", seed) as world, Perception(seed=seed) as perception:
+    with _world("six_cups", seed, camera) as world, Perception(seed=seed) as perception:
         cups = world.scene_state().objects
         for _ in range(trials):
             target = cups[int(rng.integers(len(cups)))]
@@ -133,7 +181,7 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
                 frame = world.render_rgbd(noise=True)
                 if lux is not None:
                     frame = simulate_low_light(frame, lux, rng)
-                res = perception.process(frame)
+                res = perception.process(frame, robot_q=world.data.qpos[:6].copy())
                 statuses[res.person_status.value] = statuses.get(res.person_status.value, 0) + 1
                 for key in ("objects_ms", "pose_ms", "lift_ms"):
                     stage[key].append(getattr(res.timings, key))
@@ -148,10 +196,16 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
             choice = resolve_deictic(rays, perceived_cups, max_distance_m=0.2,
                                      min_separation=0.5)
             chosen = next((o for o in perceived_cups if o.id == choice.object_id), None)
+            ok = False
             if chosen is not None:
                 nearest = min(cups, key=lambda c: float(np.linalg.norm(
                     np.subtract(c.position, chosen.position))))
-                correct += nearest.id == target.id
+                ok = nearest.id == target.id
+                correct += ok
+            if not ok:
+                failures.append({"target": target.id, "chosen": choice.object_id,
+                                 "status": choice.status if hasattr(choice, "status") else "",
+                                 "cups_seen": len(perceived_cups), "rays": len(rays)})
             world.advance(1.0)  # lower the arm
     return {
         "trials": trials,
@@ -159,6 +213,7 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
         "ray_angle_error_deg_median": float(np.median(angle_err)) if angle_err else None,
         "ray_angle_error_deg_p90": float(np.percentile(angle_err, 90)) if angle_err else None,
         "person_status_counts": statuses,
+        "failures": failures,
         "stage_ms_median": {k: float(np.median(v)) if v else None for k, v in stage.items()},
     }
 

@@ -69,6 +69,7 @@ class TabletopConfig:
     height_gap_m: float = 0.03  # a vertical gap this big splits what stands from what hovers
     max_floating_m: float = 0.02  # a cluster's lowest point must be this close to the table
     reference_table_value: float = 0.9  # HSV V the exposure correction brings the table to
+    robot_mask_grow_px: int = 2  # a robot pixel mask is grown by this (mixed edge pixels)
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,9 +122,13 @@ class TabletopSegmenter:
         self._rng = np.random.default_rng(seed)
         self._last_plane: Plane | None = None
 
-    def segment(self, frame: RGBDFrame, exclude: Sequence[Capsule] = ()) -> TabletopResult:
+    def segment(self, frame: RGBDFrame, exclude: Sequence[Capsule] = (), *,
+                self_filter: SelfFilter | None = None,
+                robot_mask: npt.NDArray[np.bool_] | None = None) -> TabletopResult:
         """Objects on the table; points inside any `exclude` capsule (p0, p1, radius_m),
-        base frame, are ignored (the user's forearm and hand over the table)."""
+        base frame, are ignored (the user's forearm and hand over the table), and so are
+        the robot's own points: those `self_filter` (this call's, else the segmenter's)
+        marks, and the pixels of `robot_mask` ((H, W) bool, True on the robot)."""
         cfg = self.config
         step = max(1, cfg.pixel_step)
         depth = frame.depth_m[::step, ::step]
@@ -158,9 +163,18 @@ class TabletopSegmenter:
                 idx = np.nonzero(cand)[0]
                 inside_capsule = _capsule_distance(pts[idx], p0, p1) < radius
                 cand[idx[inside_capsule]] = False
-        if self.self_filter is not None and np.any(cand):
+        if robot_mask is not None and np.any(cand):
+            mask = np.asarray(robot_mask, dtype=bool)
+            if mask.shape != frame.depth_m.shape:
+                raise ValueError(f"robot_mask must be {frame.depth_m.shape}, got {mask.shape}")
+            if cfg.robot_mask_grow_px > 0:
+                k = 2 * cfg.robot_mask_grow_px + 1
+                mask = cv2.dilate(mask.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+            cand &= ~mask[v_px, u_px]
+        sf = self_filter or self.self_filter
+        if sf is not None and np.any(cand):
             idx = np.nonzero(cand)[0]
-            robot = np.asarray(self.self_filter(pts[idx]), dtype=bool)
+            robot = np.asarray(sf(pts[idx]), dtype=bool)
             cand[idx[robot]] = False
         gain = exposure_gain(frame.colour[v_px[on_table], u_px[on_table]],
                              cfg.reference_table_value)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from types import TracebackType
 
 import numpy as np
+import numpy.typing as npt
 
 from nmm_hri.messages import PointingRay, RGBDFrame, SceneObject, Skeleton
 from nmm_hri.perception.classify import is_container
@@ -36,6 +37,7 @@ from nmm_hri.perception.pose import (
     SkeletonResult,
     SkeletonStatus,
 )
+from nmm_hri.perception.self_filter import RobotCapsules
 from nmm_hri.perception.tracker import ObjectTracker, TrackerConfig
 
 
@@ -50,6 +52,7 @@ class PerceptionConfig:
     second_person_every_n: int = 10  # look for a second person every n frames (0: never)
     second_person_min_visibility: float = 0.8
     video: bool = False  # MediaPipe tracking mode (faster; its wrist drifts on held poses)
+    self_filter_margin_m: float = 0.015  # robot link capsules are padded by this
 
 
 @dataclass(frozen=True)
@@ -129,8 +132,15 @@ class Perception:
     def detect_objects(self, frame: RGBDFrame, *, holding: str | None = None,
                        gripper_position: Sequence[float] | None = None,
                        skeleton: Skeleton | None = None,
+                       robot_q: Sequence[float] | None = None,
+                       robot_mask: npt.NDArray[np.bool_] | None = None,
                        ) -> tuple[TabletopResult, tuple[SceneObject, ...]]:
-        table = self.segmenter.segment(frame, exclude=arm_capsules(skeleton))
+        """Objects on the table. robot_q (6 joint angles, rad) removes the arm's own points
+        (capsules from forward kinematics); robot_mask ((H, W) bool) removes its pixels."""
+        sf = (RobotCapsules.from_joints(robot_q, self.config.self_filter_margin_m)
+              if robot_q is not None else None)
+        table = self.segmenter.segment(frame, exclude=arm_capsules(skeleton),
+                                       self_filter=sf, robot_mask=robot_mask)
         labels = self.classifier.classify(frame, table.objects)
         detections = [
             SceneObject(id=f"det{i}", cls=cls, colour=m.colour, position=m.position,
@@ -146,7 +156,11 @@ class Perception:
 
     # ---------------------------------------------------------------- per frame
     def process(self, frame: RGBDFrame, *, holding: str | None = None,
-                gripper_position: Sequence[float] | None = None) -> PerceptionResult:
+                gripper_position: Sequence[float] | None = None,
+                robot_q: Sequence[float] | None = None,
+                robot_mask: npt.NDArray[np.bool_] | None = None) -> PerceptionResult:
+        """One frame. holding / gripper_position keep a held object's id; robot_q (the
+        arm's 6 joint angles, rad) and/or robot_mask ((H, W) bool) filter the robot out."""
         cfg = self.config
         i = self._frame_index
         self._frame_index += 1
@@ -162,7 +176,7 @@ class Perception:
             pose_ms, lift_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
             if kp is not None and cfg.second_person_every_n > 0 \
                     and i % cfg.second_person_every_n == 0:
-                if self._second_person(frame, kp):
+                if self._second_person(frame, kp, robot_q, robot_mask):
                     self._two_people_until = i + cfg.second_person_every_n
                 second_ms = (time.perf_counter() - t2) * 1e3
             if kp is not None and i < self._two_people_until:
@@ -172,7 +186,7 @@ class Perception:
         if i % max(1, cfg.objects_every_n) == 0:
             self._table, self._objects = self.detect_objects(
                 frame, holding=holding, gripper_position=gripper_position,
-                skeleton=sk.skeleton)
+                skeleton=sk.skeleton, robot_q=robot_q, robot_mask=robot_mask)
         objects_ms = (time.perf_counter() - t3) * 1e3
         if self._table.status is not TableStatus.OK:
             messages.append(self._table.message)
@@ -189,8 +203,12 @@ class Perception:
         for frame in frames:
             yield self.process(frame)
 
-    def _second_person(self, frame: RGBDFrame, kp: Keypoints2D) -> bool:
-        """Blank the first person and look again."""
+    def _second_person(self, frame: RGBDFrame, kp: Keypoints2D,
+                       robot_q: Sequence[float] | None = None,
+                       robot_mask: npt.NDArray[np.bool_] | None = None) -> bool:
+        """Blank the first person and look again. The pose model takes a robot arm for a
+        person at times: a "person" whose shoulders lie on the robot (its pixel mask, or
+        within 5 cm of its link capsules) is no person."""
         if self._second_pose is None:
             self._second_pose = MediaPipePose(video=False)
         img = np.array(frame.colour, copy=True)
@@ -202,19 +220,39 @@ class Perception:
         other = self._second_pose.detect(img)
         if other is None:
             return False
-        vis = [other.visibility.get(n, 0.0) for n in ("left_shoulder", "right_shoulder")]
-        return min(vis) >= self.config.second_person_min_visibility
+        names = ("left_shoulder", "right_shoulder")
+        vis = [other.visibility.get(n, 0.0) for n in names]
+        if min(vis) < self.config.second_person_min_visibility:
+            return False
+        if robot_mask is not None:
+            for n in names:
+                u, v = (int(round(c)) for c in other.uv[n])
+                if 0 <= v < robot_mask.shape[0] and 0 <= u < robot_mask.shape[1] \
+                        and robot_mask[v, u]:
+                    return False
+        if robot_q is not None:
+            caps = RobotCapsules.from_joints(robot_q, margin_m=0.05)
+            for n in names:
+                p = self.lifter.lift_point(frame, *other.uv[n])
+                if p is not None and bool(caps(p[None])[0]):
+                    return False
+        return True
 
 
 def arm_capsules(skeleton: Skeleton | None, radius_m: float = 0.08,
                  hand_m: float = 0.15) -> list[tuple[tuple[float, float, float],
                                                      tuple[float, float, float], float]]:
-    """Capsules around the user's forearms and hands (base frame), to keep them out of
-    the objects on the table."""
+    """Capsules around the user's arms and hands (base frame), to keep them out of the
+    objects on the table."""
     if skeleton is None:
         return []
     out = []
     for side in ("left", "right"):
+        s = skeleton.joints.get(f"{side}_shoulder")
+        e = skeleton.joints.get(f"{side}_elbow")
+        if s is not None and e is not None:
+            out.append(((float(s[0]), float(s[1]), float(s[2])),
+                        (float(e[0]), float(e[1]), float(e[2])), radius_m))
         e = skeleton.joints.get(f"{side}_elbow")
         w = skeleton.joints.get(f"{side}_wrist")
         if e is None or w is None:

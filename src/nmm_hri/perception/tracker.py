@@ -10,7 +10,7 @@ Ids read like "cup_red_1": class, colour, then a counter.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -33,6 +33,13 @@ class _Track:
     hits: int = 1
     missed: int = 0
     held: bool = False
+    votes: dict[str, float] = field(default_factory=dict)  # class -> frames seen as it
+
+    def vote(self, cls: str) -> str:
+        """Count this frame's class; the track's class is the one seen most often (a
+        partly occluded or noisy frame does not turn a cup into a box)."""
+        self.votes[cls] = self.votes.get(cls, 0.0) + 1.0
+        return max(self.votes.items(), key=lambda kv: kv[1])[0]
 
 
 class ObjectTracker:
@@ -81,7 +88,7 @@ class ObjectTracker:
                 d = float(np.linalg.norm(p - ref))
                 if d > gate:
                     continue
-                if det.cls != tr.obj.cls and not tr.held:
+                if det.cls != tr.obj.cls and det.cls not in tr.votes and not tr.held:
                     d += cfg.class_mismatch_m
                 if det.colour != tr.obj.colour:
                     d += cfg.class_mismatch_m / 2
@@ -98,7 +105,7 @@ class ObjectTracker:
             det = detections[i]
             a = cfg.position_alpha
             pos = vec3(a * np.asarray(det.position) + (1 - a) * np.asarray(tr.obj.position))
-            keep_cls = tr.obj.cls if tr.held else det.cls
+            keep_cls = tr.obj.cls if tr.held else tr.vote(det.cls)
             tr.obj = replace(det, id=tid, cls=keep_cls, position=pos)
             tr.hits += 1
             tr.missed = 0
@@ -106,7 +113,7 @@ class ObjectTracker:
             if i in used_det:
                 continue
             tid = self._new_id(det)
-            self._tracks[tid] = _Track(replace(det, id=tid))
+            self._tracks[tid] = _Track(replace(det, id=tid), votes={det.cls: 1.0})
         for tid in list(self._tracks):
             tr = self._tracks[tid]
             if tid in used_track or (tr.hits == 1 and tid not in ids):

@@ -82,6 +82,44 @@ class TapModel(_Strict):
     object: str = Field(min_length=1, max_length=64)
 
 
+class IntrinsicsModel(_Strict):
+    width: int = Field(gt=0, le=8192, description="pixels")
+    height: int = Field(gt=0, le=8192, description="pixels")
+    fx: float = Field(gt=0, description="focal length, pixels")
+    fy: float = Field(gt=0, description="focal length, pixels")
+    cx: float = Field(description="principal point, pixels")
+    cy: float = Field(description="principal point, pixels")
+
+
+class FrameModel(_Strict):
+    """One recorded RGB-D frame (depth aligned to colour), for replay through perception."""
+
+    t: float = Field(ge=0, description="seconds, the session's clock")
+    colour_jpeg: str = Field(description="RGB colour image: a JPEG file, base64")
+    depth_png_mm: str = Field(
+        description="depth aligned to colour: a 16-bit single-channel PNG in millimetres "
+                    "(0 = no depth), base64")
+    intrinsics: IntrinsicsModel
+    T_base_camera: list[list[float]] = Field(
+        description="4x4, rows: camera optical frame (x right, y down, z forward) -> base")
+    robot_q: list[float] | None = Field(
+        default=None, description="the arm's 6 joint angles (rad) then, to filter it out")
+
+    @field_validator("T_base_camera")
+    @classmethod
+    def _mat4(cls, v: list[list[float]]) -> list[list[float]]:
+        if len(v) != 4 or any(len(row) != 4 for row in v):
+            raise ValueError("T_base_camera must be 4 rows of 4 numbers")
+        return v
+
+    @field_validator("robot_q")
+    @classmethod
+    def _six(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and len(v) != 6:
+            raise ValueError(f"robot_q must have 6 joint angles, got {len(v)}")
+        return v
+
+
 class RobotModel(_Strict):
     holding: str | None = None
 
@@ -104,6 +142,7 @@ class SessionModel(_Strict):
     rays: list[RayModel] = Field(default_factory=list, max_length=200_000)
     skeletons: list[SkeletonModel] = Field(default_factory=list, max_length=200_000)
     taps: list[TapModel] = Field(default_factory=list, max_length=1000)
+    frames: list[FrameModel] = Field(default_factory=list, max_length=100_000)
     expect: ExpectModel | None = None
 
 
@@ -144,6 +183,24 @@ class Session:
         )
         self.taps = tuple((tap.t, tap.object) for tap in model.taps)
         self.expect = model.expect
+        self._frames: tuple[Any, ...] | None = None
+
+    @property
+    def frames(self) -> tuple[Any, ...]:
+        """The recorded RGB-D frames, decoded on first use: a tuple of
+        ``nmm_hri.perception.recording.RecordedFrame`` (frame, robot_q)."""
+        if self._frames is None:
+            from nmm_hri.perception.errors import PerceptionError
+            from nmm_hri.perception.recording import decode_frame
+
+            out = []
+            for i, f in enumerate(self.model.frames):
+                try:
+                    out.append(decode_frame(f))
+                except PerceptionError as exc:
+                    raise SessionFormatError(f"frames[{i}]: {exc}") from None
+            self._frames = tuple(out)
+        return self._frames
 
 
 def _location(loc: tuple[int | str, ...]) -> str:

@@ -146,10 +146,16 @@ class HumanSpec:
 
 @dataclass(frozen=True)
 class CameraSpec:
-    """A RealSense D435i-like colour stream: 640x480, vertical field of view 42.5 deg."""
+    """A RealSense D435i-like colour stream: 640x480, vertical field of view 42.5 deg.
 
-    pos: tuple[float, float, float] = (-0.32, -0.98, 0.92)
-    target: tuple[float, float, float] = (0.50, 0.04, 0.16)
+    Placed at the table's long side, level with its middle and 1.7 m from the user: it
+    sees the whole tabletop, the user's head, and the pointing forearm side-on (a frontal
+    view foreshortens it); the arm hides fewer objects than from behind the robot
+    (6 of 72 objects over half hidden on 8 random layouts, against 12 from (-0.32, -0.98,
+    0.92)), and the pointing ray's median error fell from 3.5 to 2.2 degrees."""
+
+    pos: tuple[float, float, float] = (0.45, -1.45, 1.05)
+    target: tuple[float, float, float] = (0.50, 0.05, 0.12)
     width: int = 640
     height: int = 480
     fovy_deg: float = 42.5
@@ -407,10 +413,16 @@ def water_positions(obj: PlacedObject) -> list[tuple[float, float, float]]:
     layer = 0
     while len(out) < obj.water:
         z = TABLE_TOP_Z + kind.wall + WATER_RADIUS_M + 0.001 + layer * 2.05 * WATER_RADIUS_M
-        ring = [(0.0, 0.0)] if inner < 2.1 * WATER_RADIUS_M else []
-        n_ring = max(1, int(2 * math.pi * inner / (2.1 * WATER_RADIUS_M)))
-        ring += [(inner * math.cos(2 * math.pi * k / n_ring + layer * 0.5),
-                  inner * math.sin(2 * math.pi * k / n_ring + layer * 0.5))
+        if inner < 1.3 * WATER_RADIUS_M:
+            # a narrow vessel (the jug): two side by side per layer, turned each layer
+            ring = []
+            n_ring = 2
+        else:
+            ring = [(0.0, 0.0)] if inner < 2.1 * WATER_RADIUS_M else []
+            n_ring = max(1, int(2 * math.pi * inner / (2.1 * WATER_RADIUS_M)))
+        turn = layer * (math.pi / 2 if n_ring == 2 and not ring else 0.5)
+        ring += [(inner * math.cos(2 * math.pi * k / n_ring + turn),
+                  inner * math.sin(2 * math.pi * k / n_ring + turn))
                  for k in range(n_ring)]
         for dx, dy in ring:
             if len(out) < obj.water:
@@ -525,7 +537,7 @@ def build_mjcf(spec: SceneSpec) -> str:
 <mujoco model="nmm_hri_tabletop">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{TIMESTEP_S}" integrator="implicitfast" cone="elliptic" impratio="3"
-          noslip_iterations="0" sleep_tolerance="0.0005">
+          noslip_iterations="3" sleep_tolerance="0.0005">
     <flag sleep="enable"/>
   </option>
   <size memory="64M"/>
