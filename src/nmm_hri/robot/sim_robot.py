@@ -37,6 +37,9 @@ CART_STEP_M = 0.005
 CART_STEP_RAD = math.radians(1.5)
 MAX_JOINT_JUMP_RAD = 0.35  # between two 5 mm waypoints: more means a branch flip/singularity
 ROT_WEIGHT_M_PER_RAD = 0.12  # how rotation counts in the path length of a movel
+# geoms of the arm proper (sim/scene.py): contact with any object is unplanned
+ARM_LINK_GEOMS = frozenset(("g_base", "g_shoulder", "g_upper_arm", "g_upper_arm_joint",
+                            "g_forearm", "g_forearm_joint", "g_wrist1", "g_wrist2"))
 
 
 def _quintic(x: float) -> float:
@@ -175,7 +178,8 @@ class SimRobot(Robot):
                              "arm probably hit something")
         held = None
         for geom, obj in self.world.robot_object_contacts():
-            if obj in self.allowed_contacts:
+            # only the gripper may touch a step's targets; the arm links touch nothing
+            if obj in self.allowed_contacts and geom not in ARM_LINK_GEOMS:
                 continue
             if held is None:
                 held = self.world.held_object() or ""

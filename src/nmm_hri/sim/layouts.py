@@ -18,6 +18,12 @@ from nmm_hri.sim.scene import KINDS, PlacedObject, SceneSpec
 MIN_RADIUS_M = 0.20
 MAX_RADIUS_M = 0.44
 FINGER_CLEARANCE_M = 0.05  # free space between footprints so a finger fits between
+# The UR3e's shoulder housing (joint 2, 0.07-0.17 m out from the base axis, 5.7 cm radius,
+# 0.095-0.21 m high) swings round with the base joint: anything taller than its underside
+# must keep its footprint this far from the base axis (0.18 m + the verifier's 1 cm arm
+# clearance + 1 cm).
+SHOULDER_SWEEP_R = 0.20
+SHOULDER_HOUSING_LOW_Z = 0.08
 WATER_PER_CUP = 10
 WATER_IN_BOTTLE = 8
 
@@ -49,15 +55,17 @@ def default_layout(seed: int = 0) -> SceneSpec:
     """A fixed, uncluttered table used by the demo (seed is ignored)."""
     del seed
     at = {
-        "bin": (0.10, -0.36),
-        "rubbish": (0.27, -0.24),
-        "cup_red": (0.35, -0.07),
-        "plate": (0.21, 0.03),
-        "bottle": (0.40, -0.25),
-        "cup_blue": (0.37, 0.15),
-        "bowl_green": (0.16, 0.22),
-        "bowl_yellow": (0.04, 0.36),
-        "towel": (0.33, 0.28),
+        # found by searching seeded layouts for one where every scenario of the demo
+        # verifies (tall things clear of the shoulder sweep, room to tilt over the bowls)
+        "bin": (0.24, 0.31),
+        "bowl_green": (0.16, -0.22),
+        "bowl_yellow": (0.35, -0.09),
+        "plate": (0.02, -0.42),
+        "cup_red": (0.36, 0.09),
+        "cup_blue": (0.01, 0.28),
+        "bottle": (-0.01, -0.26),
+        "towel": (0.01, 0.44),
+        "rubbish": (0.19, 0.06),
     }
     objs = tuple(
         PlacedObject(oid, cls, colour, *at[oid], yaw=_radial_yaw(*at[oid]), water=water)
@@ -102,6 +110,8 @@ def random_layout(seed: int = 0, *, objects: tuple[tuple[str, str, str, int], ..
                 x, y = r * math.cos(a), r * math.sin(a)
                 if x < -0.05:
                     continue
+                if kind.height > SHOULDER_HOUSING_LOW_Z and r - fr < SHOULDER_SWEEP_R:
+                    continue  # the shoulder housing would sweep it
                 if all(math.hypot(x - p.x, y - p.y) >= fr + p.kind.footprint_radius
                        + FINGER_CLEARANCE_M for p in placed):
                     placed.append(PlacedObject(oid, cls, colour, x, y, yaw=_radial_yaw(x, y),
