@@ -27,6 +27,8 @@ from nmm_hri.robot.kinematics import (
     ik_tool,
     pose,
     rot_y,
+    rotation_angle,
+    slerp_rotation,
     top_down_pose,
     top_down_rotation,
 )
@@ -46,7 +48,12 @@ DIRECTION_VECTORS: dict[str, tuple[float, float]] = {
     "left": (0.0, -1.0), "right": (0.0, 1.0), "away": (-1.0, 0.0), "toward_user": (1.0, 0.0),
 }
 WIPE_AMPLITUDE_M = 0.04
-POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0)
+# tool yaw relative to the target's radial direction, in the order tried (the first with
+# room wins); the whole circle so a crowded side can be avoided
+POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0, -150.0, -105.0,
+                  180.0, -165.0, 75.0, -90.0, 60.0, -75.0, 45.0, -60.0, 30.0, -45.0)
+POUR_SINGULARITY_SIN = 0.2  # keep |sin q5| above this along the tilt (IK refuses < 0.12)
+POUR_MAX_STEP_RAD = 0.25  # largest joint change per 2.5 degrees of tilt
 
 
 class SkillPlanningError(Exception):
@@ -385,11 +392,30 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
     return poses
 
 
+def _interpolated(poses: Sequence[Mat4], step_rad: float = math.radians(2.5),
+                  step_m: float = 0.01) -> list[Mat4]:
+    """The poses with straight (position) and slerp (rotation) steps in between, as the
+    robot moves along them."""
+    out = [poses[0]]
+    for a, b in zip(poses[:-1], poses[1:], strict=True):
+        ang = rotation_angle(a[:3, :3], b[:3, :3])
+        dist = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
+        n = max(1, math.ceil(max(ang / step_rad, dist / step_m)))
+        for k in range(1, n + 1):
+            s = k / n
+            out.append(pose(slerp_rotation(a[:3, :3], b[:3, :3], s),
+                            (1 - s) * a[:3, 3] + s * b[:3, 3]))
+    return out
+
+
 def _path_ok(poses: Sequence[Mat4], q_ref: Sequence[float]) -> bool:
+    """IK along the poses without a joint jump and clear of the wrist singularity (with
+    margin: the executor interpolates between these poses)."""
     q = np.asarray(q_ref, dtype=float)
     for T in poses:
         res = ik_tool(T, q)
-        if res.q is None or float(np.max(np.abs(res.q - q))) > 0.6:
+        if res.q is None or float(np.max(np.abs(res.q - q))) > POUR_MAX_STEP_RAD \
+                or abs(math.sin(float(res.q[4]))) < POUR_SINGULARITY_SIN:
             return False
         q = res.q
     return True
@@ -425,15 +451,22 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     chosen: list[Mat4] | None = None
     best_room = -math.inf
     others = state.obstacles(exclude=(target.id,))
+    # the arm arrives from where it is now (the IK branch the executor will be on)
+    q_ref: npt.NDArray[np.float64] | tuple[float, ...] = Q_HOME
+    if T_now is not None:
+        now = ik_tool(T_now, Q_HOME)
+        q_ref = now.q if now.q is not None else Q_HOME
     for beta_deg in POUR_BETAS_DEG:
         poses = pour_poses(held, target, angle, math.radians(beta_deg))
-        # IK along the path from a reference that is the upright pose's own solution
-        start = ik_tool(poses[0], Q_HOME)
-        if start.q is None or not _path_ok(poses, start.q):
-            continue
         room = _pour_room(poses, held, others)
-        if room > best_room + 0.01:
-            chosen, best_room = poses, room
+        if room <= best_room + 0.01:
+            continue  # not roomier than the one already chosen: skip the IK
+        # IK along a dense copy of the path from the upright pose's own solution
+        start = ik_tool(poses[0], q_ref)
+        dense = _interpolated([poses[0], *poses[1:], *reversed(poses[:-1])])
+        if start.q is None or not _path_ok(dense, start.q):
+            continue
+        chosen, best_room = poses, room
         if room >= 0.08:
             break
     if chosen is None:
