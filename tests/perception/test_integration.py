@@ -80,12 +80,11 @@ def test_session_holds_frames() -> None:
 def test_self_filter_finds_objects_beside_the_arm() -> None:
     """On the default scene the bowl and plate touch the arm in the image: with the
     joint angles (as on a real arm) or the simulator's mask they are found."""
+    from nmm_hri.bench.perception import object_visibility
     from nmm_hri.perception.integration import perceive_scene
     from nmm_hri.perception.pipeline import Perception, PerceptionConfig
     from nmm_hri.perception.self_filter import robot_mask_from_segmentation
     from nmm_hri.sim.world import SimWorld
-
-    from nmm_hri.bench.perception import object_visibility
 
     with SimWorld("default", 0) as w:
         vis = object_visibility(w)

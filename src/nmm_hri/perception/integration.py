@@ -24,13 +24,13 @@ FrameLike = RGBDFrame | RecordedFrame
 
 def _frames_of(source: Any, n_frames: int) -> list[tuple[RGBDFrame, tuple[float, ...] | None]]:
     if hasattr(source, "render_rgbd") and hasattr(source, "data"):  # a SimWorld
-        out = []
+        out: list[tuple[RGBDFrame, tuple[float, ...] | None]] = []
         for i in range(n_frames):
             out.append((source.render_rgbd(), tuple(float(v) for v in source.data.qpos[:6])))
             if i + 1 < n_frames:
                 source.advance(1.0 / 30.0)
         return out
-    frames = [source] if isinstance(source, (RGBDFrame, RecordedFrame)) else list(source)
+    frames = [source] if isinstance(source, RGBDFrame | RecordedFrame) else list(source)
     return [(f.frame, f.robot_q) if isinstance(f, RecordedFrame) else (f, None)
             for f in frames]
 

@@ -239,8 +239,8 @@ class Perception:
         return True
 
 
-def arm_capsules(skeleton: Skeleton | None, radius_m: float = 0.08,
-                 hand_m: float = 0.15) -> list[tuple[tuple[float, float, float],
+def arm_capsules(skeleton: Skeleton | None, radius_m: float = 0.06,
+                 hand_m: float = 0.12) -> list[tuple[tuple[float, float, float],
                                                      tuple[float, float, float], float]]:
     """Capsules around the user's arms and hands (base frame), to keep them out of the
     objects on the table."""

@@ -84,7 +84,7 @@ def decode_frame(record: Mapping[str, Any] | Any) -> RecordedFrame:
         raise PerceptionError(
             f"frame images are {bgr.shape[1]}x{bgr.shape[0]} (colour) and "
             f"{mm.shape[1]}x{mm.shape[0]} (depth), intrinsics say {intr.width}x{intr.height}")
-    frame = RGBDFrame(colour=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB),
+    frame = RGBDFrame(colour=np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.uint8),
                       depth_m=(mm.astype(np.float32) / np.float32(1000.0)),
                       intrinsics=intr, T_base_camera=np.asarray(rec["T_base_camera"], float),
                       t=float(rec["t"]))
