@@ -124,7 +124,9 @@ def _bench_speech(args: argparse.Namespace) -> dict[str, Any]:
 def _bench_planner(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.planner import run_planner_bench
 
-    result: dict[str, Any] = run_planner_bench()
+    result: dict[str, Any] = run_planner_bench(
+        tuple(args.backends.split(",")), n=args.trials or 320, seed=args.seed,
+        cache_dir=args.cache_dir, openai={"base_url": args.base_url} if args.base_url else None)
     return result
 
 
@@ -230,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print only the JSON result")
     p.add_argument("--out", default="out/bench", help="folder for results.json")
     p.add_argument("--quick", action="store_true", help="paper: a run under 10 minutes")
+    p.add_argument("--backends", default="rules,local", help="planner: backends to compare")
+    p.add_argument("--base-url", help="planner: an OpenAI-compatible endpoint to include")
+    p.add_argument("--cache-dir", default="out/llm-cache", help="planner: reply cache")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("journal", help="list or export a session journal")

@@ -204,8 +204,18 @@ class SubCommand:
 
 
 @dataclass(frozen=True)
+class PointedAt:
+    """What the pointing chose at one pronoun, whether or not a sub-command took it."""
+
+    word: str
+    t: float
+    object_id: str
+
+
+@dataclass(frozen=True)
 class CommandSequence:
-    """C = {C1, C2, ..., omega}."""
+    """C = {C1, C2, ..., omega}. pointed: the object pointed at for every pronoun heard
+    (a planner that repairs speech may use pronouns fusion could not attach)."""
 
     subcommands: tuple[SubCommand, ...]
     status: FusionStatus
@@ -213,6 +223,7 @@ class CommandSequence:
     closed_by: str | None = None  # "finish", "pause", "cancel", "end" ...
     transcript: tuple[Word, ...] = ()
     ignored_words: tuple[str, ...] = ()
+    pointed: tuple[PointedAt, ...] = ()
 
 
 # --------------------------------------------------------------------------- planning

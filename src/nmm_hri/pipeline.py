@@ -98,10 +98,18 @@ def plan_and_verify(
     verifier: Verifier | None = None,
 ) -> Outcome:
     planner = planner or RulePlanner()
-    if sequence.status is not FusionStatus.COMPLETE:
+    # a planner that repairs speech may try a command in which fusion heard no action
+    # ("poor it there"); an ambiguous object stays a question, never a guess
+    repairable = (getattr(planner, "repairs_speech", False)
+                  and sequence.status is FusionStatus.CLARIFY and not sequence.subcommands)
+    if sequence.status is not FusionStatus.COMPLETE and not repairable:
         verdict, reason = _fusion_verdict(sequence)
         return Outcome(sequence, None, None, None, None, verdict, reason, planner.name)
     plan = planner.plan(sequence, scene)
+    if plan.program is None and repairable:  # the repair found nothing: ask as fusion did
+        verdict, reason = _fusion_verdict(sequence)
+        return Outcome(sequence, plan.intention, None, None, None, verdict, reason,
+                       plan.backend or planner.name, plan.notes)
     if plan.program is None:
         verdict = Verdict.CLARIFY if plan.verdict_hint == "clarify" else Verdict.REJECTED
         return Outcome(sequence, plan.intention, None, None, None, verdict, plan.reason,

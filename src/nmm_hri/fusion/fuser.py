@@ -24,6 +24,7 @@ from nmm_hri.messages import (
     CommandSequence,
     FusionStatus,
     ParamValue,
+    PointedAt,
     PointingRay,
     SceneObject,
     Skeleton,
@@ -95,6 +96,7 @@ class CommandFuser:
         self._rays: list[PointingRay] = []
         self._taps: list[tuple[float, str]] = []  # (t, object id) chosen on a screen
         self._tap_for: dict[int, str] = {}  # id(slot) -> tapped object, set when closing
+        self._pronouns: list[tuple[str, float, float]] = []  # every pronoun heard
         self._ray_times: list[float] = []
         self._transcript: list[Word] = []
         self._ignored: list[str] = []
@@ -215,6 +217,7 @@ class CommandFuser:
     def _pronoun(self, token: str, word: Word) -> None:
         slot = self._slot_for("pronoun")
         slot.pronoun, slot.t_start, slot.t_end = token, word.t_start, word.t_end
+        self._pronouns.append((token, word.t_start, word.t_end))
         self._note(token)
 
     def _control(self, group: str, token: str, word: Word) -> None:
@@ -290,7 +293,7 @@ class CommandFuser:
                 if sub.action == "pick" and sub.object_id:
                     previous_grasp = sub.object_id
         common = dict(closed_by=closed_by, transcript=tuple(self._transcript),
-                      ignored_words=tuple(self._ignored))
+                      ignored_words=tuple(self._ignored), pointed=self._pointed())
         if not subs:
             heard = " ".join(w.text for w in self._transcript) or "nothing"
             return CommandSequence((), FusionStatus.CLARIFY,
@@ -353,6 +356,17 @@ class CommandFuser:
             candidates=res.candidates,
             words=tuple(words),
         )
+
+    def _pointed(self) -> tuple[PointedAt, ...]:
+        """The object pointed at for each pronoun heard, among all objects."""
+        out = []
+        for token, t0, t1 in self._pronouns:
+            result = resolve_deictic(self._rays_at(t0, t1), self.objects,
+                                     max_distance_m=self.config.max_distance_m,
+                                     min_separation=self.config.min_separation)
+            if result.object_id is not None:
+                out.append(PointedAt(token, t0, result.object_id))
+        return tuple(out)
 
     def _rays_at(self, t_start: float, t_end: float) -> list[PointingRay]:
         """Rays of the pointing gesture around a pronoun: the window at the word, grown to

@@ -58,9 +58,13 @@ class CandidateIntention:
 
 
 def pointed_from_sequence(sequence: CommandSequence) -> tuple[Pointed, ...]:
-    found = [Pointed(s.pronoun, s.pronoun_t, s.object_id) for s in sequence.subcommands
-             if s.pronoun and s.object_id and s.pronoun_t is not None]
-    return tuple(sorted(found, key=lambda p: p.t))
+    """Every pronoun's pointed object as fusion resolved it (sub-commands' choices win)."""
+    found = {(s.pronoun, s.pronoun_t): Pointed(s.pronoun, s.pronoun_t, s.object_id)
+             for s in sequence.subcommands
+             if s.pronoun and s.object_id and s.pronoun_t is not None}
+    for p in sequence.pointed:
+        found.setdefault((p.word, p.t), Pointed(p.word, p.t, p.object_id))
+    return tuple(sorted(found.values(), key=lambda p: p.t))
 
 
 @dataclass(frozen=True)
