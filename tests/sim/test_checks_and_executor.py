@@ -18,8 +18,9 @@ def program(*steps: tuple[str, dict[str, object]]) -> ActionProgram:
 
 
 def test_rejects_an_unreachable_pose() -> None:
-    w = SimWorld("default")
-    # pushing the plate towards the user needs the gripper 9 cm from the base
+    w = SimWorld(SceneSpec((PlacedObject("plate", "plate", "white", 0.21, 0.03),
+                            PlacedObject("cup_red", "cup", "red", 0.35, -0.15))))
+    # pushing a plate 21 cm out towards the user needs the gripper 9 cm from the base
     prog = program(("push", {"object": "plate", "direction": "toward_user", "distance_m": 0.08}))
     report, verified = Verifier(extra_checks=sim_checks(w)).verify(prog, w.scene_state())
     assert verified is None and report.verdict is Verdict.REJECTED
