@@ -11,19 +11,24 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from nmm_hri.messages import Candidate, PointingRay, SceneObject, vec3
 
 
 def point_to_ray_distance(ray: PointingRay, point: Sequence[float]) -> float:
     """Distance (m) from point to the forward half-line of the ray."""
-    r1 = np.asarray(ray.origin)
-    u = np.asarray(ray.direction)  # unit vector r2 - r1 normalised
-    v = np.asarray(point, dtype=float) - r1
-    along = float(v @ u)
-    if along <= 0.0:
-        return float(np.linalg.norm(v))
-    return float(np.linalg.norm(np.cross(u, v)))  # Eq. 1 with |u| = 1
+    return float(_distances(ray, np.asarray([point], dtype=float))[0])
+
+
+def _distances(ray: PointingRay, points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Eq. 1 for (N, 3) points at once: |u x v| with u the unit direction, v = p - r1."""
+    u = np.asarray(ray.direction)  # unit vector (r2 - r1) / |r2 - r1|
+    v = points - np.asarray(ray.origin)
+    along = v @ u
+    perp = np.linalg.norm(v - along[:, None] * u, axis=1)
+    out: npt.NDArray[np.float64] = np.where(along > 0.0, perp, np.linalg.norm(v, axis=1))
+    return out
 
 
 @dataclass(frozen=True)
@@ -70,12 +75,14 @@ def resolve_deictic(
     if float(np.linalg.norm(direction)) < 1e-9:
         return DeicticResult(None, (), len(used), "your pointing was too unsteady to follow")
     consensus = PointingRay(used[-1].t, vec3(origin), vec3(direction))
-    angles = np.array([angle_to(consensus, o.position) for o in objects])
+    points = np.array([o.position for o in objects], dtype=float)
+    v = points - origin
+    cosines = (v @ np.asarray(consensus.direction)) / np.maximum(np.linalg.norm(v, axis=1),
+                                                                  1e-9)
+    angles = np.arccos(np.clip(cosines, -1.0, 1.0))
+    distances = _distances(consensus, points)
     order = [int(i) for i in np.argsort(angles)]
-    candidates = tuple(
-        Candidate(objects[i].id, round(point_to_ray_distance(consensus, objects[i].position), 4))
-        for i in order
-    )
+    candidates = tuple(Candidate(objects[i].id, round(float(distances[i]), 4)) for i in order)
     best = candidates[0]
     if best.distance_m > max_distance_m or angles[order[0]] > np.pi / 2:
         return DeicticResult(

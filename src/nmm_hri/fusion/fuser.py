@@ -97,6 +97,7 @@ class CommandFuser:
         self._taps: list[tuple[float, str]] = []  # (t, object id) chosen on a screen
         self._tap_for: dict[int, str] = {}  # id(slot) -> tapped object, set when closing
         self._pronouns: list[tuple[str, float, float]] = []  # every pronoun heard
+        self._slot_choice: dict[float, str] = {}  # pronoun start -> object a slot chose
         self._ray_times: list[float] = []
         self._transcript: list[Word] = []
         self._ignored: list[str] = []
@@ -361,6 +362,9 @@ class CommandFuser:
         """The object pointed at for each pronoun heard, among all objects."""
         out = []
         for token, t0, t1 in self._pronouns:
+            if t0 in self._slot_choice:
+                out.append(PointedAt(token, t0, self._slot_choice[t0]))
+                continue
             result = resolve_deictic(self._rays_at(t0, t1), self.objects,
                                      max_distance_m=self.config.max_distance_m,
                                      min_separation=self.config.min_separation)
@@ -421,6 +425,8 @@ class CommandFuser:
             min_separation=self.config.min_separation,
         )
         problem = result.reason
+        if result.object_id is not None:
+            self._slot_choice[slot.t_start] = result.object_id
         if problem and result.rays_used == 0:
             problem = (f"I heard '{slot.pronoun}' but did not see you point: "
                        f"please point at the {what}")
