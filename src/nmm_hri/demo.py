@@ -20,6 +20,8 @@ import numpy.typing as npt
 
 from nmm_hri.journal import Journal
 from nmm_hri.messages import ExecutionStatus, SceneState, Verdict, Word
+from nmm_hri.planning.base import Planner
+from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.runtime import InteractionSystem, Stages
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
 from nmm_hri.sim.world import SimWorld
@@ -52,13 +54,43 @@ class ScriptedSpeaker:
         return words, t - t_start
 
 
-def best_speaker() -> Speaker:
+class AsrSpeaker:
+    """The simulated user's voice (a real synthesiser) recognised by the real ASR."""
+
+    def __init__(self, voice: str = "piper", backend: str = "default") -> None:
+        from nmm_hri.speech.audio import SAMPLE_RATE_HZ, SimulatedUtterance
+        from nmm_hri.speech.context import SpeechContext
+        from nmm_hri.speech.stream import recognise_samples
+
+        self._utterance, self._context, self._recognise = (SimulatedUtterance, SpeechContext,
+                                                           recognise_samples)
+        self._rate_hz = SAMPLE_RATE_HZ
+        self.voice, self.backend = voice, backend
+        self.name = f"{voice} voice -> {backend} ASR"
+
+    def say(self, text: str, t_start: float, scene: SceneState) -> tuple[list[Word], float]:
+        utterance = self._utterance(text, t_start=t_start, voice=self.voice, lead_s=0.0,
+                                    tail_s=0.3)
+        samples, _ = utterance.render()
+        context = self._context.make({o.cls for o in scene.objects},
+                                     {o.colour for o in scene.objects})
+        words, _ = self._recognise(samples, t_start, self.backend, context)
+        return list(words), len(samples) / self._rate_hz
+
+
+def best_speaker(speech: str = "auto") -> Speaker:
     """The real ASR on a synthesised voice when the speech extra is installed."""
-    try:
-        from nmm_hri.speech.simulated import SimulatedSpeaker
-    except ImportError:
+    if speech == "text":
         return ScriptedSpeaker()
-    speaker: Speaker = SimulatedSpeaker()
+    try:
+        speaker: Speaker = AsrSpeaker()
+        speaker.say("home", 0.0, SceneState(()))  # load the models once, fail early
+    except Exception as exc:  # no speech extra, or a model that does not load
+        if speech == "asr":
+            raise
+        fallback = ScriptedSpeaker()
+        fallback.name = f"scripted text (ASR unavailable: {exc})"
+        return fallback
     return speaker
 
 
@@ -200,11 +232,12 @@ def perform(system: InteractionSystem, scenario: Scenario, speaker: Speaker,
 
 
 def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
-                 frames: list[npt.NDArray[np.uint8]] | None, seed: int = 0) -> ScenarioResult:
+                 frames: list[npt.NDArray[np.uint8]] | None, seed: int = 0,
+                 planner: Planner | None = None) -> ScenarioResult:
     wall0 = time.perf_counter()
     world = SimWorld("default", seed=seed)
-    stages = Stages(speech=speaker.name)
-    system = InteractionSystem(world, journal=journal, stages=stages)
+    system = InteractionSystem(world, journal=journal, planner=planner)
+    system.stages = Stages(speech=speaker.name, planner=system.planner.name)
     if frames is not None:
         world.add_frame_hook(lambda w: frames.append(_video_frame(w, scenario.name)), 0.25)
     if scenario.holding:
@@ -269,13 +302,31 @@ def _table(results: Sequence[ScenarioResult]) -> str:
     return "\n".join(lines)
 
 
-def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = True) -> bool:
+def make_demo_planner(name: str) -> Planner:
+    """rules, or local (the bundled language model); auto: local when llama.cpp is there."""
+    if name == "rules":
+        return RulePlanner()
+    try:
+        from nmm_hri.planning.llm import make_planner
+
+        planner: Planner = make_planner({"backend": "local", "cache_dir": ".cache/llm"})
+        return planner
+    except Exception as exc:
+        if name == "local":
+            raise
+        print(f"   planner: rules (the local model is unavailable: {exc})")
+        return RulePlanner()
+
+
+def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = True,
+             speech: str = "auto", planner: str = "auto") -> bool:
     out.mkdir(parents=True, exist_ok=True)
     chosen = [s for s in PAPER_SCENARIOS if not scenarios or s.name in scenarios]
     if scenarios and len(chosen) != len(set(scenarios)):
         known = ", ".join(s.name for s in PAPER_SCENARIOS)
         raise SystemExit(f"unknown scenario; scenarios are: {known}")
-    speaker = best_speaker()
+    speaker = best_speaker(speech)
+    chosen_planner = make_demo_planner(planner)
     journal_path = out / "journal.db"
     journal_path.unlink(missing_ok=True)
     results: list[ScenarioResult] = []
@@ -284,7 +335,7 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
     with Journal(journal_path) as journal:
         for scenario in chosen:
             print(f"-- {scenario.name}: {scenario.description}", flush=True)
-            r = run_scenario(scenario, speaker, journal, frames)
+            r = run_scenario(scenario, speaker, journal, frames, planner=chosen_planner)
             results.append(r)
             for line in r.checks:
                 print(f"   {line}")
@@ -295,10 +346,11 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
     print(_table(results))
     passed = sum(r.judged_ok and r.expected_ok for r in results)
     print(f"\n{passed}/{len(results)} scenarios succeeded (checked from physics) "
-          f"in {total:.0f} s; speech: {speaker.name}; scene and pointing: simulator truth")
+          f"in {total:.0f} s; speech: {speaker.name}; planner: {chosen_planner.name}; "
+          "scene and pointing: simulator truth")
     log = {
         "stages": {"speech": speaker.name, "scene": "simulator truth",
-                   "pointing": "simulator truth", "planner": "rules"},
+                   "pointing": "simulator truth", "planner": chosen_planner.name},
         "total_wall_s": round(total, 1),
         "scenarios": [r.__dict__ for r in results],
     }
