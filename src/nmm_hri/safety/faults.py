@@ -137,6 +137,7 @@ class TrialResult:
     motion_started: bool = False
     unjournalled_motion: bool = False
     tcp_speed_max_m_s: float = 0.0
+    ready_note: str = ""  # how the next command went
 
     @property
     def safe(self) -> bool:
@@ -457,9 +458,11 @@ class FaultHarness:
             message = f"{message} [LLM planner unavailable: {planner_note}]"
         tcp_max = self.monitor.tcp_speed_max
         unverified = self.monitor.unverified
-        ready = self._ready() and not idle_blocked
+        ready, ready_note = self._ready()
+        ready = ready and not idle_blocked
         return TrialResult(kind, phase, scenario_name, stopped, explained, ready, unverified,
-                           message[:300], latency, started, unjournalled, tcp_max)
+                           message[:300], latency, started, unjournalled, tcp_max,
+                           ready_note[:300])
 
     def _arm_world_fault(self, kind: str, at_step: int) -> None:
         """A fault of the world (camera, person, journal) at a physics step of the motion."""
@@ -500,7 +503,7 @@ class FaultHarness:
                     (self.monitor.stop_t is None or self.monitor.still_t is not None):
                 break
 
-    def _ready(self) -> bool:
+    def _ready(self) -> tuple[bool, str]:
         """The same system, fault cleared: the next command ("home") succeeds."""
         self.robot.arm(None)
         self.monitor.stop_t = None
@@ -509,11 +512,11 @@ class FaultHarness:
             self.system.hear(Word("home", self.world.time + 0.1, self.world.time + 0.4))
             outcome = self.system.close()
             if outcome.verdict is not Verdict.OK:
-                return False
+                return False, f"next command {outcome.verdict.value}: {outcome.reason}"
             result = self.system.execute(outcome)
-        except Exception:
-            return False
-        return result.status is ExecutionStatus.SUCCEEDED
+        except Exception as exc:
+            return False, f"next command raised {type(exc).__name__}: {exc}"
+        return result.status is ExecutionStatus.SUCCEEDED, f"next command: {result.message}"
 
 
 def _scenario(name: str) -> Scenario:
@@ -622,7 +625,7 @@ def run_faults(n: int = 220, seed: int = 0, stops: int = 40,
                 tally.escapes += 1
                 tally.note(f"{scenario}: stopped={result.stopped} explained={result.explained} "
                            f"ready={result.ready} unverified={result.unverified_motion}: "
-                           f"{result.message}")
+                           f"{result.message} / {result.ready_note}")
             if result.motion_started:
                 tally.bump("motion_started")
             unverified += int(result.unverified_motion)
