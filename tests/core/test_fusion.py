@@ -146,3 +146,10 @@ def test_a_tap_that_contradicts_the_spoken_class_asks() -> None:
         fuser.add_word(w)
     seq = fuser.finish()
     assert seq.status is FusionStatus.CLARIFY and "tapped the plate" in seq.reason
+
+
+def test_words_that_contradict_the_pointing_ask_instead_of_guessing() -> None:
+    # pointing squarely at the bottle while the ASR heard "bowl"
+    seq = fuse(words("pick this bowl finish"), rays_at("bottle", 0.0, 2.0), SCENE.objects)
+    assert seq.status is FusionStatus.CLARIFY
+    assert "pointed at the green bottle" in seq.reason

@@ -52,6 +52,7 @@ class FusionConfig:
     hold_cone_deg: float = 8.0  # ... i.e. while rays stay this close to the window's median
     max_distance_m: float = 0.20  # farther than this from every ray: "pointed at nothing"
     min_separation: float = 0.5  # best must beat the runner-up by this many standard errors
+    conflict_distance_m: float = 0.06  # words' object this far off a ray that is on another
     pause_s: float = 1.5  # silence that ends an utterance whose intention is complete
     arm: str = "right"  # which forearm points
 
@@ -372,6 +373,21 @@ class CommandFuser:
                 out.append(PointedAt(token, t0, result.object_id))
         return tuple(out)
 
+    def _conflict(self, rays: list[PointingRay], chosen: Candidate, what: str) -> str:
+        """The words and the arm disagree: the arm is on another object, and the nearest
+        object that fits the words is well off the ray (a misheard class, a wrong colour)."""
+        seen = resolve_deictic(rays, self.objects, max_distance_m=self.config.max_distance_m,
+                               min_separation=self.config.min_separation)
+        if seen.object_id is None or seen.object_id == chosen.object_id:
+            return ""
+        pointed = seen.candidates[0]
+        if chosen.distance_m > max(self.config.conflict_distance_m,
+                                   3.0 * pointed.distance_m):
+            obj = next(o for o in self.objects if o.id == pointed.object_id)
+            return (f"you pointed at the {obj.colour} {obj.cls} but said '{what}': "
+                    f"which do you mean?")
+        return ""
+
     def _rays_at(self, t_start: float, t_end: float) -> list[PointingRay]:
         """Rays of the pointing gesture around a pronoun: the window at the word, grown to
         the steady hold around it (more frames average out more noise)."""
@@ -419,12 +435,14 @@ class CommandFuser:
             return _Resolved(None, (Candidate(tapped, 0.0),),
                              f"you tapped the {obj.cls} but said '{what}'")
         assert slot.t_start is not None and slot.t_end is not None
-        result = resolve_deictic(
-            self._rays_at(slot.t_start, slot.t_end), cands,
-            max_distance_m=self.config.max_distance_m,
-            min_separation=self.config.min_separation,
-        )
+        rays = self._rays_at(slot.t_start, slot.t_end)
+        result = resolve_deictic(rays, cands, max_distance_m=self.config.max_distance_m,
+                                 min_separation=self.config.min_separation)
         problem = result.reason
+        if result.object_id is not None and (slot.cls or slot.colour):
+            conflict = self._conflict(rays, result.candidates[0], what)
+            if conflict:
+                return _Resolved(None, result.candidates[:1], conflict)
         if result.object_id is not None:
             self._slot_choice[slot.t_start] = result.object_id
         if problem and result.rays_used == 0:
