@@ -18,7 +18,7 @@ def test_words_without_a_visible_user_are_dropped() -> None:
 
 def test_streaming_gives_partials_then_finals_on_the_session_clock() -> None:
     utterance = SimulatedUtterance("pick... this cup... pour it into that bowl", t_start=100.0,
-                                   voice="espeak")
+                                   voice="piper")
     rec = StreamingRecogniser("sphinx", config=StreamConfig(partial_every_s=0.2))
     events = list(rec.run(utterance.chunks()))
     partial = [e for e in events if not e.final]
@@ -26,6 +26,6 @@ def test_streaming_gives_partials_then_finals_on_the_session_clock() -> None:
     assert partial and final
     assert all(e.word.t_start >= 100.0 for e in events)
     assert len(rec.reports) == 3  # three fragments
-    assert "bowl" in [e.word.text for e in final]
+    assert "bowl" in [e.word.text for e in final], [e.word.text for e in final]
     # a streaming backend finishes a fragment soon after the pause
     assert max(r.decode_s for r in rec.reports) < 0.5

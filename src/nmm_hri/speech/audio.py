@@ -60,7 +60,9 @@ def resample(samples: npt.ArrayLike, from_hz: int, to_hz: int = SAMPLE_RATE_HZ
         from scipy.signal import resample_poly
 
         g = gcd(int(from_hz), int(to_hz))
-        return resample_poly(x, to_hz // g, from_hz // g).astype(np.float32)
+        out_poly: npt.NDArray[np.float32] = resample_poly(x, to_hz // g, from_hz // g).astype(
+            np.float32)
+        return out_poly
     except ImportError:
         n_out = int(round(len(x) * to_hz / from_hz))
         spec = np.fft.rfft(x)

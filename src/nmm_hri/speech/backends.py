@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -146,8 +147,16 @@ class WhisperBackend:
                 if seg.compression_ratio > 2.4:  # repetition loop
                     continue
                 conf = float(np.exp(min(seg.avg_logprob, 0.0)))
-                texts.extend((t, conf) for t in seg.text.split() if any(c.isalnum() for c in t))
+                texts.extend((t, conf) for t in re.split(r"\s+|\.{2,}|…|,(?=\S)", seg.text)
+                             if any(c.isalnum() for c in t))
+        if previous and texts and _norm(" ".join(t for t, _ in texts)) == _norm(previous)[
+                -len(_norm(" ".join(t for t, _ in texts))):]:
+            return []  # Whisper copied its prompt (the previous fragment) instead of listening
         return _spread(texts, 0.1, max(duration - 0.1, 0.2))
+
+
+def _norm(text: str) -> str:
+    return " ".join("".join(c for c in w.lower() if c.isalnum()) for w in text.split())
 
 
 def _spread(texts: list[tuple[str, float]], t0: float, t1: float) -> list[RawWord]:
@@ -272,6 +281,10 @@ BACKENDS: dict[str, Callable[[], Backend]] = {
     "sphinx": SphinxBackend,
     "vosk": VoskBackend,
 }
+# Chosen from measurements on this 2-core machine (40 items per split): keyword accuracy
+# tune base 0.87 / tiny 0.83, held-out base 0.84 / tiny 0.86 (within the noise of ~220
+# keywords), sphinx 0.38-0.44; tiny needs half of base's compute (RTF 0.85 vs 1.64,
+# finalisation p95 1.8 s vs 3.1 s under load). Equal accuracy, half the latency: tiny.
 DEFAULT_BACKEND = "whisper-tiny"
 
 

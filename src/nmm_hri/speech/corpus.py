@@ -135,7 +135,8 @@ def room_noise(n: int, rng: np.random.Generator) -> npt.NDArray[np.float32]:
     hum = sum(0.3 / k * np.sin(2 * np.pi * 50 * k * t + rng.uniform(0, 6.3)) for k in (1, 2, 3))
     drift = 1.0 + 0.3 * np.sin(2 * np.pi * t / rng.uniform(2.0, 5.0))
     noise = pink / (np.std(pink) + 1e-9) * drift + hum
-    return (noise / (np.std(noise) + 1e-9)).astype(np.float32)
+    out: npt.NDArray[np.float32] = (noise / (np.std(noise) + 1e-9)).astype(np.float32)
+    return out
 
 
 def mix_at_snr(speech: npt.NDArray[np.float32], snr_db: float, rng: np.random.Generator
@@ -147,7 +148,9 @@ def mix_at_snr(speech: npt.NDArray[np.float32], snr_db: float, rng: np.random.Ge
     gain = np.sqrt(p_speech / (10 ** (snr_db / 10)))
     mixed = speech + gain * noise
     peak = float(np.max(np.abs(mixed)))
-    return (mixed / peak * 0.9 if peak > 0.99 else mixed).astype(np.float32)
+    out: npt.NDArray[np.float32] = (mixed / peak * 0.9 if peak > 0.99 else mixed).astype(
+        np.float32)
+    return out
 
 
 def plan(n_texts: int = 100, seed: int = 0) -> list[dict[str, object]]:

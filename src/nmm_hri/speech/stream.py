@@ -84,6 +84,7 @@ class StreamingRecogniser:
         self._history: list[Word] = []  # final words of the current utterance (context)
         self._stream_t0: float | None = None  # stream time the open backend stream began
         self._fed_until = 0.0
+        self._prev_end = -1e9  # stream time where the last decoded segment's audio ended
 
     # ----------------------------------------------------------------- input
     def feed(self, chunk: AudioChunk) -> list[WordEvent]:
@@ -154,12 +155,16 @@ class StreamingRecogniser:
                       r.confidence, r.text) for r in raw]
         return [w for w in self.repair.repair(words) if w.confidence >= self.config.min_confidence]
 
+    def _segment_start(self, t_onset: float) -> float:
+        """Where a segment's audio starts: the pre-roll, but not into the previous segment."""
+        return max(t_onset - self.config.vad.pad_before_s, self._prev_end)
+
     def _feed_stream(self) -> list[WordEvent]:
         """Push new audio of the open segment into a streaming backend; partial words."""
         backend = self.backend
         now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
         if self._stream_t0 is None:
-            self._stream_t0 = max(self._buffer_t, self.vad.speech_start - self.config.vad.pad_s)
+            self._stream_t0 = max(self._buffer_t, self._segment_start(self.vad.speech_start))
             self._fed_until = self._stream_t0
             backend.start_stream(self.context)  # type: ignore[attr-defined]
         audio, _ = self._slice(self._fed_until, now)
@@ -195,7 +200,9 @@ class StreamingRecogniser:
         if self._stream_t0 is not None:
             words = self._end_stream(seg)
         else:
-            words = self._decode(seg.t_start - pad, seg.t_speech_end + pad, align=True)
+            words = self._decode(self._segment_start(seg.t_start), seg.t_speech_end + pad,
+                                 align=True)
+        self._prev_end = seg.t_speech_end + pad
         decode_s = time.perf_counter() - start
         assert self._t0 is not None
         self.reports.append(SegmentReport(
@@ -209,8 +216,7 @@ class StreamingRecogniser:
         return events
 
     def _partial(self, now: float) -> list[WordEvent]:
-        pad = self.config.vad.pad_s
-        words = self._decode(self.vad.speech_start - pad, now, align=False)
+        words = self._decode(self._segment_start(self.vad.speech_start), now, align=False)
         return [WordEvent(w, False, self._segment) for w in words]
 
     def _drop_before(self, t: float) -> None:
@@ -223,8 +229,9 @@ class StreamingRecogniser:
         """Keep the open segment (if any) and a pre-roll; bound the buffer."""
         cfg = self.config.vad
         end = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
-        keep_from = self.vad.speech_start - cfg.pad_s if self.vad.in_speech else end - cfg.pad_s
-        keep_from = max(keep_from, end - cfg.max_segment_s - 2 * cfg.pad_s)
+        pre = cfg.pad_before_s + 0.05
+        keep_from = self.vad.speech_start - pre if self.vad.in_speech else end - pre
+        keep_from = max(keep_from, end - cfg.max_segment_s - pre - cfg.pad_s)
         self._drop_before(keep_from)
 
 

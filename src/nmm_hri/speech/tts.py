@@ -237,7 +237,8 @@ def _envelope(samples: npt.NDArray[np.float32], sr: int, hop_s: float = 0.005
     hop = max(1, int(sr * hop_s))
     n = len(samples) // hop
     frames = samples[: n * hop].reshape(n, hop).astype(np.float64)
-    return np.sqrt((frames**2).mean(axis=1) + 1e-12)
+    env: npt.NDArray[np.float64] = np.sqrt((frames**2).mean(axis=1) + 1e-12)
+    return env
 
 
 def _trim(env: npt.NDArray[np.float64], sr: int, t0: float, t1: float, hop_s: float = 0.005
