@@ -22,8 +22,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from nmm_hri.session import load_session
 
     session = load_session(args.session)
-    outcome = interpret(session.words, session.rays, session.scene, skeletons=session.skeletons,
-                        taps=session.taps)
+    scene, rays, skeletons = session.scene, session.rays, session.skeletons
+    if session.model.frames and not args.no_perception:
+        from nmm_hri.perception.integration import perceive_recording
+
+        scene, rays, skeletons = perceive_recording(session.frames,
+                                                    holding=session.scene.holding)
+    outcome = interpret(session.words, rays, scene, skeletons=skeletons, taps=session.taps)
     result = outcome.to_json()
     if args.json:
         _print_json(result)
@@ -204,7 +209,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from nmm_hri.demo import run_demo
 
     ok: bool = run_demo(Path(args.out), scenarios=args.scenario, video=not args.no_video,
-                        speech=args.speech, planner=args.planner)
+                        speech=args.speech, planner=args.planner, pointing=args.pointing)
     return 0 if ok else 1
 
 
@@ -223,11 +228,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="asr: a synthesised voice through the real ASR; text: scripted words")
     p.add_argument("--planner", choices=["auto", "local", "rules"], default="auto",
                    help="local: the bundled language model; rules: the rule compiler")
+    p.add_argument("--pointing", choices=["auto", "perception", "truth"], default="auto",
+                   help="perception: MediaPipe on rendered frames; truth: the simulator's arm")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("replay", help="replay a session file through the pipeline")
     p.add_argument("session", help="a session JSON file (docs/session-format.md)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-perception", action="store_true",
+                   help="use the recorded scene and rays even when the session has frames")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("bench", help="run a benchmark; prints numbers, writes results.json")

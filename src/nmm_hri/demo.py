@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -198,8 +198,57 @@ class ScenarioResult:
     expected_ok: bool
 
 
+class Pointer(Protocol):
+    """Where the pointing rays come from while the person speaks."""
+
+    name: str
+    rate_hz: float
+
+    def watch(self, world: SimWorld, system: InteractionSystem) -> None: ...
+
+
+class TruthPointer:
+    name = "simulator truth (forearm of the simulated person)"
+    rate_hz = RAY_RATE_HZ
+
+    def watch(self, world: SimWorld, system: InteractionSystem) -> None:
+        system.see(world.pointing_ray())
+
+
+class PerceivedPointer:
+    """MediaPipe pose on the rendered camera frames, lifted to 3D from the depth."""
+
+    rate_hz = 10.0
+
+    def __init__(self) -> None:
+        from nmm_hri.perception.integration import FrameRaySource
+        from nmm_hri.perception.pipeline import Perception, PerceptionConfig
+
+        # only the arm is needed here: the table is segmented rarely
+        self.source = FrameRaySource(perception=Perception(PerceptionConfig(
+            objects_every_n=1000)))
+        self.name = "perception (MediaPipe pose on rendered RGB-D frames)"
+
+    def watch(self, world: SimWorld, system: InteractionSystem) -> None:
+        self.source.sink = system.see
+        self.source.push_world(world)
+
+
+def best_pointer(pointing: str = "auto") -> Pointer:
+    if pointing == "truth":
+        return TruthPointer()
+    try:
+        return PerceivedPointer()
+    except Exception as exc:  # no vision extra
+        if pointing == "perception":
+            raise
+        fallback = TruthPointer()
+        fallback.name = f"simulator truth (perception unavailable: {exc})"
+        return fallback
+
+
 def perform(system: InteractionSystem, scenario: Scenario, speaker: Speaker,
-            on_ray: Callable[[float], None] | None = None) -> tuple[Any, float]:
+            pointer: Pointer | None = None) -> tuple[Any, float]:
     """The person says the script and points; returns (outcome, time of the first word)."""
     world = system.world
     scene = system.begin()
@@ -217,13 +266,11 @@ def perform(system: InteractionSystem, scenario: Scenario, speaker: Speaker,
         all_words.extend(words)
         t += duration + 0.35
     end = t + 0.8
-    # run the world clock through the utterance, watching the arm at camera rate
+    # run the world clock through the utterance, watching the arm at the pointer's rate
+    pointer = pointer or TruthPointer()
     while world.time < end:
-        world.advance(1.0 / RAY_RATE_HZ)
-        if on_ray is not None:
-            on_ray(world.time)
-        else:
-            system.see(world.pointing_ray())
+        world.advance(1.0 / pointer.rate_hz)
+        pointer.watch(world, system)
     for word in sorted(all_words, key=lambda w: w.t_start):
         system.hear(word)
     outcome = system.close()
@@ -233,7 +280,8 @@ def perform(system: InteractionSystem, scenario: Scenario, speaker: Speaker,
 
 def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
                  frames: list[npt.NDArray[np.uint8]] | None, seed: int = 0,
-                 planner: Planner | None = None) -> ScenarioResult:
+                 planner: Planner | None = None, pointer: Pointer | None = None
+                 ) -> ScenarioResult:
     wall0 = time.perf_counter()
     world = SimWorld("default", seed=seed)
     system = InteractionSystem(world, journal=journal, planner=planner)
@@ -243,7 +291,7 @@ def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
     if scenario.holding:
         _setup_holding(system, scenario.holding)
     before = record_before(world, system.holding())
-    outcome, t_first = perform(system, scenario, speaker)
+    outcome, t_first = perform(system, scenario, speaker, pointer)
     result_json = outcome.to_json()
     program = result_json["program"] or []
     execution, judged, checks = "not run", False, []
@@ -319,7 +367,7 @@ def make_demo_planner(name: str) -> Planner:
 
 
 def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = True,
-             speech: str = "auto", planner: str = "auto") -> bool:
+             speech: str = "auto", planner: str = "auto", pointing: str = "auto") -> bool:
     out.mkdir(parents=True, exist_ok=True)
     chosen = [s for s in PAPER_SCENARIOS if not scenarios or s.name in scenarios]
     if scenarios and len(chosen) != len(set(scenarios)):
@@ -327,6 +375,7 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
         raise SystemExit(f"unknown scenario; scenarios are: {known}")
     speaker = best_speaker(speech)
     chosen_planner = make_demo_planner(planner)
+    pointer = best_pointer(pointing)
     journal_path = out / "journal.db"
     journal_path.unlink(missing_ok=True)
     results: list[ScenarioResult] = []
@@ -335,7 +384,8 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
     with Journal(journal_path) as journal:
         for scenario in chosen:
             print(f"-- {scenario.name}: {scenario.description}", flush=True)
-            r = run_scenario(scenario, speaker, journal, frames, planner=chosen_planner)
+            r = run_scenario(scenario, speaker, journal, frames, planner=chosen_planner,
+                             pointer=pointer)
             results.append(r)
             for line in r.checks:
                 print(f"   {line}")
@@ -346,11 +396,11 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
     print(_table(results))
     passed = sum(r.judged_ok and r.expected_ok for r in results)
     print(f"\n{passed}/{len(results)} scenarios succeeded (checked from physics) "
-          f"in {total:.0f} s; speech: {speaker.name}; planner: {chosen_planner.name}; "
-          "scene and pointing: simulator truth")
+          f"in {total:.0f} s\n  speech: {speaker.name}\n  pointing: {pointer.name}\n"
+          f"  planner: {chosen_planner.name}\n  scene objects: simulator truth")
     log = {
         "stages": {"speech": speaker.name, "scene": "simulator truth",
-                   "pointing": "simulator truth", "planner": chosen_planner.name},
+                   "pointing": pointer.name, "planner": chosen_planner.name},
         "total_wall_s": round(total, 1),
         "scenarios": [r.__dict__ for r in results],
     }
