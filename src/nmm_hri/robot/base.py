@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from nmm_hri.device import Device
 from nmm_hri.errors import RobotError
 from nmm_hri.robot.kinematics import Q_HOME, IKResult, fk_tool, ik_tool
 
@@ -64,31 +65,11 @@ def requires_connection(fn: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-class Robot(abc.ABC):
+class Robot(Device, abc.ABC):
     """connect, act, read state, disconnect. Use as a context manager."""
 
     home_joints: tuple[float, ...] = Q_HOME
 
-    def __init__(self) -> None:
-        self._connected = False
-
-    # lifecycle
-    @property
-    def connected(self) -> bool:
-        return self._connected
-
-    def connect(self) -> None:
-        self._connected = True
-
-    def disconnect(self) -> None:
-        self._connected = False
-
-    def __enter__(self) -> Robot:
-        self.connect()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.disconnect()
 
     # kinematics (shared by every UR3e)
     def forward_kinematics(self, q: Sequence[float]) -> Mat4:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from nmm_hri.device import Device
 from nmm_hri.errors import NmmHriError
 from nmm_hri.messages import CameraIntrinsics, RGBDFrame
 
@@ -27,30 +28,11 @@ class EndOfStream(CameraError):
     """A recorded stream (a .bag file, a frame list) has no more frames."""
 
 
-class Camera(abc.ABC):
+class Camera(Device, abc.ABC):
     """connect, read frames, disconnect. Use as a context manager."""
 
     name: str = "camera"
 
-    def __init__(self) -> None:
-        self._connected = False
-
-    @property
-    def connected(self) -> bool:
-        return self._connected
-
-    def connect(self) -> None:
-        self._connected = True
-
-    def disconnect(self) -> None:
-        self._connected = False
-
-    def __enter__(self) -> Camera:
-        self.connect()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.disconnect()
 
     def _need_connection(self) -> None:
         if not self._connected:
