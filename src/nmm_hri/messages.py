@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 Vec3 = tuple[float, float, float]
+Floats = Sequence[float] | npt.NDArray[np.floating[Any]]  # a vector, as a list or an array
 ParamValue = float | int | str | bool | None | tuple[float, ...]
 
 

@@ -24,7 +24,7 @@ from nmm_hri.perception.self_filter import robot_mask_from_segmentation
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def _segmentation(world: Any, hide_robot: bool) -> np.ndarray:
+def _segmentation(world: Any, hide_robot: bool) -> np.ndarray[Any, Any]:
     """(H, W) body id per pixel of the RGB-D camera (-1: none); hide_robot: as if the
     arm were not there (its geoms moved out of view)."""
     import mujoco
@@ -102,7 +102,6 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
                   camera: Any | None = None) -> dict[str, Any]:
     """Objects on seeded random layouts. self_filter: "capsules" (the arm from its joint
     angles, as on real hardware), "mask" (the simulator's segmentation) or "none"."""
-    from nmm_hri.sim.world import SimWorld
 
     pos_err: list[float] = []
     size_err: list[float] = []
@@ -156,7 +155,6 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
 def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
                    lux: float | None = None, camera: Any | None = None) -> dict[str, Any]:
     """Clutter trials: the pointed cup among six, optionally at an illuminance (lux)."""
-    from nmm_hri.sim.world import SimWorld
 
     rng = np.random.default_rng(seed)
     angle_err: list[float] = []
@@ -219,7 +217,7 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
 
 
 def run_perception_bench(trials: int = 200, seed: int = 0, *, object_layouts: int = 20,
-                         lux_levels: tuple[float, ...] = tuple(float(x) for x in LUX_LEVELS),
+                         lux_levels: tuple[float, ...] = tuple(map(float, LUX_LEVELS)),
                          lux_trials: int = 20, frames_per_trial: int = 4) -> dict[str, Any]:
     """Everything issue 4 asks for, as one JSON-able dict (640x480, this machine)."""
     t0 = time.perf_counter()

@@ -168,7 +168,7 @@ def run_trial(skill: str, seed: int, max_candidates: int = 8) -> TrialResult:
                                        DIRECTION_VECTORS[info["direction"]], 0.08)
         elif skill == "wipe":
             plan = next(p for p in executor.plans if p.call.skill == "wipe")
-            e = plan.expect
+            e: dict[str, Any] = dict(plan.expect)
             assert trace is not None
             judged = oc.judge_wipe(trace.points, e["centre"], float(e["amplitude_m"]),
                                    int(e["passes"]), float(e["surface_z"]))

@@ -136,7 +136,7 @@ class Executor:
         robot = self.robot
         if hasattr(robot, "allowed_contacts"):
             allowed = prim.allowed if isinstance(prim, Move | Grip) else frozenset()
-            robot.allowed_contacts = allowed  # type: ignore[attr-defined]
+            robot.allowed_contacts = allowed
         if isinstance(prim, Move):
             if prim.kind == "joint":
                 res = robot.inverse_kinematics(prim.poses[-1])
@@ -145,7 +145,7 @@ class Executor:
                     raise RobotFault(f"no arm configuration reaches ({p[0]:.2f}, {p[1]:.2f}, "
                                        f"{p[2]:.2f}) m: {res.reason}")
                 speed = self.joint_speed_rad_s * min(1.0, prim.speed / 0.15)
-                robot.move_joints(res.q, speed=speed)
+                robot.move_joints(res.q.tolist(), speed=speed)
             else:
                 robot.move_path(list(prim.poses), speed=prim.speed)
         elif isinstance(prim, Grip):

@@ -12,6 +12,7 @@ Directions are the user's (who sits across the table at +x facing the robot): "l
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -20,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
-from nmm_hri.messages import SceneObject, SceneState, SkillCall, Vec3
+from nmm_hri.messages import Floats, SceneObject, SceneState, SkillCall, Vec3
 from nmm_hri.robot.kinematics import (
     Q_HOME,
     fk_tool,
@@ -184,7 +185,7 @@ def _up_to(T: Mat4, z: float) -> Mat4:
     return out
 
 
-def _at(xy: Sequence[float], z: float, yaw: float) -> Mat4:
+def _at(xy: Floats, z: float, yaw: float) -> Mat4:
     return top_down_pose((float(xy[0]), float(xy[1]), z), yaw)
 
 
@@ -291,7 +292,7 @@ def _release_at(state: PlanState, T_now: Mat4 | None, xy: Sequence[float], botto
     ]
     moved = _moved(held.obj, xy, bottom_z)
     after = PlanState(_with_object(state.scene, moved, None), None)
-    z_up = transit_z(after, [tuple(xy)])
+    z_up = transit_z(after, [(float(xy[0]), float(xy[1]))])
     prims.append(Move("line", (_at(xy, max(z_up, z_release + 0.02), yaw),), speed, allowed,
                       "retreat"))
     return SkillPlan(call, tuple(prims), after, targets | {held.obj.id},
@@ -397,18 +398,18 @@ def _interpolated(poses: Sequence[Mat4], step_rad: float = math.radians(2.5),
     """The poses with straight (position) and slerp (rotation) steps in between, as the
     robot moves along them."""
     out = [poses[0]]
-    for a, b in zip(poses[:-1], poses[1:], strict=True):
+    for a, b in itertools.pairwise(poses):
         ang = rotation_angle(a[:3, :3], b[:3, :3])
         dist = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
         n = max(1, math.ceil(max(ang / step_rad, dist / step_m)))
         for k in range(1, n + 1):
             s = k / n
             out.append(pose(slerp_rotation(a[:3, :3], b[:3, :3], s),
-                            (1 - s) * a[:3, 3] + s * b[:3, 3]))
+                            ((1 - s) * a[:3, 3] + s * b[:3, 3]).tolist()))
     return out
 
 
-def _path_ok(poses: Sequence[Mat4], q_ref: Sequence[float]) -> bool:
+def _path_ok(poses: Sequence[Mat4], q_ref: Floats) -> bool:
     """IK along the poses without a joint jump and clear of the wrist singularity (with
     margin: the executor interpolates between these poses)."""
     q = np.asarray(q_ref, dtype=float)

@@ -42,7 +42,8 @@ def transform_points(T: npt.ArrayLike, points: npt.ArrayLike) -> F64:
     """Apply a (4, 4) rigid transform to (N, 3) points."""
     T = np.asarray(T, dtype=np.float64)
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    return p @ T[:3, :3].T + T[:3, 3]
+    out: F64 = p @ T[:3, :3].T + T[:3, 3]
+    return out
 
 
 def invert_transform(T: npt.ArrayLike) -> F64:
@@ -93,7 +94,8 @@ class Plane:
 
     def height(self, points: npt.ArrayLike) -> F64:
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        return p @ np.asarray(self.normal) + self.offset
+        out: F64 = p @ np.asarray(self.normal) + self.offset
+        return out
 
     def z_at(self, x: float, y: float) -> float:
         """z of the plane at (x, y) (the plane must not be vertical)."""

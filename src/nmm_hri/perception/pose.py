@@ -184,12 +184,12 @@ class SkeletonLifter:
         if vals.size < 3:
             return None
         z = float(np.percentile(vals, cfg.near_percentile)) + cfg.limb_radius_m
-        return transform_points(frame.T_base_camera, backproject([u], [v], [z],
-                                                                 frame.intrinsics))[0]
+        return self._ray_point(frame, u, v, z)
 
     def _ray_point(self, frame: RGBDFrame, u: float, v: float, z: float) -> F64:
-        return transform_points(frame.T_base_camera, backproject([u], [v], [z],
-                                                                 frame.intrinsics))[0]
+        point: F64 = transform_points(frame.T_base_camera, backproject([u], [v], [z],
+                                                                       frame.intrinsics))[0]
+        return point
 
     def process(self, frame: RGBDFrame, kp: Keypoints2D | None) -> SkeletonResult:
         cfg = self.config

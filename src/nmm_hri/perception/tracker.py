@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from nmm_hri.messages import SceneObject, Vec3, vec3
+from nmm_hri.messages import SceneObject, vec3
 
 
 @dataclass(frozen=True)
@@ -120,8 +120,7 @@ class ObjectTracker:
                 continue
             if tr.held:
                 if grip is not None:
-                    pos: Vec3 = vec3(grip)
-                    tr.obj = replace(tr.obj, position=pos)
+                    tr.obj = replace(tr.obj, position=vec3(grip))
                 continue
             tr.missed += 1
             if tr.missed > cfg.max_missed:

@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from nmm_hri.device import Device
 from nmm_hri.errors import RobotError
+from nmm_hri.messages import Floats
 from nmm_hri.robot.kinematics import Q_HOME, IKResult, fk_tool, ik_tool
 
 Mat4 = npt.NDArray[np.float64]
@@ -72,10 +73,10 @@ class Robot(Device, abc.ABC):
 
 
     # kinematics (shared by every UR3e)
-    def forward_kinematics(self, q: Sequence[float]) -> Mat4:
+    def forward_kinematics(self, q: Floats) -> Mat4:
         return fk_tool(q)
 
-    def inverse_kinematics(self, T_base_tool: Mat4, q_ref: Sequence[float] | None = None
+    def inverse_kinematics(self, T_base_tool: Mat4, q_ref: Floats | None = None
                            ) -> IKResult:
         """The solution nearest q_ref (default: the current joints) that is within the joint
         limits and away from the wrist singularity."""

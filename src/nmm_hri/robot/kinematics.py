@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from nmm_hri.messages import Floats
+
 # Universal Robots, "DH parameters for calculations of kinematics and dynamics" (UR3e).
 DH_D = (0.15185, 0.0, 0.0, 0.13105, 0.08535, 0.0921)
 DH_A = (0.0, -0.24355, -0.2132, 0.0, 0.0, 0.0)
@@ -67,7 +69,7 @@ def dh_transform(theta: float, d: float, a: float, alpha: float) -> Mat4:
 _DH_CONST = np.array([dh_transform(0.0, DH_D[i], DH_A[i], DH_ALPHA[i]) for i in range(6)])
 
 
-def fk_flange(q: Sequence[float]) -> Mat4:
+def fk_flange(q: Floats) -> Mat4:
     """T_base_flange (4x4) for joint angles q (6,): prod_i Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)."""
     qa = np.asarray(q, dtype=float)[:6]
     c, s = np.cos(qa), np.sin(qa)
@@ -84,7 +86,7 @@ def tcp_transform(offset_m: float = TCP_OFFSET_M) -> Mat4:
     return T
 
 
-def fk_tool(q: Sequence[float], tcp_offset_m: float = TCP_OFFSET_M) -> Mat4:
+def fk_tool(q: Floats, tcp_offset_m: float = TCP_OFFSET_M) -> Mat4:
     """T_base_tool (4x4): the flange pose moved by the TCP offset along its z axis."""
     T = fk_flange(q)
     T[:3, 3] += tcp_offset_m * T[:3, 2]
@@ -130,7 +132,8 @@ def ik_flange_array(T_base_flange: Mat4) -> npt.NDArray[np.float64]:
         c5 = -1.0 if c5 < -1.0 else (1.0 if c5 > 1.0 else c5)
         acos5 = math.acos(c5)
         # T01^-1 T: rows (c1, s1, 0 | 0), (0, 0, 1 | -d1), (s1, -c1, 0 | 0)
-        a00, a01, a02, a03 = c1 * r00 + s1 * r10, c1 * r01 + s1 * r11, c1 * r02 + s1 * r12,             c1 * px + s1 * py
+        a00, a01, a02 = c1 * r00 + s1 * r10, c1 * r01 + s1 * r11, c1 * r02 + s1 * r12
+        a03 = c1 * px + s1 * py
         a10, a11, a12, a13 = r20, r21, r22, pz - d1
         for sign5 in (1.0, -1.0):
             q5 = sign5 * acos5
@@ -178,7 +181,7 @@ class IKResult:
 
 def nearest_solution(
     solutions: Sequence[npt.NDArray[np.float64]] | npt.NDArray[np.float64],
-    q_ref: Sequence[float],
+    q_ref: Floats,
     *,
     limit_rad: float = JOINT_LIMIT_RAD,
     singularity_sin: float = WRIST_SINGULARITY_SIN,
@@ -229,7 +232,7 @@ def nearest_solution(
 
 def ik_tool(
     T_base_tool: Mat4,
-    q_ref: Sequence[float],
+    q_ref: Floats,
     tcp_offset_m: float = TCP_OFFSET_M,
 ) -> IKResult:
     """IK for a TCP pose: the admissible solution nearest q_ref."""
@@ -303,4 +306,6 @@ def axis_angle(axis: npt.ArrayLike, angle: float) -> npt.NDArray[np.float64]:
     k = np.asarray(axis, dtype=float)
     k = k / np.linalg.norm(k)
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+    R: npt.NDArray[np.float64] = np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (
+        K @ K)
+    return R

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+from numpy.typing import ArrayLike
 
 from nmm_hri.api import GRIPPER_MAX_OPENING_M
 from nmm_hri.robot.base import (
@@ -76,7 +77,7 @@ def cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> list[Mat4]:
     return out
 
 
-def solve_waypoints(waypoints: Sequence[Mat4], q_start: Sequence[float]
+def solve_waypoints(waypoints: Sequence[Mat4], q_start: ArrayLike
                     ) -> tuple[npt.NDArray[np.float64] | None, str]:
     """Joint solutions along dense waypoints, each nearest the previous. (N, 6) or a reason."""
     qs = [np.asarray(q_start, dtype=float)]

@@ -26,6 +26,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 import numpy.typing as npt
+from numpy.typing import ArrayLike
 
 from nmm_hri.execute.skills import (
     Grip,
@@ -55,7 +56,7 @@ def _where(i: int, plan: SkillPlan) -> str:
     return f"step {i + 1} ({plan.call.skill})"
 
 
-def _joint_paths(plans: Sequence[SkillPlan], q_start: Sequence[float]
+def _joint_paths(plans: Sequence[SkillPlan], q_start: ArrayLike
                  ) -> tuple[list[list[tuple[object, npt.NDArray[np.float64]]]], CheckResult | None]:
     """Per plan: (primitive, (N, 6) joint samples) for every move; or the first failure."""
     q = np.asarray(q_start, dtype=float)

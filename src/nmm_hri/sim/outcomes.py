@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from nmm_hri.messages import Floats
 from nmm_hri.robot.kinematics import Q_HOME, fk_tool
 from nmm_hri.sim.world import SimWorld
 
@@ -110,8 +111,8 @@ def judge_pour(world: SimWorld, source: str, target: str, n_before: int,
                    f"{n} of {n_before} water drops went into {target} ({ratio:.0%})", ratio)
 
 
-def judge_push(world: SimWorld, oid: str, start_xy: Sequence[float],
-               direction_xy: Sequence[float], distance_m: float) -> Outcome:
+def judge_push(world: SimWorld, oid: str, start_xy: Floats,
+               direction_xy: Floats, distance_m: float) -> Outcome:
     """Moved along the direction by at least half the distance, not far off the line."""
     if not world.upright(oid):
         return Outcome(False, f"{oid} fell over")
@@ -154,7 +155,7 @@ class TraceRecorder:
             self.points.append((world.time, float(c[0]), float(c[1]), float(lo[2])))
 
 
-def judge_wipe(trace: Sequence[tuple[float, float, float, float]], centre: Sequence[float],
+def judge_wipe(trace: Sequence[tuple[float, float, float, float]], centre: Floats,
                amplitude_m: float, passes: int, surface_z: float = 0.0) -> Outcome:
     """The towel went back and forth over the area, touching it: at least `passes` strokes
     of 80% of the planned length with the towel's bottom within 1.5 cm of the surface."""
