@@ -332,9 +332,13 @@ def _setup_holding(system: InteractionSystem, object_id: str) -> None:
 
 
 def _video_frame(world: SimWorld, label: str) -> npt.NDArray[np.uint8]:
+    from PIL import Image, ImageDraw
+
     side = world.render_side(320, 240)
     cam = world.render_camera_rgb(320, 240)
-    return np.concatenate([cam, side], axis=1)
+    image = Image.fromarray(np.concatenate([cam, side], axis=1))
+    ImageDraw.Draw(image).text((6, 4), f"{label}  t={world.time:5.1f}s", fill=(255, 255, 255))
+    return np.asarray(image)
 
 
 # ---------------------------------------------------------------------- the demo
@@ -406,15 +410,30 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
     }
     (out / "demo.json").write_text(json.dumps(log, indent=2, default=str))
     if frames:
-        _write_video(frames, out / "demo.gif")
-        print(f"video: {out / 'demo.gif'}")
+        print(f"video: {_write_video(frames, out / 'demo')}")
     print(f"log: {out / 'demo.json'}, journal: {journal_path}")
     return passed == len(results)
 
 
-def _write_video(frames: list[npt.NDArray[np.uint8]], path: Path) -> None:
+def _write_video(frames: list[npt.NDArray[np.uint8]], stem: Path, fps: float = 4.0) -> Path:
+    """MP4 through ffmpeg when it is installed (small), else an animated GIF."""
+    import shutil
+    import subprocess
+
+    h, w, _ = frames[0].shape
+    if shutil.which("ffmpeg"):
+        path = stem.with_suffix(".mp4")
+        cmd = ["ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{w}x{h}", "-r", str(fps), "-i", "-", "-pix_fmt", "yuv420p",
+               "-vcodec", "libx264", "-crf", "28", str(path)]
+        proc = subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames),
+                              capture_output=True, check=False)
+        if proc.returncode == 0:
+            return path
     from PIL import Image
 
+    path = stem.with_suffix(".gif")
     images = [Image.fromarray(f) for f in frames[::2]]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=200, loop=0,
-                   optimize=True)
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(2000 / fps),
+                   loop=0, optimize=True)
+    return path
