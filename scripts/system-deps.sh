@@ -2,7 +2,7 @@
 # Debian packages the simulation (headless MuJoCo rendering) and speech test audio need.
 # Installs only what is missing; needs root (or sudo) the first time.
 set -euo pipefail
-pkgs=(libegl1 libgl1 libosmesa6 libgles2 espeak-ng ffmpeg libsndfile1 libportaudio2 libusb-1.0-0
+pkgs=(libegl1 libgl1 libosmesa6 libgles2 espeak-ng libespeak-ng1 ffmpeg libsndfile1 libportaudio2 libusb-1.0-0
       chromium chromium-driver)
 missing=()
 for p in "${pkgs[@]}"; do

@@ -122,7 +122,7 @@ def _bench_skills(args: argparse.Namespace) -> dict[str, Any]:
 def _bench_speech(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.speech import run_speech_bench
 
-    result: dict[str, Any] = run_speech_bench()
+    result: dict[str, Any] = run_speech_bench(limit=args.trials or 40)
     return result
 
 
@@ -132,6 +132,13 @@ def _bench_planner(args: argparse.Namespace) -> dict[str, Any]:
     result: dict[str, Any] = run_planner_bench(
         tuple(args.backends.split(",")), n=args.trials or 320, seed=args.seed,
         cache_dir=args.cache_dir, openai={"base_url": args.base_url} if args.base_url else None)
+    return result
+
+
+def _bench_perception(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.perception import run_perception_bench
+
+    result: dict[str, Any] = run_perception_bench(trials=args.trials or 200, seed=args.seed)
     return result
 
 
@@ -158,6 +165,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "replay": _bench_replay,
     "skills": _bench_skills,
     "speech": _bench_speech,
+    "perception": _bench_perception,
     "planner": _bench_planner,
     "nodes": _bench_nodes,
     "paper": _bench_paper,
