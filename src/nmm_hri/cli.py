@@ -142,6 +142,13 @@ def _bench_perception(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def _bench_safety(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.safety import run_safety_bench
+
+    result: dict[str, Any] = run_safety_bench(seed=args.seed)
+    return result
+
+
 def _bench_nodes(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.nodes import run_nodes_bench
 
@@ -167,6 +174,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "speech": _bench_speech,
     "perception": _bench_perception,
     "planner": _bench_planner,
+    "safety": _bench_safety,
     "nodes": _bench_nodes,
     "paper": _bench_paper,
 }
