@@ -87,9 +87,12 @@ def physical(per_group: int, seed: int) -> dict[str, Any]:
     stages = sorted({k for r in results for k in r.latency_ms})
     ok = [r for r in results if r.verdict == "ok"]
     total = [sum(r.latency_ms.values()) for r in ok]
+    compute = [sum(v for k, v in r.latency_ms.items() if k != "end_of_utterance") for r in ok]
     out["latency_ms"] = {
         "end_of_speech_to_first_motion_p50": float(np.percentile(total, 50)) if total else None,
         "end_of_speech_to_first_motion_p95": float(np.percentile(total, 95)) if total else None,
+        "processing_p50": float(np.percentile(compute, 50)) if compute else None,
+        "processing_p95": float(np.percentile(compute, 95)) if compute else None,
         "per_stage_p50": {s: float(np.median([r.latency_ms.get(s, 0.0) for r in ok]))
                           for s in stages} if ok else {},
         "per_stage_p95": {s: float(np.percentile([r.latency_ms.get(s, 0.0) for r in ok], 95))
@@ -220,7 +223,10 @@ def _report(results: dict[str, Any], plots: list[str]) -> str:
     if lat.get("end_of_speech_to_first_motion_p95") is not None:
         lines.append(f"| latency (goal p95 <= 500 ms, rules) | end of speech to first motion "
                      f"p50 {lat['end_of_speech_to_first_motion_p50']:.0f} ms, p95 "
-                     f"{lat['end_of_speech_to_first_motion_p95']:.0f} ms |")
+                     f"{lat['end_of_speech_to_first_motion_p95']:.0f} ms (of which fusion, "
+                     f"planning and verification p50 {lat['processing_p50']:.0f} ms, p95 "
+                     f"{lat['processing_p95']:.0f} ms; the rest is the 1.5 s pause that ends a "
+                     f"command not closed by 'finish') |")
     lines += ["", "## Methods", "",
               "| method | accuracy | interaction time mean (s) | effort (median) |",
               "|---|---|---|---|"]

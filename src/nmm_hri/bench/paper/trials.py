@@ -131,8 +131,8 @@ def _rays(spans: Sequence[tuple[float, float, str]], p: Participant, scene: Scen
         seg = pointing_rays(person, obj.position, lo, hi, rng, offset=offset)
         if p.feedback:
             probe = [PointingRay(r["t"], r["origin"], r["direction"]) for r in seg]
-            seen = resolve_deictic(probe, [o for o in objects if o.cls == obj.cls],
-                                   max_distance_m=0.2)
+            # the page highlights the object nearest the ray, of any class
+            seen = resolve_deictic(probe, objects, max_distance_m=0.2)
             if seen.object_id != target:  # the wrong object lights up: re-aim
                 corrections += 1
                 added += CORRECTION_S
