@@ -29,6 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pace", type=float, default=1.0,
                    help="execution (sim): simulated seconds per wall second (0 = flat out)")
     p.add_argument("--jsonl", action="store_true", help="ui: one JSON object per line")
+    p.add_argument("--live", action="store_true",
+                   help="speech, perception: run the real ASR / perception on live audio / "
+                        "frames (otherwise recorded words and rays are forwarded)")
+    p.add_argument("--asr", default="default", help="speech --live: the ASR backend")
 
 
 def _kwargs(args: argparse.Namespace) -> dict[str, Any]:
@@ -39,6 +43,12 @@ def _kwargs(args: argparse.Namespace) -> dict[str, Any]:
                 "require": tuple(s for s in args.require.split(",") if s)}
     if args.stage == "ui":
         return {"jsonl": args.jsonl}
+    if args.stage in ("speech", "perception") and args.live:
+        from nmm_hri.nodes.live import live_perceiver, live_transcriber
+
+        if args.stage == "speech":
+            return {"transcribe": live_transcriber(args.asr)}
+        return {"perceive": live_perceiver()}
     return {}
 
 
