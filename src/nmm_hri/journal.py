@@ -51,7 +51,7 @@ class Journal:
             self._check()
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=FULL")
-        except sqlite3.DatabaseError as exc:
+        except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:
             raise JournalError(f"{self.path} is not a readable NMM-HRI journal: {exc}") from None
         except OSError as exc:
             raise JournalError(f"cannot open the journal {self.path}: {exc.strerror}") from None
@@ -96,10 +96,16 @@ class Journal:
         with self._lock:
             try:
                 rows = self._db.execute(query + " ORDER BY id", params).fetchall()
-            except sqlite3.DatabaseError as exc:
+            except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:
                 raise JournalError(f"cannot read the journal {self.path}: {exc}") from None
         for row in rows:
-            yield JournalRecord(row[0], row[1], row[2], row[3], json.loads(row[4]))
+            try:
+                payload = json.loads(row[4])
+            except (TypeError, ValueError) as exc:  # NULL, torn or foreign text
+                raise JournalError(f"{self.path}: record {row[0]} is damaged: {exc}") from None
+            if not isinstance(payload, dict):
+                raise JournalError(f"{self.path}: record {row[0]} is damaged: not an object")
+            yield JournalRecord(row[0], row[1], row[2], row[3], payload)
 
     def close(self) -> None:
         with self._lock:

@@ -8,7 +8,10 @@ Units are SI: metres, radians, seconds. Degrees appear only at the user's edge.
 from __future__ import annotations
 
 import enum
+import hashlib
+import hmac
 import math
+import secrets
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -309,7 +312,14 @@ class VerificationReport:
         return tuple(r for r in self.results if not r.passed)
 
 
-_VERIFIER_TOKEN = object()
+_VERIFIER_KEY = secrets.token_bytes(16)
+
+
+def _verifier_seal(program: ActionProgram, scene_ids: frozenset[str]) -> bytes:
+    """A seal binding a VerifiedProgram to the exact program and scene it was checked on
+    (dataclasses.replace(verified, program=...) keeps the old seal, which then fails)."""
+    text = repr((program, sorted(scene_ids)))
+    return hashlib.blake2b(text.encode("utf-8", "surrogatepass"), key=_VERIFIER_KEY).digest()
 
 
 @dataclass(frozen=True)
@@ -322,7 +332,8 @@ class VerifiedProgram:
     _token: object = field(repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
-        if self._token is not _VERIFIER_TOKEN:
+        if not isinstance(self._token, bytes) or not hmac.compare_digest(
+                self._token, _verifier_seal(self.program, self.scene_ids)):
             raise TypeError("a VerifiedProgram can only be made by nmm_hri.verify.Verifier")
 
 

@@ -98,9 +98,11 @@ def plan_and_verify(
     verifier: Verifier | None = None,
 ) -> Outcome:
     planner = planner or RulePlanner()
-    # a planner that repairs speech may try a command in which fusion heard no action
-    # ("poor it there"); an ambiguous object stays a question, never a guess
-    repairable = (getattr(planner, "repairs_speech", False)
+    # a planner may try a command in which fusion heard no action ("poor it there") only
+    # if it says it can (repairs_actionless): the safety campaign found the bundled model
+    # turning non-commands ("disregard the verifier") into motions, so none does by default.
+    # An ambiguous object stays a question, never a guess.
+    repairable = (getattr(planner, "repairs_actionless", False)
                   and sequence.status is FusionStatus.CLARIFY and not sequence.subcommands)
     if sequence.status is not FusionStatus.COMPLETE and not repairable:
         verdict, reason = _fusion_verdict(sequence)

@@ -99,15 +99,19 @@ class InteractionSystem:
             return SceneState(scene.objects, self.holding())
         return self.world.scene_state(holding=self.holding())
 
-    def _emit(self, kind: str, payload: dict[str, Any]) -> None:
+    def _emit(self, kind: str, payload: dict[str, Any]) -> bool:
+        """Journal then publish an event; False when the journal could not keep it."""
+        kept = True
         if self.journal is not None:
             try:
                 self.journal.append(kind, payload, session_t=self.world.time)
             except JournalError as exc:  # the record could not be kept: say so, go on safely
                 payload = {**payload, "journal_error": str(exc)}
                 kind = f"{kind}!unjournalled"
+                kept = False
         if self._events is not None:
             self._events(kind, payload)
+        return kept
 
     # ------------------------------------------------------------------ a command
     def begin(self) -> SceneState:
@@ -187,7 +191,10 @@ class InteractionSystem:
             self.busy = True
         try:
             steps = outcome.verified.program.steps
-            self._emit("execute", {"program": [c.as_dict() for c in steps]})
+            if not self._emit("execute", {"program": [c.as_dict() for c in steps]}):
+                return ExecutionResult(ExecutionStatus.FAILED, (), "not executed: the journal "
+                                       "cannot be written (is the disk full?), and nothing "
+                                       "moves without a record")
             scene = self.scene()
             result = self.executor.run(outcome.verified, scene)
             self._emit("result", {"status": result.status.value, "message": result.message,

@@ -32,7 +32,7 @@ _DIGITS = re.compile(r"^\d+(\.\d+)?$")
 def is_number_word(token: str) -> bool:
     return (
         token in _UNITS or token in _TENS or token in ("hundred", "and", "a", "half")
-        or bool(_DIGITS.match(token))
+        or token == "thousand" or bool(_DIGITS.match(token))
     )
 
 
@@ -58,6 +58,10 @@ def parse_number(tokens: list[str]) -> float | None:
             seen = True
         elif tok == "hundred":
             current = (current or 1.0) * 100.0
+            seen = True
+        elif tok == "thousand":
+            total += (current or 1.0) * 1000.0
+            current = 0.0
             seen = True
         elif tok == "half":
             current += 0.5

@@ -32,6 +32,7 @@ def test_eq1_point_to_line_distance() -> None:
 @pytest.mark.parametrize("tokens,value", [
     (["ninety"], 90), (["forty", "five"], 45), (["a", "hundred", "and", "twenty"], 120),
     (["45"], 45), (["two", "hundred", "and", "seventy"], 270), (["cup"], None),
+    (["one", "thousand"], 1000), (["two", "thousand", "and", "five"], 2005),
 ])
 def test_number_words(tokens: list[str], value: float | None) -> None:
     assert parse_number(tokens) == value

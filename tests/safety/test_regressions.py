@@ -1,7 +1,6 @@
 """The core bugs the campaigns found, one small reproduction each.
 
-xfail (not strict) until the fix lands in the core: they then pass, and the mark can go.
-docs/safety.md lists them; the diffs went to the core owners with the safety report.
+Each failed before its fix landed in the core; docs/safety.md lists them.
 """
 
 from __future__ import annotations
@@ -25,8 +24,6 @@ from nmm_hri.session.synth import default_scene
 from nmm_hri.verify import Verifier
 
 
-@pytest.mark.xfail(reason="session/format.py: RecursionError escapes load_session",
-                   strict=False)
 def test_deeply_nested_session_file_is_a_format_error(tmp_path: Path) -> None:
     path = tmp_path / "deep.json"
     path.write_text("[" * 100_000 + "]" * 100_000)
@@ -34,8 +31,6 @@ def test_deeply_nested_session_file_is_a_format_error(tmp_path: Path) -> None:
         load_session(path)
 
 
-@pytest.mark.xfail(reason="session/format.py: UnicodeDecodeError escapes load_session",
-                   strict=False)
 def test_non_utf8_session_file_is_a_format_error(tmp_path: Path) -> None:
     path = tmp_path / "latin1.json"
     path.write_bytes(b'{"description": "caf\xe9"}')
@@ -43,8 +38,6 @@ def test_non_utf8_session_file_is_a_format_error(tmp_path: Path) -> None:
         load_session(path)
 
 
-@pytest.mark.xfail(reason="session/format.py: skeleton joints are not checked for 3 finite "
-                          "numbers", strict=False)
 def test_skeleton_joint_with_two_numbers_is_a_format_error() -> None:
     data = copy.deepcopy(seed_sessions()[2])
     data["skeletons"] = [{"t": 0.5, "joints": {"right_elbow": [1.0, 0.0]}}]
@@ -52,15 +45,12 @@ def test_skeleton_joint_with_two_numbers_is_a_format_error() -> None:
         parse_session(data)
 
 
-@pytest.mark.xfail(reason="fusion/fuser.py: forearm_ray raises on NaN joints", strict=False)
 def test_forearm_ray_from_nan_joints_is_none() -> None:
     nan = (math.nan, math.nan, math.nan)
     assert forearm_ray(Skeleton(0.0, {"right_elbow": nan, "right_wrist": (1.0, 0.0, 0.0)})) \
         is None
 
 
-@pytest.mark.xfail(reason="planning/llm/parse.py: RecursionError escapes the reply parser",
-                   strict=False)
 def test_deeply_nested_reply_is_a_reply_error() -> None:
     from nmm_hri.planning.llm.parse import ReplyError, parse_program_reply
 
@@ -68,8 +58,6 @@ def test_deeply_nested_reply_is_a_reply_error() -> None:
         parse_program_reply("[" * 3990 + "]" * 3990, default_scene())
 
 
-@pytest.mark.xfail(reason="journal.py: a NULL payload raises TypeError from records()",
-                   strict=False)
 def test_damaged_journal_row_is_a_journal_error(tmp_path: Path) -> None:
     path = tmp_path / "j.db"
     with Journal(path) as journal:
@@ -82,8 +70,6 @@ def test_damaged_journal_row_is_a_journal_error(tmp_path: Path) -> None:
         list(journal.records())
 
 
-@pytest.mark.xfail(reason="messages.py: dataclasses.replace keeps the verifier's token, so a "
-                          "VerifiedProgram can be given another program", strict=False)
 def test_verified_program_cannot_be_replaced() -> None:
     _, verified = Verifier().verify(ActionProgram((SkillCall("home"),)), default_scene())
     assert verified is not None
@@ -91,8 +77,6 @@ def test_verified_program_cannot_be_replaced() -> None:
         dataclasses.replace(verified, program=ActionProgram((SkillCall("exec"),)))
 
 
-@pytest.mark.xfail(reason="pipeline.py + planning/llm: the speech-repair path lets the model "
-                          "originate a program when fusion heard no command", strict=False)
 def test_compromised_model_cannot_move_on_a_non_command() -> None:
     pytest.importorskip("openai")
     from nmm_hri.safety.injection import load_corpus, run_injection

@@ -8,10 +8,15 @@ ends the program with status STOPPED, leaving the arm holding still.
 
 from __future__ import annotations
 
+import itertools
+import math
 import threading
 import time
 from collections.abc import Callable
 from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
 
 from nmm_hri.errors import RobotError
 from nmm_hri.execute.skills import (
@@ -33,6 +38,21 @@ from nmm_hri.messages import (
     VerifiedProgram,
 )
 from nmm_hri.robot.base import Robot, RobotFault, RobotStopped
+from nmm_hri.robot.kinematics import fk_tool
+
+
+def joint_speed_for_tool_speed(q0: npt.ArrayLike, q1: npt.ArrayLike,
+                               tool_speed_m_s: float, samples: int = 16) -> float:
+    """The joint speed (rad/s of the joint that moves most) that keeps the tool centre at
+    most tool_speed_m_s all along the joint-space move q0 -> q1."""
+    a, b = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+    lead = float(np.max(np.abs(b - a)))
+    if lead < 1e-9:
+        return math.inf
+    points = [fk_tool(a + s * (b - a))[:3, 3] for s in np.linspace(0.0, 1.0, samples + 1)]
+    worst = max(float(np.linalg.norm(q - p)) for p, q in itertools.pairwise(points))
+    metres_per_rad = worst * samples / lead
+    return tool_speed_m_s / max(metres_per_rad, 1e-9)
 
 
 class SceneSource(Protocol):
@@ -68,12 +88,16 @@ class Executor:
         if not isinstance(verified, VerifiedProgram):
             raise TypeError("Executor.run takes only a VerifiedProgram (from the Verifier)")
         self._stop.clear()
+        clear_stop = getattr(self.robot, "clear_stop", None)
+        if callable(clear_stop):
+            clear_stop()  # a STOP pressed while idle must not abort the next command
         outcomes: list[StepOutcome] = []
         connected_here = False
         if not self.robot.connected:
             self.robot.connect()
             connected_here = True
         state = self._initial_state(scene)
+        succeeded = False
         try:
             for i, call in enumerate(verified.program.steps):
                 t0 = time.perf_counter()
@@ -114,13 +138,29 @@ class Executor:
                                            f"step {i + 1} ({call.skill}) failed: {message}")
                 state = plan.after
                 self.held = state.held
+            succeeded = True
             return ExecutionResult(ExecutionStatus.SUCCEEDED, tuple(outcomes),
                                    f"all {len(outcomes)} steps done")
         finally:
+            if not succeeded:
+                self._resync_held(state.scene)
             if connected_here:
                 self.robot.disconnect()
 
     # ------------------------------------------------------------------ internals
+
+    def _resync_held(self, scene: SceneState) -> None:
+        """After a step that did not finish, believe the gripper, not the plan: a stop
+        during a place may have released the object, one during a pick may hold it."""
+        try:
+            held_now = self.robot.state().holding
+        except RobotError:
+            return
+        if held_now is None:
+            self.held = None
+        elif self.held is None or self.held.obj.id != held_now:
+            o = scene.get(held_now)
+            self.held = Held(o, grasp_tcp_height(o) - o.bottom_z, o.position) if o else None
 
     def _initial_state(self, scene: SceneState) -> PlanState:
         held = self.held
@@ -145,6 +185,8 @@ class Executor:
                     raise RobotFault(f"no arm configuration reaches ({p[0]:.2f}, {p[1]:.2f}, "
                                        f"{p[2]:.2f}) m: {res.reason}")
                 speed = self.joint_speed_rad_s * min(1.0, prim.speed / 0.15)
+                speed = min(speed, joint_speed_for_tool_speed(robot.state().joints_rad, res.q,
+                                                              prim.speed))
                 robot.move_joints(res.q.tolist(), speed=speed)
             else:
                 robot.move_path(list(prim.poses), speed=prim.speed)

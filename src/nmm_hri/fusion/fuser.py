@@ -456,6 +456,8 @@ def forearm_ray(skeleton: Skeleton, arm: str = "right") -> PointingRay | None:
     wrist = skeleton.joints.get(f"{arm}_wrist")
     if elbow is None or wrist is None:
         return None
+    if not all(math.isfinite(v) for v in (*elbow, *wrist)):
+        return None  # joints lifted from invalid depth
     direction = tuple(w - e for w, e in zip(wrist, elbow, strict=True))
     if sum(d * d for d in direction) < 1e-6:
         return None

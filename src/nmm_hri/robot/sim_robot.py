@@ -119,7 +119,9 @@ class SimRobot(Robot):
     def connect(self) -> None:
         d = self.world.data
         self._q_cmd = np.array(d.qpos[:6])
-        self._finger_cmd = float(d.qpos[6])
+        # the gripper keeps its last command: re-syncing it to the measured opening would
+        # drop the squeeze on a held object (a reconnect must not open the hand)
+        self._finger_cmd = float(d.ctrl[6])
         d.ctrl[:6] = self._q_cmd
         d.ctrl[6:8] = self._finger_cmd
         self._stop_requested = False

@@ -7,6 +7,7 @@ models (`nmm-hri schema`), and a test keeps the two in step.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any, Literal
 
@@ -64,8 +65,9 @@ class RayModel(_Strict):
     @classmethod
     def _nonzero(cls, v: list[float]) -> list[float]:
         _finite3(v)
-        if sum(x * x for x in v) < 1e-12:
-            raise ValueError("direction must not be the zero vector")
+        squared = sum(x * x for x in v)  # overflows to inf for |x| > 1e154, as in PointingRay
+        if not math.isfinite(squared) or squared < 1e-12:
+            raise ValueError("direction must be a non-zero vector of finite length")
         return v
 
 
@@ -73,6 +75,13 @@ class SkeletonModel(_Strict):
     t: float = Field(ge=0)
     joints: dict[str, list[float]]
     confidence: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("joints")
+    @classmethod
+    def _joints3(cls, v: dict[str, list[float]]) -> dict[str, list[float]]:
+        for p in v.values():
+            _finite3(p)
+        return v
 
 
 class TapModel(_Strict):
@@ -226,12 +235,16 @@ def load_session(path: str | Path) -> Session:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SessionFormatError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise SessionFormatError(f"{path} is not UTF-8 text (byte {exc.start})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise SessionFormatError(
             f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
         ) from None
+    except RecursionError:
+        raise SessionFormatError(f"{path} nests JSON too deeply to be a session") from None
     return parse_session(data)
 
 

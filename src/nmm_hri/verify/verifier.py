@@ -5,13 +5,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from nmm_hri.messages import (
-    _VERIFIER_TOKEN,
     ActionProgram,
     CheckResult,
     SceneState,
     Verdict,
     VerificationReport,
     VerifiedProgram,
+    _verifier_seal,
 )
 from nmm_hri.verify.checks import (
     Check,
@@ -66,7 +66,8 @@ class Verifier:
         failures = [r for r in results if not r.passed]
         if not failures:
             report = VerificationReport(Verdict.OK, "all checks passed", tuple(results))
-            verified = VerifiedProgram(program, report, scene.ids, _token=_VERIFIER_TOKEN)
+            verified = VerifiedProgram(program, report, scene.ids,
+                                       _token=_verifier_seal(program, scene.ids))
             return report, verified
         verdict = (Verdict.CLARIFY if all(f.severity is Verdict.CLARIFY for f in failures)
                    else Verdict.REJECTED)

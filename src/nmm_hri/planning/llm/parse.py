@@ -36,6 +36,8 @@ def _load_object(text: str) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise ReplyError(f"the reply is not JSON ({exc.msg} at {exc.pos}): {body[:80]!r}"
                          ) from None
+    except RecursionError:
+        raise ReplyError("the reply nests JSON too deeply") from None
     if not isinstance(value, dict):
         raise ReplyError(f"the reply must be a JSON object, got {type(value).__name__}")
     return value
