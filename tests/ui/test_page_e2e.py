@@ -137,7 +137,7 @@ def test_microphone_streams_audio_to_the_speech_stage(ui: PageWatch, served: Ser
 def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served: Served
                                                           ) -> None:
     page = ui.page
-    ui.tap("cup_blue")
+    ui.tap("cup_red")
     ui.wait_state("listening")
     page.fill("#text", "pick this")
     page.press("#text", "Enter")
