@@ -8,25 +8,16 @@ from typing import Any
 import numpy as np
 
 from nmm_hri.fusion import fuse
-from nmm_hri.messages import CommandSequence, PointingRay, SceneObject, SceneState, Word
+from nmm_hri.messages import CommandSequence, PointingRay, SceneState, Word
 from nmm_hri.planning.llm import (
     BackendError,  # noqa: F401  (re-exported for tests)
     Pointed,
     pointed_objects,
 )
+from nmm_hri.session.synth import default_scene
 
 ELBOW = (1.05, -0.20, 0.40)
-OBJECTS = (
-    SceneObject("cup_red", "cup", "red", (0.32, -0.12, 0.045), 0.09, 0.07, True),
-    SceneObject("cup_blue", "cup", "blue", (0.30, 0.14, 0.045), 0.09, 0.07, True),
-    SceneObject("bowl_green", "bowl", "green", (0.18, -0.30, 0.035), 0.07, 0.15, True),
-    SceneObject("bowl_yellow", "bowl", "yellow", (0.16, 0.32, 0.035), 0.07, 0.15, True),
-    SceneObject("plate", "plate", "white", (0.42, 0.02, 0.01), 0.02, 0.20),
-    SceneObject("bottle", "bottle", "green", (0.40, 0.24, 0.08), 0.16, 0.06, True),
-    SceneObject("towel", "towel", "blue", (0.40, -0.26, 0.01), 0.02, 0.07),
-    SceneObject("rubbish", "rubbish", "grey", (0.26, 0.00, 0.02), 0.04, 0.05),
-    SceneObject("bin", "bin", "black", (-0.05, -0.35, 0.10), 0.20, 0.22, True),
-)
+OBJECTS = default_scene().objects  # the example sessions' tabletop
 
 
 def scene(holding: str | None = None) -> SceneState:

@@ -17,7 +17,7 @@ import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from nmm_hri.messages import CommandSequence, IntentStep, ParamValue, SceneState, Word
+from nmm_hri.messages import CommandSequence, IntentStep, ParamValue, PointedAt, SceneState, Word
 from nmm_hri.planning.llm.prompt import Example, PromptData
 from nmm_hri.vocabulary import (
     Vocabulary,
@@ -36,13 +36,8 @@ is are was were been am this these those some any all too very uh um er ah oh he
 right there here as if but not no yes again more bit little maybe""".split())
 MAX_COMBINATIONS = 400
 
-@dataclass(frozen=True)
-class Pointed:
-    """An object chosen by pointing while a pronoun was spoken (fusion's choice: fixed)."""
-
-    word: str
-    t: float
-    object_id: str
+# An object chosen by pointing while a pronoun was spoken (fusion's choice: fixed).
+Pointed = PointedAt
 
 
 @dataclass(frozen=True)
