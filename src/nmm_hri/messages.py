@@ -332,9 +332,13 @@ class VerifiedProgram:
     _token: object = field(repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
-        if not isinstance(self._token, bytes) or not hmac.compare_digest(
-                self._token, _verifier_seal(self.program, self.scene_ids)):
+        if not self.intact():
             raise TypeError("a VerifiedProgram can only be made by nmm_hri.verify.Verifier")
+
+    def intact(self) -> bool:
+        """The seal still matches the program (object.__setattr__ on a copy breaks it)."""
+        return isinstance(self._token, bytes) and hmac.compare_digest(
+            self._token, _verifier_seal(self.program, self.scene_ids))
 
 
 # --------------------------------------------------------------------------- execute

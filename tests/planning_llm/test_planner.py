@@ -152,7 +152,7 @@ def test_orphan_pronouns_keep_their_pointing() -> None:
 
 
 def test_a_spoken_action_is_reinterpreted_only_when_it_cannot_apply_and_says_so() -> None:
-    seq, sc, pointed = command([("pick this", "cup_red"), ("cup and rest it on that", "plate"),
+    seq, sc, pointed = command([("pick this", "cup_red"), ("cup and reset it on that", "plate"),
                                 ("plate", None)])
     result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
     assert program_dicts(result) == [{"skill": "pick", "object": "cup_red", "speed": 0.15},

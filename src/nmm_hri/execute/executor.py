@@ -85,7 +85,7 @@ class Executor:
         self.robot.stop()
 
     def run(self, verified: VerifiedProgram, scene: SceneState) -> ExecutionResult:
-        if not isinstance(verified, VerifiedProgram):
+        if not isinstance(verified, VerifiedProgram) or not verified.intact():
             raise TypeError("Executor.run takes only a VerifiedProgram (from the Verifier)")
         self._stop.clear()
         clear_stop = getattr(self.robot, "clear_stop", None)

@@ -426,7 +426,10 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
                                     for d in drafts for s in d.slots) or "class:table" in said
     if grounded and unexplained:
         _enumerate(tokens, cues, pointed, scene, reader, add, reinterpret=False)
-    if grounded and not out and may_reinterpret():
+    # reinterpreting a spoken action word needs an object shown or named, not just "table"
+    # ("'); DROP TABLE records" must not become "clean the table")
+    anchored = bool(pointed) or any(s.object_id for d in drafts for s in d.slots)
+    if anchored and not out and may_reinterpret():
         _enumerate(tokens, cues, pointed, scene, reader, add, reinterpret=True)
     return sorted(out.values(), key=lambda c: -c.prior)
 
