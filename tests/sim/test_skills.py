@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from nmm_hri.execute.executor import Executor
@@ -94,3 +96,30 @@ def test_hand_over() -> None:
     w = SimWorld("default")
     run(w, program(("pick", {"object": "cup_blue"}), ("hand_over", {})))
     assert oc.judge_hand_over(w, "cup_blue").ok
+
+
+def test_arm_link_model_matches_the_simulated_arm() -> None:
+    """plan_pour's own arm-link clearance (execute.skills.arm_clearance) uses the links the
+    verifier's kinematic copy checks: every link geom's centre lies on a modelled axis, and a
+    link touching an object gives a clearance below the verifier's 1 cm."""
+    import mujoco
+    import numpy as np
+
+    from nmm_hri.execute import skills
+    from nmm_hri.robot.kinematics import Q_HOME
+
+    world = SimWorld("random", 3)
+    q = np.asarray(Q_HOME) + 0.3
+    d = mujoco.MjData(world.model)
+    d.qpos[:6] = q
+    mujoco.mj_kinematics(world.model, d)
+    points = skills._link_points(q)
+    for name in ("g_upper_arm", "g_upper_arm_joint", "g_forearm", "g_forearm_joint",
+                 "g_wrist1", "g_wrist2"):
+        g = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        assert min(float(np.linalg.norm(p - d.geom_xpos[g])) for p, _ in points) < 0.006
+    cup = world.scene_state().get("cup_red")
+    assert cup is not None
+    wrist = points[-1][0]
+    near = replace(cup, position=(float(wrist[0]), float(wrist[1]), float(wrist[2])))
+    assert skills.arm_clearance([q], [near]) < skills.ARM_CLEARANCE_M

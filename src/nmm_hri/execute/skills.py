@@ -23,6 +23,9 @@ import numpy.typing as npt
 from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
 from nmm_hri.messages import Floats, SceneObject, SceneState, SkillCall, Vec3
 from nmm_hri.robot.kinematics import (
+    DH_A,
+    DH_ALPHA,
+    DH_D,
     Q_HOME,
     fk_tool,
     ik_tool,
@@ -409,17 +412,84 @@ def _interpolated(poses: Sequence[Mat4], step_rad: float = math.radians(2.5),
     return out
 
 
-def _path_ok(poses: Sequence[Mat4], q_ref: Floats) -> bool:
+def _joint_path(poses: Sequence[Mat4], q_ref: Floats) -> list[npt.NDArray[np.float64]] | None:
     """IK along the poses without a joint jump and clear of the wrist singularity (with
-    margin: the executor interpolates between these poses)."""
+    margin: the executor interpolates between these poses); None where that fails."""
     q = np.asarray(q_ref, dtype=float)
+    out = []
     for T in poses:
         res = ik_tool(T, q)
         if res.q is None or float(np.max(np.abs(res.q - q))) > POUR_MAX_STEP_RAD \
                 or abs(math.sin(float(res.q[4]))) < POUR_SINGULARITY_SIN:
-            return False
+            return None
         q = res.q
-    return True
+        out.append(q)
+    return out
+
+
+def _path_ok(poses: Sequence[Mat4], q_ref: Floats) -> bool:
+    return _joint_path(poses, q_ref) is not None
+
+
+# the arm links the verifier keeps ARM_CLEARANCE_M from every object (sim/scene.py builds
+# them from the DH table): per body index, (radius, start, end) segments in the body frame;
+# the joint cylinders are taken as capsules along their axis (a little conservative)
+_LINK_SEGMENTS: dict[int, tuple[tuple[float, tuple[float, float, float],
+                                      tuple[float, float, float]], ...]] = {
+    1: ((0.054, (0.0, 0.0, 0.12), (DH_A[1] * 0.97, 0.0, 0.12)),
+        (0.0567, (0.0, 0.0, 0.07), (0.0, 0.0, 0.17))),
+    2: ((0.045, (0.0, 0.0, 0.03), (DH_A[2] * 0.97, 0.0, 0.03)),
+        (0.0473, (0.0, 0.0, -0.015), (0.0, 0.0, 0.075))),
+    3: ((0.04, (0.0, 0.0, DH_D[3] - 0.07), (0.0, 0.0, DH_D[3] + 0.01)),),
+    4: ((0.04, (0.0, 0.0, DH_D[4] - 0.065), (0.0, 0.0, DH_D[4] + 0.015)),),
+}
+_DH_LOCAL = [np.array([[1.0, 0.0, 0.0, DH_A[i]],
+                       [0.0, math.cos(DH_ALPHA[i]), -math.sin(DH_ALPHA[i]), 0.0],
+                       [0.0, math.sin(DH_ALPHA[i]), math.cos(DH_ALPHA[i]), DH_D[i]],
+                       [0.0, 0.0, 0.0, 1.0]]) for i in range(6)]
+ARM_CLEARANCE_M = 0.01  # as the verifier's clearance check (sim/checks.py)
+ARM_CLEARANCE_MARGIN_M = 0.008  # on top: the verifier samples the path a little differently
+
+
+def _link_points(q: Floats) -> list[tuple[npt.NDArray[np.float64], float]]:
+    """Points along the arm links' axes (about 1 cm apart) with the link radius."""
+    T = np.eye(4)
+    out: list[tuple[npt.NDArray[np.float64], float]] = []
+    for i in range(5):
+        c, s = math.cos(float(q[i])), math.sin(float(q[i]))
+        Tb = T @ np.array([[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                           [0.0, 0.0, 0.0, 1.0]])
+        for r, a, b in _LINK_SEGMENTS.get(i, ()):
+            pa = Tb[:3, :3] @ np.asarray(a) + Tb[:3, 3]
+            pb = Tb[:3, :3] @ np.asarray(b) + Tb[:3, 3]
+            n = max(2, math.ceil(float(np.linalg.norm(pb - pa)) / 0.01) + 1)
+            for t in np.linspace(0.0, 1.0, n):
+                out.append(((1 - t) * pa + t * pb, r))
+        T = Tb @ _DH_LOCAL[i]
+    return out
+
+
+def _object_radius(o: SceneObject) -> float:
+    return o.width_m * (0.72 if o.cls == "bin" else 0.52)
+
+
+def arm_clearance(qs: Sequence[Floats], objects: Sequence[SceneObject]) -> float:
+    """Smallest distance between the arm links (upper arm to wrist 2) and any object (as an
+    upright cylinder of its width and height) along the joint samples qs (metres)."""
+    if not objects:
+        return math.inf
+    cx = np.array([o.position[0] for o in objects])
+    cy = np.array([o.position[1] for o in objects])
+    rad = np.array([_object_radius(o) for o in objects])
+    lo = np.array([o.bottom_z for o in objects])
+    hi = np.array([o.top_z for o in objects])
+    best = math.inf
+    for q in qs:
+        for p, r in _link_points(q):
+            dr = np.maximum(0.0, np.hypot(p[0] - cx, p[1] - cy) - rad)
+            dz = np.maximum(0.0, np.maximum(lo - p[2], p[2] - hi))
+            best = min(best, float(np.min(np.hypot(dr, dz))) - r)
+    return best
 
 
 def _pour_room(poses: Sequence[Mat4], held: Held, others: Sequence[SceneObject]) -> float:
@@ -465,7 +535,12 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
         # IK along a dense copy of the path from the upright pose's own solution
         start = ik_tool(poses[0], q_ref)
         dense = _interpolated([poses[0], *poses[1:], *reversed(poses[:-1])])
-        if start.q is None or not _path_ok(dense, start.q):
+        qs = None if start.q is None else _joint_path(dense, start.q)
+        if qs is None:
+            continue
+        # the verifier's rule: the arm links keep ARM_CLEARANCE_M from every object
+        if arm_clearance(qs[::2], state.obstacles()) \
+                < ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M:
             continue
         chosen, best_room = poses, room
         if room >= 0.08:
