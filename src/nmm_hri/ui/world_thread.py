@@ -10,7 +10,6 @@ which only sets flags, so the arm halts at its next physics step.
 
 from __future__ import annotations
 
-import io
 import logging
 import queue
 import threading
@@ -33,6 +32,7 @@ from nmm_hri.ui.dialogue import (
     question_for,
     resolve_with,
 )
+from nmm_hri.ui.frames import FrameStreamer
 from nmm_hri.ui.hub import Hub
 from nmm_hri.ui.overlay import Projector, object_at, overlay, pointed_object, ray_end
 from nmm_hri.ui.words import describe_step, object_name, verdict_words
@@ -154,7 +154,7 @@ class WorldThread(threading.Thread):
             self._publish_state()
         finally:
             self.world.clear_frame_hooks()
-            self._renderer.close()
+            self.frames.close()
             self.world.close()
             if self.journal is not None:
                 self.journal.close()
@@ -182,19 +182,16 @@ class WorldThread(threading.Thread):
         width = cfg.image_width
         height = round(width * intr.height / intr.width)
         self.projector = Projector(intr, self.world.T_base_camera(), width, height)
-        # the page's own renderer, without multisampling: half the cost on a software GL
-        quality = m.vis.quality
-        samples, quality.offsamples = int(quality.offsamples), 0
-        try:
-            self._renderer = mujoco.Renderer(m, height, width)
-        finally:
-            quality.offsamples = samples
+        # the camera renders in its own thread, so the physics of a motion goes on meanwhile
+        self.frames = FrameStreamer(m, width, height, self.hub.publish_frame,
+                                    jpeg_quality=cfg.jpeg_quality)
+        self.frames.start()
+        self.frames.ready.wait(60)
+        if self.frames.error is not None:
+            raise RuntimeError(f"the camera renderer did not start: {self.frames.error}")
         self._frame_period = cfg.time_scale / cfg.fps  # simulated seconds between frames
         self._wall0 = time.perf_counter()
         self._sim0 = self.world.time
-        self._last_sig: npt.NDArray[np.float64] | None = None
-        self._last_jpeg: bytes | None = None
-        self._last_render_wall = 0.0
         self.world.add_frame_hook(self._on_frame, self._frame_period)
         self.world.add_step_hook(self._on_step)
         self.info = {
@@ -259,7 +256,6 @@ class WorldThread(threading.Thread):
         joints = {k: list(v) for k, v in world.skeleton().joints.items()}
         ov = overlay(self.projector, objects, joints, ray, pointed)
         self._boxes = ov["objects"]
-        jpeg = self._camera_jpeg(world)
         cands = list(self._cmd.question.candidates) if self._cmd.question else []
         selected = [obj for _, obj in self._cmd.taps]
         xpos = world.data.xpos
@@ -280,26 +276,8 @@ class WorldThread(threading.Thread):
             },
         }
         self.frame_count += 1
-        self.hub.publish_frame(header, jpeg)
+        self.frames.offer(world.data, header)
         self._pace(t)
-
-    def _camera_jpeg(self, world: Any) -> bytes:
-        """Render the camera, or reuse the last image when nothing in the scene moved."""
-        d = world.data
-        sig = np.concatenate([d.xpos.ravel(), d.xquat.ravel()])
-        now = time.perf_counter()
-        if (self._last_jpeg is not None and self._last_sig is not None
-                and float(np.max(np.abs(sig - self._last_sig))) < 2e-4
-                and now - self._last_render_wall < 2.0):
-            return self._last_jpeg
-        from PIL import Image
-
-        self._renderer.update_scene(d, camera="rgbd")
-        rgb = np.asarray(self._renderer.render(), dtype=np.uint8)
-        buf = io.BytesIO()
-        Image.fromarray(rgb).save(buf, "JPEG", quality=self.config.jpeg_quality)
-        self._last_sig, self._last_jpeg, self._last_render_wall = sig, buf.getvalue(), now
-        return self._last_jpeg
 
     def _pace(self, t: float) -> None:
         """Sleep so that simulated time runs at time_scale x wall time (never catch up)."""
