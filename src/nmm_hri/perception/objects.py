@@ -50,6 +50,7 @@ class TabletopConfig:
     """Tunable numbers of the tabletop segmenter (metres, base frame)."""
 
     pixel_step: int = 2  # use every n-th pixel of each row and column
+    depth_median_px: int = 5  # median filter of the depth first (3 or 5; 0: none)
     max_range_m: float = 4.0  # depth beyond this is ignored
     workspace_min: tuple[float, float, float] = (-0.30, -0.80, -0.25)
     workspace_max: tuple[float, float, float] = (0.95, 0.80, 0.45)
@@ -62,7 +63,11 @@ class TabletopConfig:
     max_reach_m: float = 0.70  # cluster centres farther than this from the base are ignored
     grid_m: float = 0.004  # top-view clustering grid
     merge_gap_cells: int = 1  # clusters closer than this many cells are one object
+    # ... and this many along the camera's viewing direction, where a surface seen at a
+    # grazing angle (a container's rim) is sampled sparsely
+    merge_gap_along_view_cells: int = 3
     min_points: int = 25
+    min_cell_neighbours: int = 2  # occupied cells in a point's 3x3 (itself too) to shape it
     min_width_m: float = 0.02
     max_width_m: float = 0.45
     table_margin_m: float = 0.01  # objects must stand inside the table's footprint
@@ -131,7 +136,7 @@ class TabletopSegmenter:
         marks, and the pixels of `robot_mask` ((H, W) bool, True on the robot)."""
         cfg = self.config
         step = max(1, cfg.pixel_step)
-        depth = frame.depth_m[::step, ::step]
+        depth = _denoise_depth(frame.depth_m, cfg.depth_median_px)[::step, ::step]
         rows = np.arange(0, frame.intrinsics.height, step)[: depth.shape[0]]
         cols = np.arange(0, frame.intrinsics.width, step)[: depth.shape[1]]
         valid = np.isfinite(depth) & (depth > 0.05) & (depth < cfg.max_range_m)
@@ -223,18 +228,30 @@ class TabletopSegmenter:
         shape = cells.max(axis=0) + 1
         occ = np.zeros((int(shape[1]), int(shape[0])), np.uint8)
         occ[cells[:, 1], cells[:, 0]] = 1
-        k = 2 * cfg.merge_gap_cells + 1
-        grown = cv2.dilate(occ, np.ones((k, k), np.uint8))
+        kernel = _merge_kernel(cfg.merge_gap_cells, cfg.merge_gap_along_view_cells,
+                               np.asarray(frame.T_base_camera)[:3, 2])
+        grown = cv2.dilate(occ, kernel)
         n_labels, labels = cv2.connectedComponents(grown, connectivity=8)
         point_label = labels[cells[:, 1], cells[:, 0]]
+        # a point alone in its neighbourhood (depth noise scatters edges along the
+        # viewing ray) joins its object but does not stretch its outline
+        nbrs = cv2.filter2D(occ, -1, np.ones((3, 3), np.float32),
+                            borderType=cv2.BORDER_CONSTANT)
+        dense = nbrs[cells[:, 1], cells[:, 0]] >= cfg.min_cell_neighbours
         out: list[ObjectMeasurement] = []
         for lab in range(1, n_labels):
             sel = point_label == lab
             if np.count_nonzero(sel) < cfg.min_points:
                 continue
-            sel = _standing_part(sel, height, cfg.height_gap_m, cfg.max_floating_m)
+            part = _standing_part(sel, height, cfg.height_gap_m, cfg.max_floating_m)
+            if not np.any(part) and _bottom_hidden(frame, pts[sel], plane):
+                # seen only above something nearer (a cup behind a bin): it stands there
+                part = _standing_part(sel, height, cfg.height_gap_m, np.inf)
+            sel = part
             if np.count_nonzero(sel) < cfg.min_points:
                 continue
+            if np.count_nonzero(sel & dense) >= cfg.min_points:
+                sel &= dense
             m = self._measure(frame, pts[sel], height[sel], v_px[sel], u_px[sel], plane, gain)
             if m is not None:
                 out.append(m)
@@ -289,6 +306,33 @@ class TabletopSegmenter:
                                  n_points=len(pts), yaw_rad=yaw, pixels=pixels)
 
 
+def _merge_kernel(gap: int, gap_along_view: int, view_axis: F64) -> npt.NDArray[np.uint8]:
+    """Dilation kernel of the top-view grid (rows y, columns x): a (2 gap + 1) square,
+    stretched to +-gap_along_view cells along the camera's horizontal viewing direction."""
+    r = max(gap, gap_along_view)
+    k = np.zeros((2 * r + 1, 2 * r + 1), np.uint8)
+    k[r - gap: r + gap + 1, r - gap: r + gap + 1] = 1
+    fwd = np.asarray(view_axis[:2], dtype=np.float64)
+    n = float(np.linalg.norm(fwd))
+    if gap_along_view > gap and n > 0.2:  # a camera looking straight down has no such axis
+        fx, fy = fwd / n
+        for s in np.linspace(-gap_along_view, gap_along_view, 4 * gap_along_view + 1):
+            cx, cy = int(round(r + s * fx)), int(round(r + s * fy))
+            k[max(0, cy - gap): cy + gap + 1, max(0, cx - gap): cx + gap + 1] = 1
+    return k
+
+
+def _denoise_depth(depth_m: npt.ArrayLike, ksize: int) -> npt.NDArray[np.float32]:
+    """A median filter (ksize 3 or 5; otherwise none): depth noise grows with z^2 (7 mm at
+    1.7 m in the simulated D435) and scatters an object's edges along the viewing ray; the
+    median keeps edges where a mean would blur them into the table."""
+    d = np.asarray(depth_m, dtype=np.float32)
+    if ksize not in (3, 5):
+        return d
+    d = np.where(np.isfinite(d), d, 0.0).astype(np.float32)
+    return np.asarray(cv2.medianBlur(d, ksize), dtype=np.float32)
+
+
 def _fit_circle(xy: F64) -> tuple[float, float, float] | None:
     """Algebraic (Kasa) circle fit: (cx, cy, r), or None for fewer than 3 points."""
     if len(xy) < 3:
@@ -319,6 +363,34 @@ def _standing_part(sel: npt.NDArray[np.bool_], height: F64, gap_m: float, max_fl
     keep = order if gaps.size == 0 else order[: gaps[0] + 1]
     out[idx[keep]] = True
     return out
+
+
+def _bottom_hidden(frame: RGBDFrame, pts: F64, plane: Plane, margin_m: float = 0.02,
+                   min_fraction: float = 0.6) -> bool:
+    """Whether the table under these points is hidden behind something nearer the camera:
+    then a cluster whose lowest visible point is well above the table may still stand on
+    it. A hand or a gripper hovering in the open leaves the table under it in view."""
+    if len(pts) == 0:
+        return False
+    foot = np.array(pts, dtype=np.float64)
+    nx, ny, nz = plane.normal
+    foot[:, 2] = -(nx * foot[:, 0] + ny * foot[:, 1] + plane.offset) / nz
+    T = np.asarray(frame.T_base_camera, dtype=np.float64)
+    cam = (foot - T[:3, 3]) @ T[:3, :3]
+    k = frame.intrinsics
+    z = cam[:, 2]
+    ok = z > 0.05
+    u = np.round(k.fx * cam[ok, 0] / z[ok] + k.cx).astype(np.int64)
+    v = np.round(k.fy * cam[ok, 1] / z[ok] + k.cy).astype(np.int64)
+    inside = (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+    if not np.any(inside):
+        return False
+    seen = np.asarray(frame.depth_m)[v[inside], u[inside]]
+    valid = np.isfinite(seen) & (seen > 0.05)
+    if np.count_nonzero(valid) < 0.5 * len(seen):
+        return False
+    nearer = seen[valid] < z[ok][inside][valid] - margin_m
+    return bool(np.mean(nearer) >= min_fraction)
 
 
 def _capsule_distance(points: F64, p0: Sequence[float], p1: Sequence[float]) -> F64:
