@@ -12,7 +12,7 @@ from nmm_hri.messages import CommandSequence, PointingRay, SceneState, Word
 from nmm_hri.planning.llm import (
     BackendError,  # noqa: F401  (re-exported for tests)
     Pointed,
-    pointed_objects,
+    pointed_from_sequence,
 )
 from nmm_hri.session.synth import default_scene
 
@@ -41,7 +41,8 @@ def command(script: Sequence[tuple[str, str | None]], holding: str | None = None
                     rays.append(PointingRay(round(t - 0.3 + k / 30, 4), ELBOW, tuple(aim)))  # type: ignore[arg-type]
             t += 0.38
         t += 0.2
-    return fuse(words, rays, OBJECTS), sc, pointed_objects(words, rays, OBJECTS)
+    sequence = fuse(words, rays, OBJECTS)
+    return sequence, sc, pointed_from_sequence(sequence)
 
 
 class ScriptedBackend:

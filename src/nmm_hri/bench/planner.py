@@ -45,6 +45,7 @@ from nmm_hri.messages import (
     vec3,
 )
 from nmm_hri.planning.base import Planner, PlanResult
+from nmm_hri.planning.llm.candidates import pointed_from_sequence
 from nmm_hri.planning.rules import CompileError, compile_intention
 from nmm_hri.verify import Verifier
 from nmm_hri.verify.checks import check_skills_and_args
@@ -419,18 +420,15 @@ def _pct(values: Sequence[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else 0.0
 
 
-def evaluate(planner: Planner, items: Iterable[EvalItem], *, seed: int = 0,
-             use_all_pointing: bool = True) -> dict[str, Any]:
+def evaluate(planner: Planner, items: Iterable[EvalItem], *, seed: int = 0) -> dict[str, Any]:
     """Run one planner over the items; metrics overall, per split and per category."""
-    from nmm_hri.planning.llm.pointing import pointed_objects
-
     verifier = Verifier()
     rows: list[dict[str, Any]] = []
     for item in items:
         rng = np.random.default_rng([seed, zlib.crc32(item.id.encode())])
         words, rays = render_session(item, rng)
         sequence = fuse(words, rays, item.scene.objects)
-        pointed = pointed_objects(words, rays, item.scene.objects)
+        pointed = pointed_from_sequence(sequence)  # fusion's choice at every pronoun
         t0 = time.perf_counter()
         if sequence.status in (FusionStatus.CANCELLED,):
             result = PlanResult(None, None, sequence.reason, "rejected", planner.name)
@@ -438,9 +436,7 @@ def evaluate(planner: Planner, items: Iterable[EvalItem], *, seed: int = 0,
               and not getattr(planner, "repairs_speech", False)):
             # as the pipeline does: only a planner that repairs speech sees an incomplete one
             result = PlanResult(None, None, sequence.reason, "clarify", "rules")
-        elif use_all_pointing and getattr(planner, "repairs_speech", False):
-            result = planner.plan(sequence, item.scene, pointed)  # type: ignore[call-arg]
-        else:
+        else:  # a planner that repairs speech reads sequence.pointed itself
             result = planner.plan(sequence, item.scene)
         latency_ms = (time.perf_counter() - t0) * 1000.0
         verified = False

@@ -15,11 +15,10 @@ from nmm_hri.planning.llm.backends import (
     bundled_model_path,
 )
 from nmm_hri.planning.llm.cache import ReplyCache
-from nmm_hri.planning.llm.candidates import Pointed, build_candidates
+from nmm_hri.planning.llm.candidates import Pointed, build_candidates, pointed_from_sequence
 from nmm_hri.planning.llm.config import PLANNERS, PlannerConfigError, make_planner
 from nmm_hri.planning.llm.parse import ReplyError
 from nmm_hri.planning.llm.planner import LLMPlanner, LLMPlannerConfig
-from nmm_hri.planning.llm.pointing import pointed_objects
 from nmm_hri.planning.llm.prompt import PlanRequest, assemble_messages, load_prompt_data
 
 __all__ = [
@@ -42,5 +41,5 @@ __all__ = [
     "bundled_model_path",
     "load_prompt_data",
     "make_planner",
-    "pointed_objects",
+    "pointed_from_sequence",
 ]

@@ -12,6 +12,7 @@ where it was pointed at. Candidates come from
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import itertools
 from collections.abc import Callable, Sequence
@@ -35,6 +36,7 @@ just also so that's it's i i'd i'm we us our want like need let lets let's do do
 is are was were been am this these those some any all too very uh um er ah oh hey okay ok
 right there here as if but not no yes again more bit little maybe""".split())
 MAX_COMBINATIONS = 400
+FIT_WEIGHT = 5.0  # how much the closest example's sentence frame adds to a candidate's prior
 
 # An object chosen by pointing while a pronoun was spoken (fusion's choice: fixed).
 Pointed = PointedAt
@@ -89,6 +91,18 @@ class Reader:
                 if vocab.classify(w) is None:  # a command word keeps its meaning
                     self.lexicon[w] = name
         self.class_words = {w: c for c, info in vocab.classes.items() for w in info.words}
+        self._frames: list[tuple[str, ...]] | None = None
+
+    def example_frames(self) -> list[tuple[str, ...]]:
+        """The sentence frame of every example with steps (see :func:`frame`), built once."""
+        if self._frames is None:
+            frames = []
+            for ex in self.data.examples:
+                if ex.steps:
+                    toks = [_Token(t, 0.0) for t in split_tokens(ex.say)]
+                    frames.append(frame(toks, token_cues(toks, self), self))
+            self._frames = frames
+        return self._frames
 
     def action_of(self, token: str) -> tuple[str, float] | None:
         """(action, confidence) for a token that names an action, exactly or nearly."""
@@ -176,6 +190,42 @@ def token_cues(tokens: Sequence[_Token], reader: Reader) -> list[tuple[str, floa
             cue = None  # "bowel" is a misheard bowl before it is a misheard "power"
         out.append(cue)
     return out
+
+
+def frame(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None], reader: Reader
+          ) -> tuple[str, ...]:
+    """The sentence's shape with its content abstracted: an action word becomes "A:<action>",
+    a pronoun "P", a class word "O", a colour "C", a number "N", a word not understood "?";
+    function words stay ("me", "it", "on", "away"): they carry the roles
+    ("bring ME that": a recipient; "throw it AWAY"; "put it ON that")."""
+    vocab = reader.vocab
+    pronouns = set(vocab.control.get("pronouns", ()))
+    out = []
+    for tok, cue in zip(tokens, cues, strict=True):
+        kind = vocab.classify(tok.text)
+        if cue is not None:
+            out.append(f"A:{cue[0]}")
+        elif tok.text in pronouns:
+            out.append("P")
+        elif is_number_word(tok.text) and tok.text not in ("a", "and", "one"):
+            out.append("N")
+        elif kind is not None and kind[0] == "colour":
+            out.append("C")
+        elif (kind is not None and kind[0] == "class") or reader.class_of(tok.text):
+            out.append("O")
+        elif kind is not None or tok.text in _FILLER:
+            out.append(tok.text)
+        else:
+            out.append("?")
+    return tuple(out)
+
+
+def frame_fit(shape: Sequence[str], reader: Reader) -> float:
+    """How well a reading fits the closest example's frame (0..1): reading an unknown word as
+    the action that an example has at the same place in the same sentence shape fits best
+    ("deliver me that bottle" ~ "bring me that bottle": deliver is pass)."""
+    return max((difflib.SequenceMatcher(None, shape, ex, autojunk=False).ratio()
+                for ex in reader.example_frames()), default=0.0)
 
 
 def read_drafts(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None],
@@ -355,6 +405,13 @@ def _explained(tok: str, cue: tuple[str, float] | None, reader: Reader) -> bool:
             or is_number_word(tok) or reader.class_of(tok) is not None)
 
 
+def _near_miss(tok: str, cue: tuple[str, float] | None, reader: Reader) -> bool:
+    """Understood only by a fuzzy match: a low-confidence action, or a class word's lookalike."""
+    if cue is not None:
+        return cue[1] < 0.8
+    return reader.vocab.classify(tok) is None and reader.class_of(tok) is not None
+
+
 def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabulary,
                      data: PromptData, pointed: Sequence[Pointed] = (),
                      reader: Reader | None = None,
@@ -372,19 +429,29 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
     at two hundred degrees" must not become "put it").
     """
     reader = reader or Reader(vocab, data)
+    rdr: Reader = reader  # narrowed, for the closure below
     pointed = tuple(pointed) or pointed_from_sequence(sequence)
     tokens = _tokens(sequence.transcript)
     out: dict[tuple[tuple[str, str | None], ...], CandidateIntention] = {}
     ok = accept or (lambda steps, relaxed: True)
 
-    def add(steps: tuple[IntentStep, ...] | None, origin: str, prior: float) -> bool:
+    def add(steps: tuple[IntentStep, ...] | None, origin: str, prior: float,
+            used: Sequence[tuple[str, float] | None] | None = None) -> bool:
         relaxed = origin == "reinterpret"
         if not steps or not ok(steps, relaxed):
             return False
-        c = CandidateIntention(steps, origin, prior, relaxed)
+        fit = frame_fit(frame(tokens, cues if used is None else used, rdr), rdr)
+        # a spoken value no step can use ("put it there, forty five degrees") argues against
+        prior -= 0.5 * sum(_numeric(v) and k not in _takes(s.action, vocab)
+                           for s in steps for k, v in s.params)
+        c = CandidateIntention(steps, origin, prior + FIT_WEIGHT * fit, relaxed)
         old = out.get(c.key)
-        if old is None or old.prior < prior:
-            out[c.key] = c
+        if old is not None:
+            best, other = (old, c) if old.prior >= c.prior else (c, old)
+            merged = _richer(best.steps, other.steps)
+            c = dataclasses.replace(best, steps=merged) if merged != best.steps and ok(
+                merged, best.reinterpreted) else best
+        out[c.key] = c
         return True
 
     ignored = [t for t in sequence.ignored_words if t not in _FILLER]
@@ -424,7 +491,8 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
                 f"example:{ex.say}", 0.2 + (0.75 if ex.task else 0.5) * sim)
     grounded = bool(pointed) or any(s.object_id or s.cls == "table"
                                     for d in drafts for s in d.slots) or "class:table" in said
-    if grounded and unexplained:
+    doubtful = sum(_near_miss(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
+    if grounded and (unexplained or doubtful):
         _enumerate(tokens, cues, pointed, scene, reader, add, reinterpret=False)
     # reinterpreting a spoken action word needs an object shown or named, not just "table"
     # ("'); DROP TABLE records" must not become "clean the table")
@@ -436,13 +504,16 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
 
 def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None],
                pointed: Sequence[Pointed], scene: SceneState, reader: Reader,
-               add: Callable[[tuple[IntentStep, ...] | None, str, float], bool],
+               add: Callable[[tuple[IntentStep, ...] | None, str, float,
+                              Sequence[tuple[str, float] | None]], bool],
                *, reinterpret: bool) -> None:
     """Minimal repair: take 1, then 2, ... not-understood words (and, if reinterpret, action
     words) as other actions, stopping at the fewest changes that give an accepted reading."""
     vocab = reader.vocab
+    # words not understood, and words understood only by a near-miss spelling ("leave" is
+    # near "lift", "toss" near "towel"): those may be the unknown word for another action
     positions = [i for i, (t, c) in enumerate(zip(tokens, cues, strict=True))
-                 if not _explained(t.text, c, reader)]
+                 if not _explained(t.text, c, reader) or _near_miss(t.text, c, reader)]
     if reinterpret:
         positions += [i for i, c in enumerate(cues) if c is not None]
     positions = sorted(positions)[:4]
@@ -464,8 +535,8 @@ def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None
                     trial[i] = (action, 0.2)
                 drafts = read_drafts(tokens, trial, pointed, scene, reader)
                 steps = steps_from_drafts(drafts, scene, vocab) if drafts else None
-                found |= add(steps, origin, 0.3 * 0.2**k)
-        if found:
+                found |= add(steps, origin, 0.3 * 0.2**k, trial)
+        if found and reinterpret:
             return
 
 
@@ -485,6 +556,24 @@ def _with_metrics(steps: tuple[IntentStep, ...] | None, drafts: Sequence[_Draft]
                 break
         out.append(IntentStep(step.action, step.object_id, params))
     return tuple(out)
+
+
+def _takes(action: str, vocab: Vocabulary) -> set[str]:
+    """The metrics an action uses: its defaults and the $names in its skill steps."""
+    spec = vocab.actions[action]
+    names = set(spec.defaults) | {"near"} if spec.object_role == "contact" else set(spec.defaults)
+    for step in spec.steps:
+        names |= {v[1:] for v in step.values() if isinstance(v, str) and v.startswith("$")}
+    return names
+
+
+def _richer(kept: tuple[IntentStep, ...], other: tuple[IntentStep, ...]
+            ) -> tuple[IntentStep, ...]:
+    """Two readings with the same steps: keep the spoken values either found ("spill this
+    cup into that cup forty five degrees": the example has no angle, the guess has)."""
+    return tuple(IntentStep(a.action, a.object_id, tuple(sorted({**dict(b.params),
+                                                                 **dict(a.params)}.items())))
+                 for a, b in zip(kept, other, strict=True))
 
 
 def _numeric(value: object) -> bool:
