@@ -123,3 +123,51 @@ def test_arm_link_model_matches_the_simulated_arm() -> None:
     wrist = points[-1][0]
     near = replace(cup, position=(float(wrist[0]), float(wrist[1]), float(wrist[2])))
     assert skills.arm_clearance([q], [near]) < skills.ARM_CLEARANCE_M
+
+
+def test_joint_moves_keep_the_arm_configuration() -> None:
+    """keep_configuration returns q itself for fk(q) (the analytic IK's branch flags are
+    read back right) and, for a goal near the base, stays in the start's configuration where
+    the plain nearest solution would swing the shoulder over."""
+    import math
+
+    import numpy as np
+
+    from nmm_hri.robot.kinematics import arm_configuration, fk_tool, ik_tool, top_down_pose
+
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(500):
+        q = rng.uniform(-3.0, 3.0, 6)
+        if abs(math.sin(q[4])) < 0.15:
+            continue  # refused as near the wrist singularity
+        res = ik_tool(fk_tool(q), q, keep_configuration=True)
+        assert res.q is not None
+        assert np.allclose(np.angle(np.exp(1j * (res.q - q))), 0.0, atol=1e-6)
+        checked += 1
+    assert checked > 400
+    # the place of seed 9's pick_cup_put_bowl: from over cup_blue to over a bowl by the base
+    q_now = np.array([1.78, -1.58, 1.21, -1.2, -1.57, -2.01])
+    goal = top_down_pose((0.014, 0.221, 0.265))
+    plain = ik_tool(goal, q_now)
+    kept = ik_tool(goal, q_now, keep_configuration=True)
+    assert plain.q is not None and kept.q is not None
+    assert arm_configuration(plain.q) != arm_configuration(q_now)
+    assert arm_configuration(kept.q) == arm_configuration(q_now)
+
+
+@pytest.mark.parametrize("seed", [9, 14])
+def test_carrying_a_full_cup_on_random_layouts(seed: int) -> None:
+    """Layouts that used to fail: seed 9's place into a bowl by the base (the transit went to
+    another arm configuration, low over the bowl) and seed 14's pour (the transit flipped
+    the wrist and emptied the cup on the floor)."""
+    w = SimWorld("random", seed)
+    if seed == 9:
+        run(w, program(("pick", {"object": "cup_blue"}), ("place", {"target": "bowl_yellow"})))
+        assert oc.judge_in(w, "cup_blue", "bowl_yellow").ok
+        return
+    before = oc.water_inside(w, "cup_red", "cup_red")
+    run(w, program(("pick", {"object": "cup_red"}),
+                   ("pour", {"target": "cup_blue", "angle_deg": 90.0})))
+    out = oc.judge_pour(w, "cup_red", "cup_blue", before)
+    assert out.ok, out.reason

@@ -179,7 +179,7 @@ class Executor:
             robot.allowed_contacts = allowed
         if isinstance(prim, Move):
             if prim.kind == "joint":
-                res = robot.inverse_kinematics(prim.poses[-1])
+                res = robot.inverse_kinematics(prim.poses[-1], keep_configuration=True)
                 if res.q is None:
                     p = prim.poses[-1][:3, 3]
                     raise RobotFault(f"no arm configuration reaches ({p[0]:.2f}, {p[1]:.2f}, "

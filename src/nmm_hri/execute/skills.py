@@ -56,6 +56,10 @@ WIPE_AMPLITUDE_M = 0.04
 # room wins); the whole circle so a crowded side can be avoided
 POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0, -150.0, -105.0,
                   180.0, -165.0, 75.0, -90.0, 60.0, -75.0, 45.0, -60.0, 30.0, -45.0)
+# extra height of the whole pour where the wrist would meet a tall neighbour (the bin) at
+# the usual height; the water still falls into the target from 4.5 + lift cm over its rim
+POUR_LIFTS_M = (0.0, 0.03, 0.06, 0.09)
+POUR_CARRY_TILT_RAD = math.radians(20.0)  # most the vessel may lean on its way to the pour
 POUR_SINGULARITY_SIN = 0.2  # keep |sin q5| above this along the tilt (IK refuses < 0.12)
 POUR_MAX_STEP_RAD = 0.25  # largest joint change per 2.5 degrees of tilt
 
@@ -69,8 +73,9 @@ class SkillPlanningError(Exception):
 
 @dataclass(frozen=True)
 class Move:
-    """kind "joint": joint-space move to the IK of poses[-1]; "line": straight tool moves
-    through poses. allowed: object ids the arm may touch during it."""
+    """kind "joint": joint-space move to the IK of poses[-1] (in the arm's current
+    configuration where it reaches); "line": straight tool moves through poses.
+    allowed: object ids the arm may touch during it."""
 
     kind: str
     poses: tuple[Mat4, ...]
@@ -366,13 +371,14 @@ def plan_throw(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPl
 
 
 def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: float,
-               steps: int = 12) -> list[Mat4]:
+               steps: int = 12, lift_m: float = 0.0) -> list[Mat4]:
     """TCP poses tilting the held vessel from upright to angle_rad over the target.
 
     The tool yaw is the target's radial direction plus beta; the tilt is about the tool's
     y axis (the fingers' axis), so the rim on the tool's +x side goes down. That lip moves
     from above the target (vessel bottom 3 cm over the target's top) down to 4.5 cm over
-    the target's rim while tilting, so the water leaves over the target's middle."""
+    the target's rim while tilting, so the water leaves over the target's middle; lift_m
+    raises the whole path."""
     o = held.obj
     radius = o.width_m / 2.0
     rim_tool_z = held.tcp_above_bottom_m - o.height_m  # rim height in the tool frame (z down)
@@ -382,8 +388,8 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
     R0 = top_down_rotation(psi + beta_rad)
     x_dir = R0[:, 0]
     lip_xy = np.array([tx, ty]) - 0.012 * x_dir[:2]  # a little short of the centre
-    z_start = target.top_z + 0.03 + o.height_m
-    z_end = target.top_z + 0.045
+    z_start = target.top_z + 0.03 + o.height_m + lift_m
+    z_end = target.top_z + 0.045 + lift_m
     poses = []
     for k in range(steps + 1):
         s = k / steps
@@ -431,6 +437,34 @@ def _path_ok(poses: Sequence[Mat4], q_ref: Floats) -> bool:
     return _joint_path(poses, q_ref) is not None
 
 
+def _joints_after(prims: Sequence[Primitive], q: Floats
+                  ) -> tuple[npt.NDArray[np.float64] | None, float]:
+    """The joints at the end of the moves in prims from joints q, solved as the robot
+    solves them (IK nearest the current joints), or None where a move fails; and the
+    largest tilt of the tool from top-down along the joint moves (radians): a joint move
+    to another wrist branch swings the tool over and would spill what it carries."""
+    qa = np.asarray(q, dtype=float)
+    tilt = 0.0
+    for prim in prims:
+        if not isinstance(prim, Move):
+            continue
+        if prim.kind == "joint":
+            res = ik_tool(prim.poses[-1], qa, keep_configuration=True)
+            if res.q is None:
+                return None, tilt
+            n = max(2, math.ceil(float(np.max(np.abs(res.q - qa))) / 0.05) + 1)
+            for s in np.linspace(0.0, 1.0, n):
+                down = fk_tool(qa + s * (res.q - qa))[2, 2]  # tool z . world z (-1: down)
+                tilt = max(tilt, math.acos(max(-1.0, min(1.0, -float(down)))))
+            qa = res.q
+        else:
+            path = _joint_path(_interpolated([fk_tool(qa), *prim.poses]), qa)
+            if path is None:
+                return None, tilt
+            qa = path[-1]
+    return qa, tilt
+
+
 # the arm links the verifier keeps ARM_CLEARANCE_M from every object (sim/scene.py builds
 # them from the DH table): per body index, (radius, start, end) segments in the body frame;
 # the joint cylinders are taken as capsules along their axis (a little conservative)
@@ -470,25 +504,29 @@ def _link_points(q: Floats) -> list[tuple[npt.NDArray[np.float64], float]]:
 
 
 def _object_radius(o: SceneObject) -> float:
-    return o.width_m * (0.72 if o.cls == "bin" else 0.52)
+    # the bin is a square box seen as its inscribed cylinder plus a little of the corners;
+    # the verifier checks its true shape
+    return o.width_m * (0.55 if o.cls == "bin" else 0.52)
 
 
 def arm_clearance(qs: Sequence[Floats], objects: Sequence[SceneObject]) -> float:
     """Smallest distance between the arm links (upper arm to wrist 2) and any object (as an
-    upright cylinder of its width and height) along the joint samples qs (metres)."""
-    if not objects:
+    upright cylinder of its width and height) or the table top (z = 0) along the joint
+    samples qs (metres)."""
+    links = [pr for q in qs for pr in _link_points(q)]
+    if not links:
         return math.inf
-    cx = np.array([o.position[0] for o in objects])
-    cy = np.array([o.position[1] for o in objects])
-    rad = np.array([_object_radius(o) for o in objects])
-    lo = np.array([o.bottom_z for o in objects])
-    hi = np.array([o.top_z for o in objects])
-    best = math.inf
-    for q in qs:
-        for p, r in _link_points(q):
-            dr = np.maximum(0.0, np.hypot(p[0] - cx, p[1] - cy) - rad)
-            dz = np.maximum(0.0, np.maximum(lo - p[2], p[2] - hi))
-            best = min(best, float(np.min(np.hypot(dr, dz))) - r)
+    pts = np.array([p for p, _ in links])
+    radii = np.array([r for _, r in links])
+    best = float(np.min(pts[:, 2] - radii))  # the table
+    if objects:
+        cxy = np.array([o.position[:2] for o in objects])
+        rad = np.array([_object_radius(o) for o in objects])
+        lo = np.array([o.bottom_z for o in objects])
+        hi = np.array([o.top_z for o in objects])
+        dr = np.maximum(0.0, np.linalg.norm(pts[:, None, :2] - cxy[None], axis=2) - rad)
+        dz = np.maximum(0.0, np.maximum(lo - pts[:, 2:3], pts[:, 2:3] - hi))
+        best = min(best, float(np.min(np.hypot(dr, dz) - radii[:, None])))
     return best
 
 
@@ -519,7 +557,7 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     hold_v = call.arg("hold_s")
     hold = float(hold_v) if isinstance(hold_v, int | float) else 2.0
     speed = _speed(call)
-    chosen: list[Mat4] | None = None
+    chosen: tuple[list[Mat4], list[Primitive]] | None = None
     best_room = -math.inf
     others = state.obstacles(exclude=(target.id,))
     # the arm arrives from where it is now (the IK branch the executor will be on)
@@ -527,38 +565,45 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     if T_now is not None:
         now = ik_tool(T_now, Q_HOME)
         q_ref = now.q if now.q is not None else Q_HOME
-    for beta_deg in POUR_BETAS_DEG:
-        poses = pour_poses(held, target, angle, math.radians(beta_deg))
-        room = _pour_room(poses, held, others)
-        if room <= best_room + 0.01:
-            continue  # not roomier than the one already chosen: skip the IK
-        # IK along a dense copy of the path from the upright pose's own solution
-        start = ik_tool(poses[0], q_ref)
-        dense = _interpolated([poses[0], *poses[1:], *reversed(poses[:-1])])
-        qs = None if start.q is None else _joint_path(dense, start.q)
-        if qs is None:
-            continue
-        # the verifier's rule: the arm links keep ARM_CLEARANCE_M from every object
-        if arm_clearance(qs[::2], state.obstacles()) \
-                < ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M:
-            continue
-        chosen, best_room = poses, room
-        if room >= 0.08:
+    for lift in POUR_LIFTS_M:  # the lowest height where some direction works
+        for beta_deg in POUR_BETAS_DEG:
+            poses = pour_poses(held, target, angle, math.radians(beta_deg), lift_m=lift)
+            room = _pour_room(poses, held, others)
+            if room <= best_room + 0.01:
+                continue  # not roomier than the one already chosen: skip the IK
+            T0 = poses[0]
+            transit, _ = _transit(state, T_now, (T0[0, 3], T0[1, 3]),
+                                  math.atan2(T0[1, 0], T0[0, 0]), speed, exclude=(target.id,))
+            # the joints the executor will have at the upright pose: the transit's joint
+            # move picks the IK branch nearest where the arm is, as the robot does
+            q_start, tilt = _joints_after([*transit, Move("line", (T0,), speed)], q_ref)
+            if tilt > POUR_CARRY_TILT_RAD:
+                continue  # the transit would tip the vessel over before the pour
+            dense = _interpolated([T0, *poses[1:], *reversed(poses[:-1])])
+            qs = None if q_start is None else _joint_path(dense, q_start)
+            if qs is None:
+                continue
+            # the verifier's rule: the arm links keep ARM_CLEARANCE_M from every object
+            if arm_clearance(qs[::2], state.obstacles()) \
+                    < ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M:
+                continue
+            chosen, best_room = (poses, transit), room
+            if room >= 0.08:
+                break
+        if chosen is not None:
             break
     if chosen is None:
         raise SkillPlanningError(f"the arm cannot tilt {held.obj.id} to "
                                  f"{math.degrees(angle):.0f} degrees over {target.id}")
-    T0 = chosen[0]
-    yaw0 = math.atan2(T0[1, 0], T0[0, 0])
-    prims, z_t = _transit(state, T_now, (T0[0, 3], T0[1, 3]), yaw0, speed,
-                          exclude=(target.id,))
+    poses, prims = chosen
+    T0 = poses[0]
     allowed = frozenset([held.obj.id])
     tilt_speed = min(speed, 0.08)
     prims += [
         Move("line", (T0,), min(speed, APPROACH_SPEED_M_S), allowed, "over the target"),
-        Move("line", tuple(chosen[1:]), tilt_speed, allowed, "tilt"),
+        Move("line", tuple(poses[1:]), tilt_speed, allowed, "tilt"),
         Pause(hold, "pour"),
-        Move("line", tuple(reversed(chosen[:-1])), tilt_speed, allowed, "upright"),
+        Move("line", tuple(reversed(poses[:-1])), tilt_speed, allowed, "upright"),
     ]
     return SkillPlan(call, tuple(prims), state, frozenset([target.id, held.obj.id]),
                      {"source": held.obj.id, "target": target.id,

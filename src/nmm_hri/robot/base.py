@@ -76,12 +76,13 @@ class Robot(Device, abc.ABC):
     def forward_kinematics(self, q: Floats) -> Mat4:
         return fk_tool(q)
 
-    def inverse_kinematics(self, T_base_tool: Mat4, q_ref: Floats | None = None
-                           ) -> IKResult:
+    def inverse_kinematics(self, T_base_tool: Mat4, q_ref: Floats | None = None,
+                           keep_configuration: bool = False) -> IKResult:
         """The solution nearest q_ref (default: the current joints) that is within the joint
-        limits and away from the wrist singularity."""
+        limits and away from the wrist singularity (in q_ref's own arm configuration first,
+        with keep_configuration, as joint moves do)."""
         ref = q_ref if q_ref is not None else self.state().joints_rad
-        return ik_tool(T_base_tool, ref)
+        return ik_tool(T_base_tool, ref, keep_configuration=keep_configuration)
 
     # motion
     @abc.abstractmethod

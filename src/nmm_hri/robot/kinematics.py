@@ -230,15 +230,36 @@ def nearest_solution(
     return IKResult(np.array(best))
 
 
+def arm_configuration(q: Floats) -> tuple[bool, bool, bool]:
+    """The arm's configuration as (shoulder, wrist, elbow) flags, the three choices that
+    separate the closed-form IK solutions: which side of the base the shoulder offset
+    swings to, the sign of q5 and the sign of q3."""
+    T = fk_flange(q)
+    p5 = T[:3, 3] - DH_D[5] * T[:3, 2]
+    phi = math.atan2(float(p5[1]), float(p5[0]))
+    return (math.cos(float(q[0]) - phi) > 0.0, float(q[4]) > 0.0, float(q[2]) > 0.0)
+
+
 def ik_tool(
     T_base_tool: Mat4,
     q_ref: Floats,
     tcp_offset_m: float = TCP_OFFSET_M,
+    keep_configuration: bool = False,
 ) -> IKResult:
-    """IK for a TCP pose: the admissible solution nearest q_ref."""
+    """IK for a TCP pose: the admissible solution nearest q_ref. keep_configuration (for
+    joint moves) first looks among the solutions in q_ref's own configuration: the nearest
+    in joint space may be another configuration that swings the elbow low or the wrist over
+    on the way; the nearest of all only if q_ref's configuration cannot reach."""
     T_flange = np.array(T_base_tool, dtype=float)
     T_flange[:3, 3] -= tcp_offset_m * T_flange[:3, 2]
-    return nearest_solution(ik_flange_array(T_flange), q_ref)
+    solutions = ik_flange_array(T_flange)
+    if keep_configuration and len(solutions):
+        own = arm_configuration(q_ref)
+        same = [sol for sol in solutions if arm_configuration(sol) == own]
+        res = nearest_solution(same, q_ref)
+        if res.q is not None:
+            return res
+    return nearest_solution(solutions, q_ref)
 
 
 # --------------------------------------------------------------------- pose helpers

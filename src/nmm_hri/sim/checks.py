@@ -68,7 +68,7 @@ def _joint_paths(plans: Sequence[SkillPlan], q_start: ArrayLike
                 per.append((prim, q[None, :].copy()))
                 continue
             if prim.kind == "joint":
-                res = ik_tool(prim.poses[-1], q)
+                res = ik_tool(prim.poses[-1], q, keep_configuration=True)
                 if res.q is None:
                     p = prim.poses[-1][:3, 3]
                     return out, CheckResult("reachability", False,
