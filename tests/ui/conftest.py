@@ -27,6 +27,11 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--no-first-run", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync"]
 SCREENSHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
+BENCH_JSON = Path(__file__).resolve().parents[2] / "out" / "ui" / "bench.json"
+# what the fake microphone says (a real synthesised voice, fed through the browser's
+# capture path); lead and tail silence leave room for the capture to open and close
+SPOKEN_COMMAND = "pick the blue cup, and put it in the yellow bowl"
+SPOKEN_LEAD_S, SPOKEN_TAIL_S = 1.0, 3.0
 
 
 def _missing(*modules: str) -> list[str]:
@@ -95,21 +100,60 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
         proc.kill()
 
 
+class SpokenWav:
+    def __init__(self, path: Path | None, duration_s: float, voice: str, reason: str) -> None:
+        self.path, self.duration_s, self.voice, self.reason = path, duration_s, voice, reason
+        self.tail_s = SPOKEN_TAIL_S
+
+
+def _spoken_wav(folder: Path) -> SpokenWav:
+    """SPOKEN_COMMAND said by Piper (else espeak-ng) through nmm_hri.speech.tts, as a WAV."""
+    try:
+        from nmm_hri.speech.tts import synthesise
+        from nmm_hri.ui.voice import detect_voice, wav_bytes
+    except ImportError as exc:
+        return SpokenWav(None, 0.0, "", f"the speech package does not import: {exc}")
+    voice, reason = detect_voice("auto")
+    if voice is None:
+        return SpokenWav(None, 0.0, "", reason)
+    res = synthesise(SPOKEN_COMMAND, voice=voice, lead_s=SPOKEN_LEAD_S, tail_s=SPOKEN_TAIL_S)
+    path = folder / "spoken_command.wav"
+    path.write_bytes(wav_bytes(res.samples, res.sample_rate_hz))
+    return SpokenWav(path, res.duration_s, voice, "")
+
+
 @pytest.fixture(scope="module")
-def browser_context() -> Iterator[Any]:
+def spoken_wav(tmp_path_factory: pytest.TempPathFactory) -> SpokenWav:
+    return _spoken_wav(tmp_path_factory.mktemp("mic"))
+
+
+@pytest.fixture(scope="module")
+def browser_context(spoken_wav: SpokenWav) -> Iterator[Any]:
     require_browser()
     from playwright.sync_api import sync_playwright
 
+    mic = ["--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream"]
+    if spoken_wav.path is not None:  # the microphone hears a real voice (once per capture)
+        mic.append(f"--use-file-for-fake-audio-capture={spoken_wav.path}%noloop")
     with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
         # bypass_csp: Playwright's own wait_for_function evaluates strings, which the page's
         # Content-Security-Policy (rightly) forbids; external requests are checked below.
         ctx = p.chromium.launch_persistent_context(
             profile, executable_path=CHROMIUM, headless=True,
-            args=[*CHROMIUM_FLAGS, "--use-fake-device-for-media-stream",
-                  "--use-fake-ui-for-media-stream"],  # a synthetic microphone (a beep)
+            args=[*CHROMIUM_FLAGS, *mic],
             bypass_csp=True, viewport={"width": 1280, "height": 980})
         yield ctx
         ctx.close()
+
+
+@pytest.fixture(scope="module")
+def bench() -> Iterator[dict[str, Any]]:
+    """Figures the browser tests measure, written to out/ui/bench.json at the end."""
+    figures: dict[str, Any] = {"machine": f"{os.cpu_count()} CPU cores",
+                               "started": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    yield figures
+    BENCH_JSON.parent.mkdir(parents=True, exist_ok=True)
+    BENCH_JSON.write_text(json.dumps(figures, indent=2) + "\n")
 
 
 class PageWatch:

@@ -6,11 +6,18 @@ world: the last one leaves the arm stopped mid-motion.
 
 from __future__ import annotations
 
+import io
+import os
 import time
+import urllib.request
+import wave
 from typing import Any
+
+import pytest
 
 PageWatch = Any  # conftest.PageWatch
 Served = Any  # conftest.Served
+Bench = dict[str, Any]
 
 
 def _fps(ui: PageWatch, seconds: float) -> float:
@@ -34,7 +41,18 @@ def test_page_loads_without_console_errors_or_external_requests(ui: PageWatch) -
     assert any(u.endswith("/static/app.js") for u in ui.requests)
 
 
-def test_live_frames_at_least_10_per_second_while_the_person_points(ui: PageWatch) -> None:
+def _stream(served: Served) -> dict[str, Any]:
+    return dict(served.get("/api/stats")["stream"])
+
+
+def _wav_info(data: bytes) -> tuple[int, int, float]:
+    """(channels, sample rate, duration): raises if it is not a WAV."""
+    with wave.open(io.BytesIO(data)) as w:
+        return w.getnchannels(), w.getframerate(), w.getnframes() / w.getframerate()
+
+
+def test_live_frames_at_least_10_per_second_while_the_person_points(ui: PageWatch,
+                                                                     bench: Bench) -> None:
     page = ui.page
     page.select_option("#example", "pick_cup")
     page.click("#act")
@@ -44,6 +62,7 @@ def test_live_frames_at_least_10_per_second_while_the_person_points(ui: PageWatc
     ui.screenshot("pointing_highlight")
     fps = _fps(ui, 1.5)  # the arm moves and holds: frames are rendered afresh
     print(f"frames/s while pointing: {fps:.1f}")
+    bench["fps_page_pointing"] = round(fps, 1)
     assert fps >= 10.0, f"only {fps:.1f} frames/s"
     state = ui.wait_state("confirm", "clarify", "idle", timeout_s=30)
     assert state == "confirm", page.inner_text("#status")
@@ -75,7 +94,46 @@ def test_ambiguous_command_shows_the_question_and_a_word_answers_it(ui: PageWatc
     assert ui.errors == []
 
 
-def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Served) -> None:
+def test_spoken_feedback_asks_aloud_and_a_tap_answers(ui: PageWatch, served: Served,
+                                                       bench: Bench) -> None:
+    page = ui.page
+    if not served.get("/api/info")["voice"]["available"]:
+        assert page.is_disabled("#voice")
+        pytest.skip("no offline voice: " + served.get("/api/info")["voice"]["reason"])
+    page.check("#voice")  # opt-in
+    page.wait_for_function("nmm.connected")
+    n = page.evaluate("nmm.spoken.length")
+    t0 = time.monotonic()
+    page.fill("#text", "pick the cup")
+    page.press("#text", "Enter")
+    ui.wait_state("clarify")
+    assert "which cup" in page.inner_text("#robotsays").lower()
+    page.wait_for_function(f"nmm.spoken.length > {n}", timeout=60000)
+    bench["tts_question_to_page_s"] = round(time.monotonic() - t0, 2)
+    rec = page.evaluate("nmm.spoken.slice(-1)[0]")
+    assert "which cup" in rec["text"].lower() and "error" not in rec, rec
+    assert rec["duration"] > 1.0 and rec["bytes"] > 20000, rec  # the browser decoded it
+    data = urllib.request.urlopen(served.url + f"/api/speech/{rec['id']}.wav", timeout=5).read()
+    channels, rate, duration = _wav_info(data)
+    # the page decodes at its own output rate, so compare durations
+    assert channels == 1 and rate >= 16000 and abs(duration - rec["duration"]) < 0.05
+    t1 = time.monotonic()
+    ui.tap("cup_blue")  # a tap answers the spoken question
+    ui.wait_state("confirm")
+    page.wait_for_function(f"nmm.spoken.length > {n + 1}", timeout=60000)
+    bench["tts_answer_to_page_s"] = round(time.monotonic() - t1, 2)  # the voice is loaded
+    said = page.evaluate("nmm.spoken.slice(-1)[0].text")
+    assert said == "I will pick up the blue cup. Shall I go ahead?", said
+    bench["tts_voice"] = served.get("/api/info")["voice"]["voice"]
+    page.uncheck("#voice")
+    page.click("#cancel")
+    ui.wait_state("idle")
+    assert page.evaluate("nmm.spoken.filter(r => r.error).map(r => r.error)") == []
+    assert ui.errors == []
+
+
+def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Served,
+                                                      bench: Bench) -> None:
     page = ui.page
     ui.tap("cup_red")
     ui.wait_state("listening")
@@ -92,14 +150,26 @@ def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Ser
     steps = ui.event_count("step")
     page.click("#confirm")
     ui.wait_state("running")
-    frames0, t0 = page.evaluate("nmm.frames"), time.monotonic()
+    frames0, t0, stream0 = page.evaluate("nmm.frames"), time.monotonic(), _stream(served)
+    load0 = os.getloadavg()[0]
     ui.wait_event("step", after=steps + 1, timeout_s=90)  # the second step has started
     page.wait_for_function("document.querySelectorAll('#progress li.done').length >= 1")
     ui.screenshot("running")
     result = ui.wait_event("result_view", after=results, timeout_s=120)
-    motion_fps = (page.evaluate("nmm.frames") - frames0) / (time.monotonic() - t0)
+    wall = time.monotonic() - t0
+    frames = page.evaluate("nmm.frames") - frames0
+    stream = _stream(served)
+    motion_fps = frames / wall
     print(f"frames/s during the motion: {motion_fps:.1f}")
+    bench["pick_and_place"] = {
+        "fps_page": round(motion_fps, 1), "frames_page": frames, "wall_s": round(wall, 1),
+        # distinct images rendered per second (the rest re-send an unchanged scene)
+        "fps_rendered": round((stream["rendered"] - stream0["rendered"]) / wall, 1),
+        "frames_dropped": stream["dropped"] - stream0["dropped"],
+        "render_ms_mean": stream["render_ms_mean"], "lag_ms_mean": stream["lag_ms_mean"],
+        "load_avg_1min": round((load0 + os.getloadavg()[0]) / 2, 2)}
     assert result["status"] == "succeeded", result
+    assert motion_fps >= 10.0, f"only {motion_fps:.1f} frames/s during the motion"
     assert [s["ok"] for s in result["steps"]] == [True, True]
     ui.wait_state("idle")
     assert page.locator("#progress li.done").count() == 2
@@ -111,31 +181,50 @@ def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Ser
     assert ui.errors == []
 
 
-def test_microphone_streams_audio_to_the_speech_stage(ui: PageWatch, served: Served) -> None:
+def test_microphone_hears_a_real_voice_and_the_command_runs(
+        ui: PageWatch, served: Served, spoken_wav: Any, bench: Bench) -> None:
     page = ui.page
     speech = served.get("/api/info")["speech"]
     if not speech["available"]:  # the page must say so, and typing must still work
         assert "not installed" in page.inner_text("#micstatus")
         assert page.is_disabled("#mic")
         return
+    if spoken_wav.path is None:
+        pytest.skip(f"no voice to feed the fake microphone: {spoken_wav.reason}")
     n0 = speech["samples_received"]
+    outcomes, results = ui.event_count("outcome_view"), ui.event_count("result_view")
     page.hover("#mic")
-    page.mouse.down()
+    page.mouse.down()  # Chromium's fake microphone plays the WAV from the capture's start
     ui.wait_state("listening", timeout_s=10)
-    time.sleep(1.5)
+    time.sleep(spoken_wav.duration_s - spoken_wav.tail_s + 1.0)
     page.mouse.up()
+    t_release = time.monotonic()
     assert page.evaluate("nmm.audioChunks || 0") >= 5
-    ui.wait_state("idle", "clarify", "confirm", timeout_s=90)  # the ASR answered
+    view = ui.wait_event("outcome_view", after=outcomes, timeout_s=90)  # the ASR answered
+    bench["mic"] = {"voice": spoken_wav.voice, "asr": speech["name"],
+                    "release_to_outcome_s": round(time.monotonic() - t_release, 2)}
     received = served.get("/api/info")["speech"]["samples_received"] - n0
-    assert received >= 16000, f"only {received} samples reached the server"
-    if page.evaluate("nmm.state") != "idle":
-        page.click("#cancel")
-        ui.wait_state("idle")
+    assert received >= 16000 * 2, f"only {received} samples reached the server"
+    heard = " ".join(w["text"] for w in view["transcript"]).lower()
+    bench["mic"]["transcript"] = heard
+    print(f"heard through the browser microphone: {heard!r}")
+    assert all(w in heard for w in ("pick", "blue", "cup", "yellow", "bowl")), heard
+    assert view["verdict"] == "ok", (view["verdict_words"], view["program_words"])
+    ui.wait_state("confirm", timeout_s=10)
+    program = page.inner_text("#program")
+    assert "pick up the blue cup" in program and "yellow bowl" in program, program
+    page.click("#confirm")
+    result = ui.wait_event("result_view", after=results, timeout_s=120)
+    assert result["status"] == "succeeded", result
+    ui.wait_state("idle")
+    objects = {o["id"]: o for o in page.evaluate("nmm.header.scene3d.objects")}
+    cup, bowl = objects["cup_blue"]["p"], objects["bowl_yellow"]["p"]
+    assert abs(cup[0] - bowl[0]) < 0.06 and abs(cup[1] - bowl[1]) < 0.06  # in the bowl
     assert ui.errors == []
 
 
-def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served: Served
-                                                          ) -> None:
+def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served: Served,
+                                                          bench: Bench) -> None:
     page = ui.page
     ui.tap("cup_red")
     ui.wait_state("listening")
@@ -154,6 +243,7 @@ def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served:
     report = ui.wait_event("stop_report", after=reports, timeout_s=30)
     ui.wait_state("idle")
     print(f"stop: {report}")
+    bench["stop"] = report
     assert report["joint_speed_at_stop_rad_s"] > 0.05, f"the arm was not moving: {report}"
     assert report["latency_ms"] <= 200.0, report
     assert "Stopped" in page.inner_text("#outcome")

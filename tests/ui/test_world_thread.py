@@ -27,10 +27,13 @@ def _wait(pred: Any, timeout_s: float = 60.0) -> None:
         time.sleep(0.02)
 
 
+SAID: list[str] = []  # what the robot said (the spoken-feedback hook)
+
+
 @pytest.fixture(scope="module")
 def world() -> Iterator[tuple[WorldThread, Hub]]:
     hub = Hub(history=2000)
-    wt = WorldThread(UiConfig(time_scale=4.0, fps=8.0, image_width=320), hub)
+    wt = WorldThread(UiConfig(time_scale=4.0, fps=8.0, image_width=320), hub, say=SAID.append)
     wt.start()
     assert wt.ready.wait(90) and wt.error is None, wt.error
     yield wt, hub
@@ -43,6 +46,8 @@ def test_frames_are_published_with_an_overlay(world: tuple[WorldThread, Hub]) ->
     n0 = hub.frames_published
     _wait(lambda: hub.frames_published >= n0 + 3, 20)
     assert hub.latest_frame is not None and hub.latest_frame[:2] == b"\xff\xd8"  # a JPEG
+    stats = wt.frames.stats
+    assert stats.rendered >= 1 and stats.published >= 3
 
 
 def test_ambiguous_then_tap_answers(world: tuple[WorldThread, Hub]) -> None:
@@ -51,8 +56,11 @@ def test_ambiguous_then_tap_answers(world: tuple[WorldThread, Hub]) -> None:
     _wait(lambda: hub.snapshot()[0].get("state") == "clarify", 20)
     q = hub.snapshot()[0]["question"]
     assert {c["id"] for c in q["candidates"]} == {"cup_red", "cup_blue"}
+    assert "which cup" in SAID[-1].lower(), SAID  # the question is said, not only shown
+    assert _events(hub, "robot_says")[-1]["text"] == SAID[-1]
     wt.submit("tap", object_id="cup_red")
     _wait(lambda: hub.snapshot()[0].get("state") == "confirm", 20)
+    assert SAID[-1] == "I will pick up the red cup. Shall I go ahead?", SAID
     view = _events(hub, "outcome_view")[-1]
     assert view["program"][0] == {"skill": "pick", "object": "cup_red", "speed": "normal"} \
         or view["program"][0]["object"] == "cup_red"
@@ -80,3 +88,4 @@ def test_stop_during_motion_halts_within_200_ms_of_simulated_time(
     _wait(lambda: wt.state == "idle", 20)
     result = _events(hub, "result_view")[-1]
     assert result["status"] == "stopped"
+    assert SAID[-1].startswith("I stopped"), SAID

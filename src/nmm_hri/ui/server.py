@@ -20,6 +20,7 @@ from typing import Any
 from nmm_hri.errors import NmmHriError
 from nmm_hri.ui.hub import FRAME, Hub
 from nmm_hri.ui.speech_service import SpeechService, detect
+from nmm_hri.ui.voice import SpokenFeedback
 from nmm_hri.ui.world_thread import UiConfig, WorldThread
 
 log = logging.getLogger(__name__)
@@ -45,7 +46,8 @@ def _require() -> None:
         raise UiError(f"the web interface needs {', '.join(missing)}: {INSTALL_HINT}")
 
 
-def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
+def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
+               voice: SpokenFeedback | None = None) -> Any:
     """The FastAPI application for a running world thread."""
     from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
     from fastapi.responses import FileResponse, JSONResponse, Response
@@ -76,18 +78,32 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
 
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
+    def voice_status() -> dict[str, Any]:
+        return voice.status() if voice is not None else {
+            "available": False, "voice": None, "reason": "not configured"}
+
     @app.get("/api/info")
     async def info() -> Any:
         return JSONResponse({"ready": world.ready.is_set(), "error": world.error,
                              "info": world.info, "speech": speech.status(),
-                             "examples": _examples()})
+                             "voice": voice_status(), "examples": _examples()})
 
     @app.get("/api/stats")
     async def stats() -> Any:
         lat = world.stop_latencies_s
+        frames = getattr(world, "frames", None)
         return JSONResponse({"frames": world.frame_count, "state": world.state,
                              "stop_latencies_ms": [round(x * 1000, 1) for x in lat],
-                             "sim_time": round(world._sim_t, 3)})
+                             "sim_time": round(world._sim_t, 3),
+                             "stream": frames.stats.to_json() if frames is not None else None,
+                             "voice": voice_status()})
+
+    @app.get("/api/speech/{speech_id}.wav")
+    async def speech_wav(speech_id: str) -> Any:
+        data = voice.wav(speech_id) if voice is not None else None
+        if data is None:
+            return Response(status_code=404)
+        return Response(data, media_type="audio/wav")
 
     @app.get("/api/frame.jpg")
     async def frame() -> Any:
@@ -107,6 +123,7 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
         state, history = hub.snapshot()
         await socket.send_text(json.dumps({"type": "hello", "info": world.info,
                                            "speech": speech.status(),
+                                           "voice": voice_status(),
                                            "examples": _examples(), "error": world.error}))
         for old in history[-100:]:
             await socket.send_text(json.dumps({**old, "replay": True}, default=str))
@@ -124,6 +141,7 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
                     await socket.send_text(item)
 
         task = asyncio.create_task(sender())
+        listening = False  # this page has the robot's voice on
         try:
             while True:
                 msg = dict(await socket.receive())
@@ -132,12 +150,24 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService) -> Any:
                 if msg.get("bytes") is not None:
                     speech.add_pcm16(msg["bytes"])
                 elif msg.get("text") is not None:
-                    _handle(json.loads(msg["text"]), world, speech)
+                    request = _parse(msg["text"])
+                    if request.get("type") == "voice":
+                        on = bool(request.get("on"))
+                        if voice is not None and on != listening:
+                            voice.listen(on)
+                            listening = on
+                    elif request:
+                        try:
+                            _handle(request, world, speech)
+                        except (TypeError, ValueError) as exc:  # a malformed request
+                            log.warning("bad request %.80r: %s", request, exc)
         except (WebSocketDisconnect, RuntimeError):
             pass
         finally:
             task.cancel()
             hub.remove(client)
+            if listening and voice is not None:
+                voice.listen(False)
 
     return app
 
@@ -147,6 +177,16 @@ def _examples() -> list[dict[str, str]]:
 
     return [{"name": s.name, "said": " ".join(t for t, _ in s.script), "kind": s.kind}
             for s in PAPER_SCENARIOS if s.holding is None and not s.no_rays]
+
+
+def _parse(text: str) -> dict[str, Any]:
+    """A page's JSON request; anything else is ignored (logged), never a crash."""
+    try:
+        msg = json.loads(text)
+    except ValueError:
+        log.warning("a page sent text that is not JSON: %.80r", text)
+        return {}
+    return msg if isinstance(msg, dict) else {}
 
 
 def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> None:
@@ -182,7 +222,7 @@ def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> N
 
 
 def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | None = None,
-               log_level: str = "warning") -> int:
+               log_level: str = "warning", voice: str = "auto") -> int:
     """Start the simulated system and the web server; block until interrupted."""
     _require()
     import uvicorn
@@ -192,16 +232,18 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
     objects_cls: list[str] = []
     recogniser, reason = detect(objects_cls)
     speech = SpeechService(recogniser, reason)
-    world = WorldThread(config, hub, speech.status)
+    feedback = SpokenFeedback(hub.publish_event, voice)
+    world = WorldThread(config, hub, speech.status, say=feedback.say)
     world.start()
     world.ready.wait(120)
     if world.error:
         raise UiError(f"the simulated world did not start: {world.error}")
-    app = create_app(world, hub, speech)
+    app = create_app(world, hub, speech, feedback)
     print(f"NMM-HRI web interface: http://{host}:{port}/  (Ctrl-C to quit)", flush=True)
     try:
         uvicorn.run(app, host=host, port=port, log_level=log_level, ws="websockets-sansio")
     finally:
+        feedback.close()
         world.shutdown()
         world.join(5)
     return 0
@@ -220,6 +262,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-confirm", action="store_true",
                         help="run verified programs without asking for confirmation")
     parser.add_argument("--journal", type=Path, default=None, help="session journal file")
+    parser.add_argument("--voice", default="auto", choices=["auto", "piper", "espeak", "off"],
+                        help="offline voice for spoken feedback, switched on per page "
+                             "(default auto: Piper if installed, else espeak-ng)")
 
 
 def serve(args: argparse.Namespace) -> int:
@@ -228,7 +273,7 @@ def serve(args: argparse.Namespace) -> int:
                       image_width=args.width, time_scale=args.time_scale,
                       confirm=not args.no_confirm, journal=args.journal)
     try:
-        return run_server(args.port, args.host, config)
+        return run_server(args.port, args.host, config, voice=getattr(args, "voice", "auto"))
     except UiError as exc:
         print(f"nmm-hri: error: {exc}", flush=True)
         return 2

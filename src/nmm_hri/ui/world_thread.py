@@ -77,12 +77,14 @@ class _Command:
 
 class WorldThread(threading.Thread):
     def __init__(self, config: UiConfig, hub: Hub,
-                 speech_status: Callable[[], dict[str, Any]] | None = None) -> None:
+                 speech_status: Callable[[], dict[str, Any]] | None = None,
+                 say: Callable[[str], None] | None = None) -> None:
         super().__init__(name="nmm-hri-world", daemon=True)
         self.config = config
         self.hub = hub
         self.speech_status = speech_status or (lambda: {"available": False,
                                                         "reason": "not configured"})
+        self._say_fn = say
         self.requests: queue.Queue[tuple[str, dict[str, Any]]] = queue.Queue()
         self.ready = threading.Event()
         self.error: str | None = None
@@ -189,8 +191,9 @@ class WorldThread(threading.Thread):
         self.frames.ready.wait(60)
         if self.frames.error is not None:
             raise RuntimeError(f"the camera renderer did not start: {self.frames.error}")
-        self._frame_period = cfg.time_scale / cfg.fps  # simulated seconds between frames
+        self._frame_period = cfg.time_scale / cfg.fps  # simulated s between ray/pacing ticks
         self._wall0 = time.perf_counter()
+        self._next_frame_wall = self._wall0
         self._sim0 = self.world.time
         self.world.add_frame_hook(self._on_frame, self._frame_period)
         self.world.add_step_hook(self._on_step)
@@ -210,9 +213,11 @@ class WorldThread(threading.Thread):
 
     # ------------------------------------------------------------------ hooks
     def _on_step(self, world: Any) -> None:
-        """After every physics step: keep the clock, time the halt after a STOP."""
+        """After every physics step: keep the clock, send a due frame, time a STOP's halt."""
         t = world.time
         self._sim_t = t
+        if time.perf_counter() >= self._next_frame_wall:
+            self._send_frame(world)
         if self._stop_request_t is None:
             return
         qd = float(np.max(np.abs(world.data.qvel[:6])))
@@ -244,13 +249,23 @@ class WorldThread(threading.Thread):
             self._halt_watch_until = None
 
     def _on_frame(self, world: Any) -> None:
-        """Every frame period of simulated time: rays to fusion, a camera frame, pacing."""
+        """Every frame period of simulated time: rays to fusion, words heard, pacing."""
         t = world.time
-        ray = world.pointing_ray()
         if self._open and self.state in ("listening", "acting"):
+            ray = world.pointing_ray()
             self.system.see(ray)
             self._cmd.rays.append(ray)
         self._hear_due(t)
+        self._pace(t)
+
+    def _send_frame(self, world: Any) -> None:
+        """A camera frame every 1/fps wall seconds (also when the simulation runs slower than
+        time_scale on a loaded machine): the overlay now, the image from the render thread."""
+        now = time.perf_counter()
+        period = 1.0 / self.config.fps
+        self._next_frame_wall = max(self._next_frame_wall + period, now + 0.5 * period)
+        t = world.time
+        ray = world.pointing_ray()
         objects = [world.scene_object(oid) for oid in world.objects]
         pointed, _ = pointed_object(ray, objects)
         joints = {k: list(v) for k, v in world.skeleton().joints.items()}
@@ -277,7 +292,6 @@ class WorldThread(threading.Thread):
         }
         self.frame_count += 1
         self.frames.offer(world.data, header)
-        self._pace(t)
 
     def _pace(self, t: float) -> None:
         """Sleep so that simulated time runs at time_scale x wall time (never catch up)."""
@@ -297,6 +311,12 @@ class WorldThread(threading.Thread):
     def _publish(self, kind: str, payload: dict[str, Any]) -> None:
         self.hub.publish_event({"type": "event", "kind": kind, "payload": payload,
                                 "t": round(self._sim_t, 3)})
+
+    def _say(self, text: str) -> None:
+        """What the robot says: on the page always, aloud when spoken feedback is on."""
+        self._publish("robot_says", {"text": text})
+        if self._say_fn is not None:
+            self._say_fn(text)
 
     def _set_state(self, state: str, message: str = "") -> None:
         self.state = state
@@ -555,6 +575,7 @@ class WorldThread(threading.Thread):
             "text": self._cmd.question.text,
             "candidates": list(self._cmd.question.candidates)}
         self._publish("outcome_view", view)
+        self._say(_spoken_outcome(outcome.verdict, view, self.config.confirm))
         if outcome.verdict is Verdict.OK:
             if self.config.confirm:
                 self._set_state("confirm", "Press Confirm (or say 'yes') to run it, "
@@ -607,12 +628,28 @@ class WorldThread(threading.Thread):
             "steps": [{"index": s.index, "skill": s.skill, "ok": s.ok, "message": s.message}
                       for s in result.steps]})
         self._reset()
+        self._say({ExecutionStatus.SUCCEEDED: "Done.",
+                   ExecutionStatus.STOPPED: "I stopped. The arm is holding still."}.get(
+                       status, f"It did not work: {result.message}"))
         if status is ExecutionStatus.SUCCEEDED:
             self._set_state("idle", f"Done: {result.message}.")
         elif status is ExecutionStatus.STOPPED:
             self._set_state("idle", f"Stopped: {result.message}. The arm is holding still.")
         else:
             self._set_state("idle", f"It did not work: {result.message}")
+
+
+def _spoken_outcome(verdict: Verdict, view: dict[str, Any], confirm: bool) -> str:
+    """The sentence the robot says about a fused and checked command."""
+    if verdict is Verdict.OK:
+        steps = list(view["program_words"]) or ["do nothing"]
+        said = steps[0] if len(steps) == 1 else ", ".join(steps[:-1]) + " and " + steps[-1]
+        text = f"I will {said}."
+        return text + (" Shall I go ahead?" if confirm else "")
+    if verdict is Verdict.CLARIFY:
+        q = view.get("question")
+        return str(q["text"] if q else view["reason"])
+    return str(view["verdict_words"])
 
 
 def _ordinal(n: int) -> str:

@@ -8,7 +8,7 @@
     white: "#fafafa", black: "#212121", grey: "#9e9e9e", gray: "#9e9e9e", orange: "#fb8c00",
     purple: "#8e24aa", brown: "#6d4c41", pink: "#ec407a" };
   const nmm = window.nmm = { frames: 0, fps: 0, state: "", header: null, events: [],
-    connected: false, info: null, stopReports: [] };
+    connected: false, info: null, stopReports: [], spoken: [] };
 
   // ------------------------------------------------------------------ websocket
   let ws = null;
@@ -16,7 +16,10 @@
     const proto = location.protocol === "https:" ? "wss:" : "ws:";
     ws = new WebSocket(proto + "//" + location.host + "/ws");
     ws.binaryType = "arraybuffer";
-    ws.onopen = () => { nmm.connected = true; setStatus("Connected."); };
+    ws.onopen = () => {
+      nmm.connected = true; setStatus("Connected.");
+      if (voiceBox.checked) send({ type: "voice", on: true });  // after a reconnect
+    };
     ws.onclose = () => {
       nmm.connected = false;
       setStatus("Connection lost: reconnecting...");
@@ -186,8 +189,10 @@
       return;
     }
     try {
+      // no automatic gain: it over-amplified and clipped the first word of a command
+      // (the recogniser copes with level); echo cancellation keeps the robot's own voice out
       mic.stream = await navigator.mediaDevices.getUserMedia({ audio: { channelCount: 1,
-        echoCancellation: true, noiseSuppression: true } });
+        echoCancellation: true, noiseSuppression: false, autoGainControl: false } });
       mic.ctx = new (window.AudioContext || window.webkitAudioContext)();
       await mic.ctx.audioWorklet.addModule("/static/mic-worklet.js");
       mic.src = mic.ctx.createMediaStreamSource(mic.stream);
@@ -234,6 +239,50 @@
     }
   });
 
+  // ------------------------------------------------------------------ the robot's voice
+  // Opt-in: the server speaks only while a page has this on; the page fetches each WAV,
+  // decodes it and plays it (the click on the toggle lets the page play sound).
+  const voiceBox = $("voice");
+  const voice = { ctx: null, playing: Promise.resolve() };
+  voiceBox.addEventListener("change", () => {
+    if (voiceBox.checked && !voice.ctx) {
+      const AC = window.AudioContext || window.webkitAudioContext;
+      if (AC) voice.ctx = new AC();
+    }
+    if (voice.ctx && voiceBox.checked) voice.ctx.resume().catch(() => {});
+    send({ type: "voice", on: voiceBox.checked });
+    $("voicestatus").textContent = voiceBox.checked ? "The robot will speak." : "";
+  });
+  function showVoice(v) {
+    if (!v) return;
+    voiceBox.disabled = !v.available;
+    if (!v.available) $("voicestatus").textContent = "No offline voice: " + v.reason;
+  }
+  async function playSpeech(p) {
+    const rec = { id: p.id, text: p.text, bytes: 0, duration: 0, rate: 0, played: false };
+    try {
+      const r = await fetch(p.url);
+      if (!r.ok) throw new Error("HTTP " + r.status);
+      const data = await r.arrayBuffer();
+      rec.bytes = data.byteLength;
+      const buf = await voice.ctx.decodeAudioData(data);
+      rec.duration = buf.duration; rec.rate = buf.sampleRate;
+      // one sentence after the other, never on top of each other
+      voice.playing = voice.playing.then(() => new Promise((done) => {
+        const src = voice.ctx.createBufferSource();
+        src.buffer = buf;
+        src.connect(voice.ctx.destination);
+        src.onended = () => { rec.played = true; done(); };
+        src.start();
+        setTimeout(done, 1000 * buf.duration + 500);  // a suspended output must not block
+      }));
+    } catch (err) {
+      rec.error = String(err && err.message || err);
+      $("voicestatus").textContent = "Could not play the robot's voice: " + rec.error;
+    }
+    nmm.spoken.push(rec);
+  }
+
   // ------------------------------------------------------------------ messages
   function setStatus(text) { $("status").textContent = text; }
   function onMessage(msg) {
@@ -241,6 +290,7 @@
       nmm.info = msg.info;
       fillExamples(msg.examples || []);
       showSpeech(msg.speech);
+      showVoice(msg.voice);
       showStages(msg.info);
       if (msg.error) showError(msg.error);
       return;
@@ -419,6 +469,10 @@
     } else if (kind === "notice") {
       if (!replay) setStatus(p.text);
       if (p.text && p.text.indexOf("speech") >= 0) $("micstatus").textContent = p.text;
+    } else if (kind === "robot_says") {
+      if (!replay) $("robotsays").textContent = p.text;
+    } else if (kind === "speech_audio") {
+      if (!replay && voiceBox.checked && voice.ctx) playSpeech(p);
     } else if (kind === "said") {
       liveWords = [];
     }
