@@ -6,6 +6,7 @@ they are skipped, with the reason, only when those are absent.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import os
@@ -16,7 +17,7 @@ import sys
 import tempfile
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -106,8 +107,8 @@ class SpokenWav:
         self.tail_s = SPOKEN_TAIL_S
 
 
-def _spoken_wav(folder: Path) -> SpokenWav:
-    """SPOKEN_COMMAND said by Piper (else espeak-ng) through nmm_hri.speech.tts, as a WAV."""
+def spoken_wav_of(text: str, folder: Path) -> SpokenWav:
+    """`text` said by Piper (else espeak-ng) through nmm_hri.speech.tts, as a WAV file."""
     try:
         from nmm_hri.speech.tts import synthesise
         from nmm_hri.ui.voice import detect_voice, wav_bytes
@@ -116,34 +117,49 @@ def _spoken_wav(folder: Path) -> SpokenWav:
     voice, reason = detect_voice("auto")
     if voice is None:
         return SpokenWav(None, 0.0, "", reason)
-    res = synthesise(SPOKEN_COMMAND, voice=voice, lead_s=SPOKEN_LEAD_S, tail_s=SPOKEN_TAIL_S)
-    path = folder / "spoken_command.wav"
+    res = synthesise(text, voice=voice, lead_s=SPOKEN_LEAD_S, tail_s=SPOKEN_TAIL_S)
+    path = folder / ("_".join(text.replace(",", "").split()) + ".wav")
     path.write_bytes(wav_bytes(res.samples, res.sample_rate_hz))
     return SpokenWav(path, res.duration_s, voice, "")
 
 
 @pytest.fixture(scope="module")
 def spoken_wav(tmp_path_factory: pytest.TempPathFactory) -> SpokenWav:
-    return _spoken_wav(tmp_path_factory.mktemp("mic"))
+    return spoken_wav_of(SPOKEN_COMMAND, tmp_path_factory.mktemp("mic"))
 
 
 @pytest.fixture(scope="module")
-def browser_context(spoken_wav: SpokenWav) -> Iterator[Any]:
+def playwright() -> Iterator[Any]:
     require_browser()
     from playwright.sync_api import sync_playwright
 
+    with sync_playwright() as p:
+        yield p
+
+
+@contextlib.contextmanager
+def launch(playwright: Any, wav: SpokenWav | None) -> Iterator[Any]:
+    """Headless Chromium whose fake microphone says the WAV (once per capture), or beeps."""
     mic = ["--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream"]
-    if spoken_wav.path is not None:  # the microphone hears a real voice (once per capture)
-        mic.append(f"--use-file-for-fake-audio-capture={spoken_wav.path}%noloop")
-    with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
+    if wav is not None and wav.path is not None:
+        mic.append(f"--use-file-for-fake-audio-capture={wav.path}%noloop")
+    with tempfile.TemporaryDirectory() as profile:
         # bypass_csp: Playwright's own wait_for_function evaluates strings, which the page's
         # Content-Security-Policy (rightly) forbids; external requests are checked below.
-        ctx = p.chromium.launch_persistent_context(
+        ctx = playwright.chromium.launch_persistent_context(
             profile, executable_path=CHROMIUM, headless=True,
             args=[*CHROMIUM_FLAGS, *mic],
             bypass_csp=True, viewport={"width": 1280, "height": 980})
+        try:
+            yield ctx
+        finally:
+            ctx.close()
+
+
+@pytest.fixture(scope="module")
+def browser_context(playwright: Any, spoken_wav: SpokenWav) -> Iterator[Any]:
+    with launch(playwright, spoken_wav) as ctx:
         yield ctx
-        ctx.close()
 
 
 @pytest.fixture(scope="module")
@@ -218,11 +234,31 @@ class PageWatch:
         return path
 
 
-@pytest.fixture()
-def ui(served: Served, browser_context: Any) -> Iterator[PageWatch]:
-    page = browser_context.new_page()
+def open_page(context: Any, served: Served) -> PageWatch:
+    page = context.new_page()
     watch = PageWatch(page, served.url)
     page.goto(served.url + "/")
     page.wait_for_function("window.nmm && nmm.frames > 2 && nmm.state !== ''", timeout=30000)
+    return watch
+
+
+@pytest.fixture()
+def ui(served: Served, browser_context: Any) -> Iterator[PageWatch]:
+    watch = open_page(browser_context, served)
     yield watch
-    page.close()
+    watch.page.close()
+
+
+@pytest.fixture()
+def page_hearing(playwright: Any, served: Served, tmp_path: Path
+                 ) -> Iterator[Callable[[str], tuple[PageWatch, SpokenWav]]]:
+    """make(text): a page in a new Chromium whose microphone says `text` (a real voice)."""
+    with contextlib.ExitStack() as stack:
+        def make(text: str) -> tuple[PageWatch, SpokenWav]:
+            wav = spoken_wav_of(text, tmp_path)
+            if wav.path is None:
+                pytest.skip(f"no voice to feed the fake microphone: {wav.reason}")
+            ctx = stack.enter_context(launch(playwright, wav))
+            return open_page(ctx, served), wav
+
+        yield make

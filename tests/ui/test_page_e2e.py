@@ -41,6 +41,17 @@ def test_page_loads_without_console_errors_or_external_requests(ui: PageWatch) -
     assert any(u.endswith("/static/app.js") for u in ui.requests)
 
 
+def _say_into_the_microphone(ui: PageWatch, wav: Any) -> None:
+    """Hold the talk button while Chromium's fake microphone plays the WAV, then release."""
+    page = ui.page
+    page.hover("#mic")
+    page.mouse.down()  # the fake microphone plays the WAV from the capture's start
+    page.wait_for_function("document.getElementById('mic').getAttribute('aria-pressed') "
+                           "=== 'true'", timeout=10000)
+    time.sleep(wav.duration_s - wav.tail_s + 1.0)
+    page.mouse.up()
+
+
 def _stream(served: Served) -> dict[str, Any]:
     return dict(served.get("/api/stats")["stream"])
 
@@ -132,6 +143,27 @@ def test_spoken_feedback_asks_aloud_and_a_tap_answers(ui: PageWatch, served: Ser
     assert ui.errors == []
 
 
+def test_a_spoken_answer_resolves_the_question(page_hearing: Any, served: Served,
+                                               bench: Bench) -> None:
+    if not served.get("/api/info")["speech"]["available"]:
+        pytest.skip("speech recognition is not installed")
+    ui, wav = page_hearing("the red one")
+    page = ui.page
+    page.fill("#text", "pick the cup")
+    page.press("#text", "Enter")
+    ui.wait_state("clarify")
+    answers = ui.event_count("answer")
+    _say_into_the_microphone(ui, wav)
+    answer = ui.wait_event("answer", after=answers, timeout_s=90)
+    bench["spoken_answer"] = answer
+    assert answer["object"] == "cup_red" and "red" in answer["said"].lower(), answer
+    ui.wait_state("confirm", timeout_s=10)
+    assert "pick up the red cup" in page.inner_text("#program")
+    page.click("#cancel")
+    ui.wait_state("idle")
+    assert ui.errors == []
+
+
 def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Served,
                                                       bench: Bench) -> None:
     page = ui.page
@@ -193,11 +225,8 @@ def test_microphone_hears_a_real_voice_and_the_command_runs(
         pytest.skip(f"no voice to feed the fake microphone: {spoken_wav.reason}")
     n0 = speech["samples_received"]
     outcomes, results = ui.event_count("outcome_view"), ui.event_count("result_view")
-    page.hover("#mic")
-    page.mouse.down()  # Chromium's fake microphone plays the WAV from the capture's start
-    ui.wait_state("listening", timeout_s=10)
-    time.sleep(spoken_wav.duration_s - spoken_wav.tail_s + 1.0)
-    page.mouse.up()
+    _say_into_the_microphone(ui, spoken_wav)
+    assert page.evaluate("nmm.state") == "listening"
     t_release = time.monotonic()
     assert page.evaluate("nmm.audioChunks || 0") >= 5
     view = ui.wait_event("outcome_view", after=outcomes, timeout_s=90)  # the ASR answered

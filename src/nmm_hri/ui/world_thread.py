@@ -510,7 +510,7 @@ class WorldThread(threading.Thread):
             obj = answer_object(text, self._cmd.question.candidates, self.system.scene(),
                                 self.vocab)
             if obj is not None:
-                self._answer(obj)
+                self._answer(obj, said=text)
                 return
             if is_no(text):
                 self._req_cancel()
@@ -593,7 +593,8 @@ class WorldThread(threading.Thread):
             self._reset()
             self._set_state("idle", verdict_words(outcome.verdict.value, outcome.reason))
 
-    def _answer(self, object_id: str) -> None:
+    def _answer(self, object_id: str, said: str | None = None) -> None:
+        """The question's slot gets object_id (tapped, or named in the words `said`)."""
         cmd = self._cmd
         q = cmd.question
         assert q is not None and cmd.outcome is not None
@@ -604,7 +605,7 @@ class WorldThread(threading.Thread):
         words, taps = resolve_with(cmd.words, cmd.taps, cmd.outcome.sequence, q.subcommand,
                                    object_id, self.vocab)
         rays = cmd.rays
-        self._publish("answer", {"object": object_id})
+        self._publish("answer", {"object": object_id, "said": said})
         self._cmd = _Command(words=words, rays=rays)
         self.system.begin()
         self._open = True
