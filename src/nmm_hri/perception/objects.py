@@ -50,7 +50,8 @@ class TabletopConfig:
     """Tunable numbers of the tabletop segmenter (metres, base frame)."""
 
     pixel_step: int = 2  # use every n-th pixel of each row and column
-    depth_median_px: int = 5  # median filter of the depth first (3 or 5; 0: none)
+    depth_smoothing_px: int = 5  # bilateral filter of the depth first (0: none) ...
+    depth_smoothing_sigma_m: float = 0.02  # ... averaging depths this close
     max_range_m: float = 4.0  # depth beyond this is ignored
     workspace_min: tuple[float, float, float] = (-0.30, -0.80, -0.25)
     workspace_max: tuple[float, float, float] = (0.95, 0.80, 0.45)
@@ -68,6 +69,7 @@ class TabletopConfig:
     merge_gap_along_view_cells: int = 3
     min_points: int = 25
     min_cell_neighbours: int = 2  # occupied cells in a point's 3x3 (itself too) to shape it
+    lone_point_max_height_m: float = 0.015  # a point this low with no neighbour is noise
     min_width_m: float = 0.02
     max_width_m: float = 0.45
     table_margin_m: float = 0.01  # objects must stand inside the table's footprint
@@ -136,7 +138,8 @@ class TabletopSegmenter:
         marks, and the pixels of `robot_mask` ((H, W) bool, True on the robot)."""
         cfg = self.config
         step = max(1, cfg.pixel_step)
-        depth = _denoise_depth(frame.depth_m, cfg.depth_median_px)[::step, ::step]
+        depth = _denoise_depth(frame.depth_m, cfg.depth_smoothing_px,
+                               cfg.depth_smoothing_sigma_m)[::step, ::step]
         rows = np.arange(0, frame.intrinsics.height, step)[: depth.shape[0]]
         cols = np.arange(0, frame.intrinsics.width, step)[: depth.shape[1]]
         valid = np.isfinite(depth) & (depth > 0.05) & (depth < cfg.max_range_m)
@@ -226,19 +229,25 @@ class TabletopSegmenter:
         origin = pts[:, :2].min(axis=0)
         cells = np.floor((pts[:, :2] - origin) / g).astype(np.int64)
         shape = cells.max(axis=0) + 1
-        occ = np.zeros((int(shape[1]), int(shape[0])), np.uint8)
-        occ[cells[:, 1], cells[:, 0]] = 1
         kernel = _merge_kernel(cfg.merge_gap_cells, cfg.merge_gap_along_view_cells,
                                np.asarray(frame.T_base_camera)[:3, 2])
-        grown = cv2.dilate(occ, kernel)
-        n_labels, labels = cv2.connectedComponents(grown, connectivity=8)
-        point_label = labels[cells[:, 1], cells[:, 0]]
-        # a point alone in its neighbourhood (depth noise scatters edges along the
-        # viewing ray) joins its object but does not stretch its outline
+
+        def components(mask: npt.NDArray[np.bool_]) -> tuple[int, npt.NDArray[np.int32],
+                                                             npt.NDArray[np.uint8]]:
+            occ = np.zeros((int(shape[1]), int(shape[0])), np.uint8)
+            occ[cells[mask, 1], cells[mask, 0]] = 1
+            n, labels = cv2.connectedComponents(cv2.dilate(occ, kernel), connectivity=8)
+            return n, np.where(mask, labels[cells[:, 1], cells[:, 0]], 0), occ
+
+        # a lone low point is the table's depth noise, not an object: it must not
+        # bridge two objects
+        occ = np.zeros((int(shape[1]), int(shape[0])), np.uint8)
+        occ[cells[:, 1], cells[:, 0]] = 1
         nbrs = cv2.filter2D(occ, -1, np.ones((3, 3), np.float32),
                             borderType=cv2.BORDER_CONSTANT)
-        dense = nbrs[cells[:, 1], cells[:, 0]] >= cfg.min_cell_neighbours
-        out: list[ObjectMeasurement] = []
+        lone = (nbrs[cells[:, 1], cells[:, 0]] <= 1) & (height < cfg.lone_point_max_height_m)
+        n_labels, point_label, _ = components(~lone)
+        standing = np.zeros(len(pts), bool)
         for lab in range(1, n_labels):
             sel = point_label == lab
             if np.count_nonzero(sel) < cfg.min_points:
@@ -247,7 +256,17 @@ class TabletopSegmenter:
             if not np.any(part) and _bottom_hidden(frame, pts[sel], plane):
                 # seen only above something nearer (a cup behind a bin): it stands there
                 part = _standing_part(sel, height, cfg.height_gap_m, np.inf)
-            sel = part
+            standing |= part
+        # again without what hovers (a gripper over two cups must not join them)
+        n_labels, point_label, occ = components(standing)
+        # a point alone in its neighbourhood (depth noise scatters edges along the
+        # viewing ray) joins its object but does not stretch its outline
+        nbrs = cv2.filter2D(occ, -1, np.ones((3, 3), np.float32),
+                            borderType=cv2.BORDER_CONSTANT)
+        dense = nbrs[cells[:, 1], cells[:, 0]] >= cfg.min_cell_neighbours
+        out: list[ObjectMeasurement] = []
+        for lab in range(1, n_labels):
+            sel = point_label == lab
             if np.count_nonzero(sel) < cfg.min_points:
                 continue
             if np.count_nonzero(sel & dense) >= cfg.min_points:
@@ -322,15 +341,18 @@ def _merge_kernel(gap: int, gap_along_view: int, view_axis: F64) -> npt.NDArray[
     return k
 
 
-def _denoise_depth(depth_m: npt.ArrayLike, ksize: int) -> npt.NDArray[np.float32]:
-    """A median filter (ksize 3 or 5; otherwise none): depth noise grows with z^2 (7 mm at
-    1.7 m in the simulated D435) and scatters an object's edges along the viewing ray; the
-    median keeps edges where a mean would blur them into the table."""
+def _denoise_depth(depth_m: npt.ArrayLike, diameter_px: int, sigma_m: float
+                   ) -> npt.NDArray[np.float32]:
+    """An edge-preserving (bilateral) smoothing of the depth image: depth noise grows
+    with z^2 (7 mm at 1.7 m in the simulated D435) and scatters an object's edges along
+    the viewing ray. Only neighbours within about sigma_m in depth are averaged, so a
+    container's 1-2 px rim keeps its depth (a median filter erased it) and holes (0)
+    stay holes. diameter_px < 3: no smoothing."""
     d = np.asarray(depth_m, dtype=np.float32)
-    if ksize not in (3, 5):
+    if diameter_px < 3:
         return d
     d = np.where(np.isfinite(d), d, 0.0).astype(np.float32)
-    return np.asarray(cv2.medianBlur(d, ksize), dtype=np.float32)
+    return np.asarray(cv2.bilateralFilter(d, diameter_px, sigma_m, 2.0), dtype=np.float32)
 
 
 def _fit_circle(xy: F64) -> tuple[float, float, float] | None:
