@@ -6,7 +6,7 @@ UI, the journal and `nmm-hri replay` can show what was seen, chosen and decided.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -96,7 +96,11 @@ def plan_and_verify(
     *,
     planner: Planner | None = None,
     verifier: Verifier | None = None,
+    adjust: Callable[[ActionProgram, SceneState], ActionProgram] | None = None,
 ) -> Outcome:
+    """Plan the fused command and verify the program. adjust may rewrite the unverified
+    program first (the runtime slows steps near the person's hands); it is verified as
+    rewritten."""
     planner = planner or RulePlanner()
     # a planner may try a command in which fusion heard no action ("poor it there") only
     # if it says it can (repairs_actionless): the safety campaign found the bundled model
@@ -117,8 +121,9 @@ def plan_and_verify(
         return Outcome(sequence, plan.intention, None, None, None, verdict, plan.reason,
                        plan.backend or planner.name, plan.notes)
     verifier = verifier or Verifier()
-    report, verified = verifier.verify(plan.program, scene)
-    return Outcome(sequence, plan.intention, plan.program, report, verified, report.verdict,
+    program = adjust(plan.program, scene) if adjust is not None else plan.program
+    report, verified = verifier.verify(program, scene)
+    return Outcome(sequence, plan.intention, program, report, verified, report.verdict,
                    report.reason, plan.backend or planner.name, plan.notes)
 
 

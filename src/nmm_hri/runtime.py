@@ -8,7 +8,9 @@
     system.stop()                       # from any thread, any state
 
 Everything is journalled before it takes effect when a journal is given. The demo, the web
-UI and the nodes drive the same object.
+UI and the nodes drive the same object. The verifier also keeps the arm away from the
+person (safety/limits.py): the latest skeleton given to see_skeleton(), else the simulated
+person; near a tracked hand a program is slowed to the hand speed cap before it is verified.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from nmm_hri.fusion import CommandFuser, FusionConfig
 from nmm_hri.fusion.clarify import answer_clarification
 from nmm_hri.journal import Journal, JournalError
 from nmm_hri.messages import (
+    ActionProgram,
     ExecutionResult,
     ExecutionStatus,
     PointingRay,
@@ -36,6 +39,7 @@ from nmm_hri.pipeline import Outcome, plan_and_verify
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.robot.sim_robot import SimRobot
+from nmm_hri.safety.limits import cap_speed_near_hands, person_checks
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.verify import Check, Verifier
 
@@ -70,13 +74,17 @@ class InteractionSystem:
         scene_source: Callable[[], SceneState] | None = None,
         events: EventSink | None = None,
         stages: Stages | None = None,
+        skeleton_source: Callable[[], Skeleton | None] | None = None,
     ) -> None:
         self.world = world
         self.robot = SimRobot(world)
         self.robot.connect()
         self.executor = Executor(self.robot, world, on_step=self._on_step)
         self.planner = planner or RulePlanner()
-        self.verifier = Verifier(extra_checks=sim_checks(world))
+        self._skeleton: Skeleton | None = None
+        self._skeleton_source = skeleton_source
+        self.verifier = Verifier(extra_checks=[*sim_checks(world),
+                                               *person_checks(self.person)])
         self.journal = journal
         self.fusion_config = fusion_config or FusionConfig()
         self._scene_source = scene_source
@@ -92,6 +100,17 @@ class InteractionSystem:
     def holding(self) -> str | None:
         held = self.executor.held
         return held.obj.id if held is not None else None
+
+    def person(self) -> Skeleton | None:
+        """Where the person is now: the given source, the last skeleton seen, or the
+        simulated person."""
+        if self._skeleton_source is not None:
+            return self._skeleton_source()
+        return self._skeleton if self._skeleton is not None else self.world.skeleton()
+
+    def slow_near_hands(self, program: ActionProgram, scene: SceneState) -> ActionProgram:
+        """The unverified program with its steps near a tracked hand slowed to the cap."""
+        return cap_speed_near_hands(program, scene, self.person())
 
     def scene(self) -> SceneState:
         if self._scene_source is not None:
@@ -137,6 +156,7 @@ class InteractionSystem:
         self._need_fuser().add_ray(ray)
 
     def see_skeleton(self, skeleton: Skeleton) -> None:
+        self._skeleton = skeleton
         self._need_fuser().add_skeleton(skeleton)
 
     def tap(self, object_id: str, t: float | None = None) -> None:
@@ -156,7 +176,7 @@ class InteractionSystem:
         assert self._scene is not None
         sequence = fuser.finish()
         outcome = plan_and_verify(sequence, self._scene, planner=self.planner,
-                                  verifier=self.verifier)
+                                  verifier=self.verifier, adjust=self.slow_near_hands)
         self._fuser = None
         self.pending = outcome if outcome.verdict is Verdict.CLARIFY else None
         self._emit("outcome", outcome.to_json())
@@ -172,7 +192,7 @@ class InteractionSystem:
         sequence = answer_clarification(self.pending.sequence, self._scene.objects, words,
                                         tapped)
         outcome = plan_and_verify(sequence, self._scene, planner=self.planner,
-                                  verifier=self.verifier)
+                                  verifier=self.verifier, adjust=self.slow_near_hands)
         self.pending = outcome if outcome.verdict is Verdict.CLARIFY else None
         self._emit("outcome", outcome.to_json())
         return outcome

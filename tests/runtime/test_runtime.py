@@ -80,3 +80,36 @@ def test_stop_mid_motion_halts_and_the_system_takes_the_next_command(system) -> 
     assert home.verdict is Verdict.OK
     assert system.execute(home).status is ExecutionStatus.SUCCEEDED
     assert threading.active_count() >= 1
+
+
+def _hand_at(p: tuple[float, float, float]):
+    from nmm_hri.messages import Skeleton
+
+    return Skeleton(0.0, {"right_wrist": p, "right_index": p}, {"right_wrist": 0.9,
+                                                                 "right_index": 0.9})
+
+
+def _pick_red(system):
+    system.begin()
+    for i, text in enumerate(["pick", "the", "red", "cup", "finish"]):
+        system.hear(Word(text, i * 0.4, i * 0.4 + 0.3))
+    return system.close()
+
+
+def test_the_arm_slows_near_a_hand_and_keeps_clear_of_the_person(system) -> None:
+    cup = system.scene().get("cup_red")
+    assert cup is not None
+    x, y, _ = cup.position
+    far = _pick_red(system)
+    assert far.verdict is Verdict.OK and far.program is not None
+    assert far.program.steps[0].arg("speed") == 0.15  # the person sits well away
+    system._skeleton = _hand_at((x + 0.18, y, 0.20))  # a hand 18 cm from the cup, in the air
+    near = _pick_red(system)
+    assert near.verdict is Verdict.OK, near.reason
+    assert near.program is not None and near.program.steps[0].arg("speed") == 0.08
+    system._skeleton = _hand_at((x, y, cup.top_z + 0.05))  # a hand right over the cup
+    over = _pick_red(system)
+    assert over.verdict is Verdict.REJECTED and "from your right" in over.reason
+    q_before = system.world.data.qpos[:6].copy()
+    assert system.execute(over).status is ExecutionStatus.FAILED
+    assert (system.world.data.qpos[:6] == q_before).all()

@@ -90,9 +90,10 @@ def run_physical_trial(task: Scenario, seed: int, p: Participant,
         outcome: Outcome | None = None
         if plan is not None and plan.program is not None:
             t0 = time.perf_counter()
-            report, verified = system.verifier.verify(plan.program, scene)
+            adjusted = system.slow_near_hands(plan.program, scene)
+            report, verified = system.verifier.verify(adjusted, scene)
             lat["verification"] = (time.perf_counter() - t0) * 1000
-            outcome = Outcome(sequence, plan.intention, plan.program, report, verified,
+            outcome = Outcome(sequence, plan.intention, adjusted, report, verified,
                               report.verdict, report.reason, system.planner.name)
         closing_s = 1.5 if sequence.closed_by in ("pause", "end") else 0.0
         lat["end_of_utterance"] = closing_s * 1000
