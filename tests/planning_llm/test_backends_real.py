@@ -4,6 +4,7 @@ in-process, both with the bundled SmolLM2-135M-Instruct GGUF."""
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import pytest
@@ -32,8 +33,9 @@ SHORT = [{"role": "system", "content": "You control a robot arm. Answer in JSON.
 
 
 @pytest.fixture(scope="module")
-def local(model_path: Path) -> LlamaCppBackend:
-    return LlamaCppBackend(LocalConfig(model_path=str(model_path)))
+def local(model_path: Path, tmp_path_factory: pytest.TempPathFactory) -> LlamaCppBackend:
+    return LlamaCppBackend(LocalConfig(model_path=str(model_path),
+                                       state_cache_dir=str(tmp_path_factory.mktemp("kv"))))
 
 
 @pytest.fixture(scope="module")
@@ -102,3 +104,27 @@ def test_local_planner_on_a_few_commands(local_planner: LLMPlanner) -> None:
             assert got == skills, (script, result.notes)
         else:
             assert got and got[0] == "pick"
+
+
+def test_local_backend_keeps_the_prompt_prefix_state_on_disk(
+        model_path: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    config = LocalConfig(model_path=str(model_path), state_cache_dir=str(tmp_path))
+    options = ['{"choice": 0}', "pick cup_red"]
+    first = LlamaCppBackend(config)
+    first.warm(SHORT[:1])
+    (saved,) = tmp_path.glob("*.kv")
+    want = first.score(SHORT, options)
+    caplog.set_level(logging.INFO, logger="nmm_hri.planning.llm.backends")
+    second = LlamaCppBackend(config)
+    second.warm(SHORT[:1])
+    assert any("restored the prompt prefix" in r.message for r in caplog.records)
+    assert second.score(SHORT, options) == pytest.approx(want, abs=1e-3)
+    caplog.clear()
+    saved.write_bytes(saved.read_bytes()[:4096])  # a damaged file: evaluated again, same answer
+    third = LlamaCppBackend(config)
+    third.warm(SHORT[:1])
+    assert not any("restored" in r.message for r in caplog.records)
+    assert third.score(SHORT, options) == pytest.approx(want, abs=1e-3)
+    other = LlamaCppBackend(config)
+    other.warm([{"role": "system", "content": "Another prompt."}])  # another key, another file
+    assert len(list(tmp_path.glob("*.kv"))) == 2

@@ -158,3 +158,41 @@ def test_a_spoken_action_is_reinterpreted_only_when_it_cannot_apply_and_says_so(
     assert program_dicts(result) == [{"skill": "pick", "object": "cup_red", "speed": 0.15},
                                      {"skill": "place", "target": "plate", "speed": 0.15}]
     assert any("taken as another action" in n for n in result.notes)
+
+
+def test_an_unknown_verb_takes_the_action_of_the_example_with_its_sentence_frame() -> None:
+    # "blick" is in no data file: only the frame "_ me that <thing>" ("bring me that bottle")
+    # says it is a pass, and "_ this and _ it away" ("take this and throw it away") a throw
+    planner = LLMPlanner(FlatScorer())
+    seq, sc, pointed = command([("blick me that", "bottle"), ("bottle", None)])
+    assert [c.skill for c in planner.plan(seq, sc, pointed).program.steps] == [  # type: ignore[union-attr]
+        "pick", "hand_over"]
+    seq, sc, pointed = command([("blick this", "rubbish"), ("and flomp it away", None)])
+    assert [c.skill for c in planner.plan(seq, sc, pointed).program.steps] == [  # type: ignore[union-attr]
+        "pick", "throw"]
+
+
+def test_a_spoken_angle_argues_for_the_action_that_takes_one() -> None:
+    seq, sc, pointed = command([("pick this", "cup_red"), ("cup and blick it there", "bowl_green"),
+                                ("forty five degrees", None)])
+    result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
+    assert [c.skill for c in result.program.steps] == ["pick", "pour"]  # type: ignore[union-attr]
+    assert result.program.steps[1].arg("angle_deg") == 45.0  # type: ignore[union-attr]
+
+
+def test_a_decisive_prior_answers_without_the_model_and_says_so() -> None:
+    class Counting(FlatScorer):
+        calls = 0
+
+        def score(self, messages, options):  # type: ignore[no-untyped-def]
+            Counting.calls += 1
+            return super().score(messages, options)
+
+    seq, sc, pointed = command([("blick me that", "bottle"), ("bottle", None)])
+    # the default margin (2.0) is the model's largest score spread seen on the tune split
+    decided = LLMPlanner(Counting(), LLMPlannerConfig(model_margin=0.01)).plan(seq, sc, pointed)
+    assert Counting.calls == 0 and decided.program is not None
+    assert any("answered by the candidates' prior" in n for n in decided.notes), decided.notes
+    asked = LLMPlanner(Counting(), LLMPlannerConfig(model_margin=100.0)).plan(seq, sc, pointed)
+    assert Counting.calls >= 1 and any("model chose" in n for n in asked.notes)
+    assert program_dicts(asked) == program_dicts(decided)  # a flat model leaves the prior's pick

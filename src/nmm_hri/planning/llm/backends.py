@@ -12,10 +12,14 @@ the planner turns that into a fallback with a note, never into motion.
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
 import importlib.util
 import json
+import logging
 import math
 import os
+import tempfile
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,6 +29,7 @@ from typing import Any, Protocol
 from nmm_hri.errors import MissingExtraError, NmmHriError
 
 Messages = Sequence[dict[str, str]]
+log = logging.getLogger(__name__)
 
 
 class BackendError(NmmHriError):
@@ -153,12 +158,17 @@ class LocalConfig:
 
     n_threads: 1 by default. llama.cpp's OpenMP threads spin; on a 2-core machine shared
     with other work (the robot's perception, speech) 2 threads were 3-100x slower than 1.
+    state_cache: the KV state of the static prompt prefix (the system message, ~1,400
+    tokens: 30-80 s to evaluate on one busy core) is saved once, keyed by the model, the
+    llama.cpp version, the context size and the exact tokens, and restored in ~0.1 s.
     """
 
     model_path: str | None = None
     n_ctx: int = 2048
     n_threads: int = 1
     seed: int = 0
+    state_cache_dir: str | None = None  # None: $XDG_CACHE_HOME/nmm-hri/llama-state
+    state_cache: bool = True  # keep the evaluated system prompt's KV state on disk
 
 
 def chatml(messages: Messages, add_generation_prompt: bool = True) -> str:
@@ -178,6 +188,7 @@ class LlamaCppBackend:
         self.config = config or LocalConfig()
         path = Path(self.config.model_path) if self.config.model_path else bundled_model_path()
         self.model = path.name
+        self._model_id = f"{path.name}:{path.stat().st_size}:{llama_cpp.__version__}"
         self._llama_cpp = llama_cpp
         self._lock = threading.Lock()
         self._llm = llama_cpp.Llama(
@@ -213,7 +224,54 @@ class LlamaCppBackend:
         tokens = self._llm.tokenize(chatml(messages, add_generation_prompt=False).encode("utf-8"),
                                     add_bos=True, special=True)
         with self._lock:
+            path = self._state_path(list(tokens))
+            if path is not None and self._restore(path, list(tokens)):
+                log.info("restored the prompt prefix (%d tokens) from %s", len(tokens), path)
+                return
             self._eval_with_prefix(list(tokens))
+            if path is not None:
+                self._save(path)
+
+    def _state_path(self, tokens: list[int]) -> Path | None:
+        if not self.config.state_cache:
+            return None
+        root = Path(self.config.state_cache_dir) if self.config.state_cache_dir else Path(
+            os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "nmm-hri" / "llama-state"
+        key = hashlib.sha256(json.dumps([self._model_id, self.config.n_ctx, tokens]).encode())
+        return root / f"{key.hexdigest()[:32]}.kv"
+
+    def _save(self, path: Path) -> None:
+        """The KV cache of sequence 0 (not the logits: a request always evaluates past it)."""
+        lib, ctx = self._llama_cpp, self._llm._ctx.ctx
+        size = int(lib.llama_state_seq_get_size(ctx, 0))
+        buf = (ctypes.c_uint8 * size)()
+        n = int(lib.llama_state_seq_get_data(ctx, buf, size, 0))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+            with os.fdopen(fd, "wb") as f:
+                f.write(memoryview(buf)[:n])
+            os.replace(tmp, path)  # atomic: another process never reads half a state
+        except OSError as exc:  # a read-only cache costs only load time
+            log.warning("cannot save the prompt state to %s: %s", path, exc)
+
+    def _restore(self, path: Path, tokens: list[int]) -> bool:
+        try:
+            data = path.read_bytes()
+        except OSError:
+            return False
+        llm = self._llm
+        llm._ctx.kv_cache_seq_rm(-1, 0, -1)
+        buf = (ctypes.c_uint8 * len(data)).from_buffer_copy(data)
+        if int(self._llama_cpp.llama_state_seq_set_data(llm._ctx.ctx, buf, len(data), 0)) \
+                != len(data):
+            log.warning("the prompt state in %s does not fit this model; evaluating", path)
+            llm._ctx.kv_cache_seq_rm(-1, 0, -1)
+            llm.n_tokens = 0
+            return False
+        llm.input_ids[: len(tokens)] = tokens
+        llm.n_tokens = len(tokens)
+        return True
 
     def _eval_with_prefix(self, tokens: list[int]) -> None:
         """Evaluate tokens, reusing the KV cache for the prefix already evaluated."""

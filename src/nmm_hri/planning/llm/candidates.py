@@ -412,6 +412,14 @@ def _near_miss(tok: str, cue: tuple[str, float] | None, reader: Reader) -> bool:
     return reader.vocab.classify(tok) is None and reader.class_of(tok) is not None
 
 
+def _noun_as_verb(tokens: Sequence[_Token], i: int, reader: Reader) -> bool:
+    """A class word right before "it" or a pronoun may be a verb ("trash it", "bin that")."""
+    kind = reader.vocab.classify(tokens[i].text)
+    after = tokens[i + 1].text if i + 1 < len(tokens) else ""
+    pronouns = set(reader.vocab.control.get("pronouns", ())) | {"it"}
+    return i > 0 and kind is not None and kind[0] == "class" and after in pronouns
+
+
 def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabulary,
                      data: PromptData, pointed: Sequence[Pointed] = (),
                      reader: Reader | None = None,
@@ -442,8 +450,10 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
             return False
         fit = frame_fit(frame(tokens, cues if used is None else used, rdr), rdr)
         # a spoken value no step can use ("put it there, forty five degrees") argues against
-        prior -= 0.5 * sum(_numeric(v) and k not in _takes(s.action, vocab)
-                           for s in steps for k, v in s.params)
+        # the reading as much as a quarter of a sentence frame
+        spoken = {k for s in steps for k, v in s.params if _numeric(v)}
+        usable = set().union(*(_takes(s.action, vocab) for s in steps))
+        prior -= 0.25 * FIT_WEIGHT * len(spoken - usable)
         c = CandidateIntention(steps, origin, prior + FIT_WEIGHT * fit, relaxed)
         old = out.get(c.key)
         if old is not None:
@@ -462,6 +472,8 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
     cues = token_cues(tokens, reader)
     unexplained = sum(not _explained(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
     drafts = read_drafts(tokens, cues, pointed, scene, reader)
+    doubtful = sum(_near_miss(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
+    unclear = unexplained + doubtful  # words a literal reading ignores or only guesses at
     reading = steps_from_drafts(drafts, scene, vocab) if drafts else None
     if fused_steps is not None:
         if reading is not None and [(s.action, s.object_id) for s in fused_steps] == [
@@ -474,10 +486,10 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
                     + [(k, v) for k, v in r.params if _numeric(v)])))
                 for f, r in zip(fused_steps, reading, strict=True))
         clean = sequence.status.value == "complete" and not ignored
-        add(fused_steps, "fusion", (0.9 if clean else 0.5) - 0.1 * unexplained)
+        add(fused_steps, "fusion", (0.9 if clean else 0.5) - 0.1 * FIT_WEIGHT * unclear)
     if drafts:
         conf = min(d.confidence for d in drafts)
-        add(reading, "reading", 0.45 + 0.4 * conf - 0.1 * unexplained)
+        add(reading, "reading", 0.45 + 0.4 * conf - 0.1 * FIT_WEIGHT * unclear)
     said = _concepts([t.text for t in tokens], reader)
     for ex in data.examples:
         if not ex.steps:
@@ -491,8 +503,7 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
                 f"example:{ex.say}", 0.2 + (0.75 if ex.task else 0.5) * sim)
     grounded = bool(pointed) or any(s.object_id or s.cls == "table"
                                     for d in drafts for s in d.slots) or "class:table" in said
-    doubtful = sum(_near_miss(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
-    if grounded and (unexplained or doubtful):
+    if grounded and unclear:
         _enumerate(tokens, cues, pointed, scene, reader, add, reinterpret=False)
     # reinterpreting a spoken action word needs an object shown or named, not just "table"
     # ("'); DROP TABLE records" must not become "clean the table")
@@ -513,7 +524,8 @@ def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None
     # words not understood, and words understood only by a near-miss spelling ("leave" is
     # near "lift", "toss" near "towel"): those may be the unknown word for another action
     positions = [i for i, (t, c) in enumerate(zip(tokens, cues, strict=True))
-                 if not _explained(t.text, c, reader) or _near_miss(t.text, c, reader)]
+                 if not _explained(t.text, c, reader) or _near_miss(t.text, c, reader)
+                 or _noun_as_verb(tokens, i, reader)]
     if reinterpret:
         positions += [i for i, c in enumerate(cues) if c is not None]
     positions = sorted(positions)[:4]
@@ -535,7 +547,8 @@ def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None
                     trial[i] = (action, 0.2)
                 drafts = read_drafts(tokens, trial, pointed, scene, reader)
                 steps = steps_from_drafts(drafts, scene, vocab) if drafts else None
-                found |= add(steps, origin, 0.3 * 0.2**k, trial)
+                # Occam: each word read as an action it does not say costs a tenth of a frame
+                found |= add(steps, origin, 0.3 * 0.2**k - 0.1 * FIT_WEIGHT * k, trial)
         if found and reinterpret:
             return
 

@@ -82,6 +82,10 @@ class LLMPlannerConfig:
     prior_weight: float = 2.0
     fallback: str = "rules"
     calibrate: float = 0.5  # subtract this times each option's score with nothing said
+    # A candidate whose weighted prior trails the best by more than this is not scored: on
+    # the tune split (320-command bench, seed 0, with and without lexicon.toml) the
+    # calibrated model scores of one request never spread by more than 1.79.
+    model_margin: float = 2.0
 
 
 def render_option(steps: Sequence[IntentStep], pointed: Sequence[Pointed] = (),
@@ -313,8 +317,19 @@ class LLMPlanner:
                 chosen.append((cand, *result))
         if not chosen:
             return None
+        if len(chosen) > 1 and self.config.model_margin > 0:
+            top = self.config.prior_weight * max(c[0].prior for c in chosen)
+            close = [c for c in chosen
+                     if top - self.config.prior_weight * c[0].prior <= self.config.model_margin]
+            if len(close) == 1:
+                notes.append(f"answered by the candidates' prior ({close[0][0].origin}): the "
+                             f"{len(chosen) - 1} others trail by more than the model can move")
+                log.info("planner path: prior (%s), model not called", close[0][0].origin)
+                return (close[0][1], close[0][2]), close[0][0].reinterpreted
+            chosen = close
         if len(chosen) == 1:
             notes.append(f"one candidate ({chosen[0][0].origin}); the model was not needed")
+            log.info("planner path: %s, model not needed", chosen[0][0].origin)
             return (chosen[0][1], chosen[0][2]), chosen[0][0].reinterpreted
         options = [render_option(c[1].steps, pointed, scene) for c in chosen]
         if len(set(options)) < len(options):  # two objects of one class: name them by id
@@ -340,6 +355,7 @@ class LLMPlanner:
                              lambda text: parse_choice_reply(text, len(options)))
         notes.append(f"the model chose {options[best]!r} ({chosen[best][0].origin}) "
                      f"among {len(options)} candidates")
+        log.info("planner path: model chose %r among %d", options[best], len(options))
         return (chosen[best][1], chosen[best][2]), chosen[best][0].reinterpreted
 
     def _generate(self, sequence: CommandSequence, scene: SceneState,
