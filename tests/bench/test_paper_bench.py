@@ -17,18 +17,45 @@ def test_voice_only_names_every_pointed_object_in_words() -> None:
     assert gesture_code(task.script).symbols == 9
 
 
+def test_voice_only_says_where_an_object_is_among_alike_ones() -> None:
+    """With the cups and bowls all white, words must give the place; fusion reads it back
+    to the same object."""
+    from nmm_hri.bench.paper.trials import layout_scene
+    from nmm_hri.fusion import fuse
+    from nmm_hri.messages import Word
+
+    for seed in range(6):
+        scene = layout_scene(seed, alike=True)
+        for oid in ("cup_red", "cup_blue", "bowl_green", "bowl_yellow"):
+            said = describe(scene, oid)
+            assert "white" not in said
+            assert any(w in said for w in ("leftmost", "rightmost", "from the"))
+            text = f"pick {said} finish".split()
+            seq = fuse([Word(w, i * 0.4, i * 0.4 + 0.3) for i, w in enumerate(text)], [],
+                       scene.objects)
+            assert [s.object_id for s in seq.subcommands] == [oid], (said, seq.reason)
+
+
 def test_interpretation_trials_compare_all_methods(tmp_path: Path) -> None:
-    trials, summary = interpretation(per_group=4, seed=0)
+    trials, summary, by_condition = interpretation(per_group=4, seed=0)
+    assert set(by_condition) == {"distinct", "alike"} and by_condition["distinct"] == summary
+    # alike objects take more words to tell apart, pointing does not
+    alike = by_condition["alike"]
+    assert alike["voice_only"]["effort_median"] > summary["voice_only"]["effort_median"]
+    assert alike["voice_only"]["interaction_time_ratio_ours_to_this"] < \
+        summary["voice_only"]["interaction_time_ratio_ours_to_this"]
     assert {"ours", "voice_only", "typed_text", "gesture_code", "ours_no_feedback"} <= set(
         summary)
     assert summary["ours"]["accuracy"] >= 0.9
     for method in ("voice_only", "typed_text", "gesture_code"):
         assert 0 < summary[method]["interaction_time_ratio_ours_to_this"] < 2
-    results = {"interpretation": summary, "clutter_accuracy_vs_spacing": clutter(20, 0),
+    results = {"interpretation": summary, "interpretation_by_condition": by_condition,
+               "clutter_accuracy_vs_spacing": clutter(20, 0),
                "lux_curve": {"error": "skipped in this test"}, "quick": True,
                "measured_at": "now", "wall_s": 1.0, "per_group": 4, "stages": "test"}
     plots = _plots(tmp_path, results)
     report = _report(results, plots)
-    assert "| ours |" in report and "interaction time" in report
+    assert "| distinct | ours |" in report and "| alike | voice_only |" in report
+    assert "interaction time" in report
     for p in plots:
         assert (tmp_path / p).stat().st_size > 1000

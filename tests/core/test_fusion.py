@@ -154,3 +154,39 @@ def test_words_that_contradict_the_pointing_ask_instead_of_guessing() -> None:
     seq = fuse(words("pick this bowl finish"), rays_at("bottle", 0.0, 2.0), SCENE.objects)
     assert seq.status is FusionStatus.CLARIFY
     assert "pointed at the green bottle" in seq.reason
+
+
+ALIKE = [SceneObject(f"cup_{i}", "cup", "white", (0.3, y, 0.045), 0.09, 0.07, True)
+         for i, y in enumerate((0.3, -0.3, 0.1, -0.1))]  # listed out of order on purpose
+BOWL = SceneObject("bowl", "bowl", "green", (0.2, 0.0, 0.03), 0.055, 0.14, True)
+
+
+@pytest.mark.parametrize(("text", "expect"), [
+    ("pick the leftmost cup finish", ["cup_1"]),  # the user's left is -y
+    ("pick the rightmost cup finish", ["cup_0"]),
+    ("pick the second cup from the left finish", ["cup_3"]),
+    ("pick the second cup from the right finish", ["cup_2"]),
+    ("pick the third white cup from the left and put it in the bowl finish",
+     ["cup_2", "bowl"]),
+])
+def test_an_ordinal_picks_one_of_alike_objects(text: str, expect: list[str]) -> None:
+    seq = fuse(words(text), [], [*ALIKE, BOWL])
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [s.object_id for s in seq.subcommands] == expect
+    assert all(s.metric("direction") is None for s in seq.subcommands)  # not "push left"
+
+
+@pytest.mark.parametrize(("text", "reason"), [
+    ("pick the middle cup finish", "no middle one of 4"),
+    ("pick the fifth cup from the left finish", "I see only 4"),
+    ("pick the cup finish", "which cup?"),
+])
+def test_an_ordinal_that_does_not_single_one_out_asks(text: str, reason: str) -> None:
+    seq = fuse(words(text), [], [*ALIKE, BOWL])
+    assert seq.status is FusionStatus.CLARIFY and reason in seq.reason
+
+
+def test_push_left_is_still_a_direction() -> None:
+    seq = fuse(words("push the leftmost cup left finish"), [], [*ALIKE, BOWL])
+    assert [s.object_id for s in seq.subcommands] == ["cup_1"]
+    assert seq.subcommands[0].metric("direction") == "left"

@@ -42,6 +42,10 @@ from nmm_hri.vocabulary import (
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
 _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
+# words that pick one of several alike objects by its place from the user's left (-y):
+# "the leftmost cup", "the second cup from the right", "the middle bowl"
+_ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5,
+             "leftmost": 0, "rightmost": 0, "middle": None}
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,8 @@ class _Slot:
     t_end: float | None = None
     cls: str | None = None
     colour: str | None = None
+    order: str | None = None  # an ordinal word, counted from the left unless from_right
+    from_right: bool = False
 
 
 @dataclass
@@ -163,6 +169,11 @@ class CommandFuser:
 
     # ------------------------------------------------------------------ tokens
     def _token(self, token: str, word: Word) -> None:
+        if token in _ORDINALS and not (token == "second" and self._number):  # not "2 second"
+            slot = self._slot_for("order")
+            slot.order, slot.from_right = token, token == "rightmost"
+            self._note(token)
+            return
         if is_number_word(token) and not (token in ("a", "and") and not self._number):
             self._number.append((token, word.t_start))
             return
@@ -207,6 +218,8 @@ class CommandFuser:
                 return last
             if what == "colour" and last.colour is None and last.cls is None:
                 return last
+            if what == "order" and last.order is None and last.cls is None:
+                return last
             if what == "pronoun" and last.pronoun is None:
                 return last
         if not self._drafts:  # only one slot before an action
@@ -240,6 +253,11 @@ class CommandFuser:
             return
         draft = self._drafts[-1]
         draft.words.append(token)
+        last = draft.slots[-1] if draft.slots else None
+        if group in ("left", "right") and last is not None and last.order in (
+                "first", "second", "third", "fourth", "fifth", "sixth"):
+            last.from_right = group == "right"  # "... from the right": the count's side
+            return
         if group in ("slow", "fast"):
             draft.metrics["speed"] = group
         elif group == "near":
@@ -420,6 +438,8 @@ class CommandFuser:
             if not cands:
                 return _Resolved(None, (), f"I see no {what} on the table")
         if slot.pronoun is None:
+            if slot.order is not None and len(cands) > 1:
+                return self._by_order(slot, cands, what)
             if len(cands) == 1:
                 return _Resolved(cands[0].id, (Candidate(cands[0].id, 0.0),), "")
             names = ", ".join(o.id for o in cands)
@@ -449,6 +469,24 @@ class CommandFuser:
             problem = (f"I heard '{slot.pronoun}' but did not see you point: "
                        f"please point at the {what}")
         return _Resolved(result.object_id, result.candidates, problem)
+
+
+    @staticmethod
+    def _by_order(slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
+        """One of several alike objects by its place from the user's left (-y) or right."""
+        ordered = sorted(cands, key=lambda o: o.position[1], reverse=slot.from_right)
+        n = len(ordered)
+        index = _ORDINALS.get(slot.order or "")
+        if index is None:  # "middle"
+            if n % 2 == 0:
+                return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
+                                 f"which {what}? there is no middle one of {n}")
+            index = n // 2
+        if index >= n:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
+                             f"there is no {slot.order} {what}: I see only {n}")
+        chosen = ordered[index].id
+        return _Resolved(chosen, (Candidate(chosen, 0.0),), "")
 
 
 def forearm_ray(skeleton: Skeleton, arm: str = "right") -> PointingRay | None:

@@ -3,7 +3,9 @@
 Each method turns a task script (fragments with the object pointed at) into what the user
 produces (words, rays, keystrokes or gestures) with its timing. The baselines' time models
 are stated here, not measured:
-- voice only: the user names every object in words (colour and class: "the red cup");
+- voice only: the user names every object in words: its class, its colour where another
+  of its class differs, its place where others look the same ("the second cup from the
+  left");
 - typed text: the same words typed at 1.8 characters per second (an older novice typist)
   with 1.0 s to think before each fragment;
 - gesture code: one memorised gesture per action, two per object (point + confirm), two per
@@ -26,15 +28,33 @@ GESTURE_ERROR = 0.02
 METHODS = ("ours", "voice_only", "typed_text", "gesture_code")
 
 
+ORDINAL_WORDS = ("first", "second", "third", "fourth", "fifth", "sixth")
+
+
 def describe(scene: SceneState, object_id: str) -> str:
-    """The shortest unambiguous spoken description of an object: "the cup" / "the red cup"."""
+    """The shortest unambiguous spoken description of an object: "the cup", "the red cup",
+    or, among alike ones, its place from the user's left (-y) or right: "the leftmost cup",
+    "the second cup from the right"."""
     obj = scene.get(object_id)
     if obj is None:
         return "the thing"
     same_class = [o for o in scene.objects if o.cls == obj.cls]
     if len(same_class) == 1:
         return f"the {obj.cls}"
-    return f"the {obj.colour} {obj.cls}"
+    alike = sorted((o for o in same_class if o.colour == obj.colour),
+                   key=lambda o: o.position[1])
+    colour = f"{obj.colour} " if len(alike) < len(same_class) else ""
+    if len(alike) == 1:
+        return f"the {colour}{obj.cls}"
+    i = next(k for k, o in enumerate(alike) if o.id == obj.id)
+    from_right = len(alike) - 1 - i
+    if i == 0:
+        return f"the leftmost {colour}{obj.cls}"
+    if from_right == 0:
+        return f"the rightmost {colour}{obj.cls}"
+    if i <= from_right:
+        return f"the {ORDINAL_WORDS[i]} {colour}{obj.cls} from the left"
+    return f"the {ORDINAL_WORDS[from_right]} {colour}{obj.cls} from the right"
 
 
 def verbal_script(script: Sequence[tuple[str, str | None]], scene: SceneState

@@ -16,6 +16,7 @@ import numpy as np
 from nmm_hri.bench.paper.methods import METHODS
 from nmm_hri.bench.paper.participants import sample_participant
 from nmm_hri.bench.paper.trials import (
+    CONDITIONS,
     TrialResult,
     clutter_accuracy,
     run_interpretation_trial,
@@ -52,22 +53,32 @@ def _trials_per_task(per_group: int, group: list[Scenario]) -> int:
     return max(1, math.ceil(per_group / len(group)))
 
 
-def interpretation(per_group: int, seed: int) -> tuple[list[TrialResult], dict[str, Any]]:
-    jobs: list[tuple[Scenario, str, int, bool]] = []
-    for group in _tasks_by_group().values():
-        k = _trials_per_task(per_group, group)
-        for task in group:
-            for i in range(k):
-                for method in METHODS:
-                    jobs.append((task, method, seed + i, True))
-                jobs.append((task, "ours", seed + i, False))  # ours without visual feedback
+def interpretation(per_group: int, seed: int
+                   ) -> tuple[list[TrialResult], dict[str, Any], dict[str, Any]]:
+    """Every method on the same trials, in both conditions (distinct and alike objects).
+
+    Returns the trials, the summary of the distinct condition (the paper's tables) and a
+    summary per condition."""
+    jobs: list[tuple[Scenario, str, int, bool, str]] = []
+    for condition in CONDITIONS:
+        for group in _tasks_by_group().values():
+            k = _trials_per_task(per_group, group)
+            for task in group:
+                for i in range(k):
+                    for method in METHODS:
+                        jobs.append((task, method, seed + i, True, condition))
+                    # ours without visual feedback
+                    jobs.append((task, "ours", seed + i, False, condition))
     results = []
-    for task, method, s, feedback in _progress(jobs, "interpretation"):
-        r = run_interpretation_trial(task, method, s, sample_participant(s, feedback))
+    for task, method, s, feedback, condition in _progress(jobs, "interpretation"):
+        r = run_interpretation_trial(task, method, s, sample_participant(s, feedback),
+                                     condition=condition)
         if not feedback:
             r.method = "ours_no_feedback"
         results.append(r)
-    return results, summarise(results)
+    by_condition = {c: summarise([r for r in results if r.condition == c])
+                    for c in CONDITIONS}
+    return results, by_condition["distinct"], by_condition
 
 
 def physical(per_group: int, seed: int) -> dict[str, Any]:
@@ -151,7 +162,14 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
     save(fig, "accuracy_per_type.png")
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.bar(methods, [summary[m]["interaction_s_mean"] for m in methods])
+    by_condition = results.get("interpretation_by_condition", {"distinct": summary})
+    width = 0.8 / len(by_condition)
+    for i, (c, cs) in enumerate(by_condition.items()):
+        ax.bar(np.arange(len(methods)) + i * width,
+               [cs[m]["interaction_s_mean"] if m in cs else 0.0 for m in methods], width,
+               label=f"{c} objects")
+    ax.set_xticks(np.arange(len(methods)) + 0.4 - width / 2, methods)
+    ax.legend(fontsize=7)
     ax.set_ylabel("seconds (mean)")
     ax.set_title("Interaction time: command start to first robot motion")
     ax.tick_params(axis="x", labelsize=7)
@@ -186,6 +204,16 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
     return files
 
 
+CONDITION_TEXT = {"distinct": "objects of a class in different colours",
+                  "alike": "alike objects (the cups and the bowls all white)"}
+
+
+def _ratios(summary: dict[str, Any]) -> dict[str, float | None]:
+    """Ours' mean interaction time over each baseline's, on the same trials."""
+    return {m: v.get("interaction_time_ratio_ours_to_this") for m, v in summary.items()
+            if m not in ("ours", "ours_no_feedback")}
+
+
 def _report(results: dict[str, Any], plots: list[str]) -> str:
     s = results["interpretation"]
     ours = s.get("ours", {})
@@ -199,11 +227,13 @@ def _report(results: dict[str, Any], plots: list[str]) -> str:
         "| claim (paper) | ours, measured here |",
         "|---|---|",
     ]
-    ratios = {m: v.get("interaction_time_ratio_ours_to_this") for m, v in s.items()
-              if m not in ("ours", "ours_no_feedback")}
-    ratio_text = ", ".join(f"{m}: {r:.2f}" for m, r in ratios.items() if r is not None)
+    by_condition = results.get("interpretation_by_condition", {"distinct": s})
+    ratio_text = "; ".join(
+        f"{CONDITION_TEXT[c]}: " + ", ".join(f"{m} {r:.2f}" for m, r in _ratios(v).items()
+                                           if r is not None)
+        for c, v in by_condition.items())
     lines.append(f"| interaction time {PAPER_CLAIMS['interaction_time_ratio']} | ours / "
-                 f"baseline: {ratio_text} |")
+                 f"baseline, {ratio_text} |")
     acc_text = ", ".join(f"{g} {ours.get('groups', {}).get(g, {}).get('accuracy', 0):.3f}"
                          for g in GROUPS)
     lines.append(f"| {PAPER_CLAIMS['accuracy']} | interpretation accuracy: {acc_text} |")
@@ -228,11 +258,12 @@ def _report(results: dict[str, Any], plots: list[str]) -> str:
                      f"{lat['processing_p95']:.0f} ms; the rest is the 1.5 s pause that ends a "
                      f"command not closed by 'finish') |")
     lines += ["", "## Methods", "",
-              "| method | accuracy | interaction time mean (s) | effort (median) |",
-              "|---|---|---|---|"]
-    for m, v in s.items():
-        lines.append(f"| {m} | {v['accuracy']:.3f} | {v['interaction_s_mean']:.1f} | "
-                     f"{v['effort_median']:.0f} |")
+              "| objects | method | accuracy | interaction time mean (s) | effort (median) |",
+              "|---|---|---|---|---|"]
+    for c, summary in by_condition.items():
+        for m, v in summary.items():
+            lines.append(f"| {c} | {m} | {v['accuracy']:.3f} | {v['interaction_s_mean']:.1f} "
+                         f"| {v['effort_median']:.0f} |")
     lines += ["", "Effort is words spoken (ours, voice only), characters typed (typed text) "
               "or gestures made (gesture code). The baselines' time models are stated in "
               "`src/nmm_hri/bench/paper/methods.py`; the participants' in `participants.py`.",
@@ -255,8 +286,9 @@ def run_paper_bench(out: Path, quick: bool = False, seed: int = 0,
                   "(interpretation trials), simulated human in MuJoCo (physical trials); "
                   "scene: simulator truth; planner: rules",
     }
-    trials, summary = interpretation(per_group, seed)
+    trials, summary, by_condition = interpretation(per_group, seed)
     results["interpretation"] = summary
+    results["interpretation_by_condition"] = by_condition
     results["physical"] = physical(3 if quick else per_group, seed)
     results["clutter_accuracy_vs_spacing"] = clutter(100 if quick else 1000, seed)
     results["lux_curve"] = lux_curve(6 if quick else 30, seed)
@@ -269,8 +301,8 @@ def run_paper_bench(out: Path, quick: bool = False, seed: int = 0,
         "accuracy_ours_per_type": {g: summary["ours"]["groups"][g]["accuracy"] for g in GROUPS},
         "end_to_end_success": results["physical"]["success_rate"],
         "clutter_accuracy_25cm": results["clutter_accuracy_vs_spacing"]["0.25"],
-        "interaction_time_ratio": {m: summary[m].get("interaction_time_ratio_ours_to_this")
-                                   for m in summary if m not in ("ours", "ours_no_feedback")},
+        "interaction_time_ratio": _ratios(summary),
+        "interaction_time_ratio_alike_objects": _ratios(by_condition["alike"]),
         "latency_ms_p95": results["physical"]["latency_ms"][
             "end_of_speech_to_first_motion_p95"],
         "lux_curve": results["lux_curve"],

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,14 +40,27 @@ FILLERS = ("um", "uh", "er")
 Listener = Callable[[str, float, SceneState], list[Word]]
 
 
-def layout_scene(seed: int, holding: str | None = None) -> SceneState:
-    """A seeded random layout of the standard objects, without building the physics."""
-    from nmm_hri.sim.layouts import random_layout
+CONDITIONS = ("distinct", "alike")  # objects of a class differ in colour / all look the same
+ALIKE_EXTRA = (("cup_3", "cup", "white", 0), ("cup_4", "cup", "white", 0))
 
-    spec = random_layout(seed)
+
+def layout_scene(seed: int, holding: str | None = None, alike: bool = False) -> SceneState:
+    """A seeded random layout of the standard objects, without building the physics.
+
+    alike: two more cups, and every class with several objects (the four cups, the two
+    bowls) in one colour, white, as in a kitchen cupboard: words must then say where an
+    object is ("the second cup from the left"), pointing need not."""
+    from nmm_hri.sim.layouts import STANDARD_OBJECTS, random_layout
+
+    spec = random_layout(seed, objects=STANDARD_OBJECTS + ALIKE_EXTRA if alike
+                         else STANDARD_OBJECTS)
+    counts: dict[str, int] = {}
+    for o in spec.objects:
+        counts[o.cls] = counts.get(o.cls, 0) + 1
     objects = tuple(
-        SceneObject(o.id, o.cls, o.colour, (o.x, o.y, o.kind.height / 2.0), o.kind.height,
-                    o.kind.width, o.kind.is_container)
+        SceneObject(o.id, o.cls, "white" if alike and counts[o.cls] > 1 else o.colour,
+                    (o.x, o.y, o.kind.height / 2.0), o.kind.height, o.kind.width,
+                    o.kind.is_container)
         for o in spec.objects
     )
     return SceneState(objects, holding)
@@ -77,6 +91,7 @@ class TrialResult:
     reason: str
     corrections: int = 0
     latency_ms: dict[str, float] = field(default_factory=dict)
+    condition: str = "distinct"
 
 
 def _expected(outcome_json: dict[str, Any], task: Scenario) -> bool:
@@ -145,16 +160,19 @@ def _rays(spans: Sequence[tuple[float, float, str]], p: Participant, scene: Scen
 
 
 def run_interpretation_trial(task: Scenario, method: str, seed: int, p: Participant,
-                             listen: Listener | None = None) -> TrialResult:
-    rng = np.random.default_rng(seed * 7919 + hash(method) % 1000)
-    scene = layout_scene(seed, task.holding)
+                             listen: Listener | None = None,
+                             condition: str = "distinct") -> TrialResult:
+    # crc32, not hash(): str hashes change from one process to the next
+    rng = np.random.default_rng(seed * 7919 + zlib.crc32(method.encode()) % 1000)
+    scene = layout_scene(seed, task.holding, alike=condition == "alike")
     listen = listen or scripted_listener(p.word_s)
     config = FusionConfig()
     if method == "gesture_code":
         code = gesture_code(task.script)
         ok = bool(rng.random() > 1.0 - (1.0 - GESTURE_ERROR) ** code.symbols)
         return TrialResult(method, task.name, task.kind, seed, ok, code.duration_s,
-                           code.symbols, "ok" if ok else "misrecognised", "")
+                           code.symbols, "ok" if ok else "misrecognised", "",
+                           condition=condition)
     fragments: list[tuple[str, str | None]]
     fragments = list(task.script) if method == "ours" else list(verbal_script(task.script,
                                                                              scene))
@@ -185,7 +203,7 @@ def run_interpretation_trial(task: Scenario, method: str, seed: int, p: Particip
     js = outcome.to_json()
     return TrialResult(method, task.name, task.kind, seed, _expected(js, task), interaction,
                        effort, js["verdict"], js["reason"], corrections,
-                       {"fusion_plan_verify": processing_s * 1000.0})
+                       {"fusion_plan_verify": processing_s * 1000.0}, condition)
 
 
 def clutter_accuracy(spacing_m: float, trials: int, seed: int = 0, distance_m: float = 2.0,
