@@ -162,7 +162,7 @@ def browser_context(playwright: Any, spoken_wav: SpokenWav) -> Iterator[Any]:
         yield ctx
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def bench() -> Iterator[dict[str, Any]]:
     """Figures the browser tests measure, written to out/ui/bench.json at the end."""
     figures: dict[str, Any] = {"machine": f"{os.cpu_count()} CPU cores",

@@ -180,7 +180,8 @@
   });
 
   // ------------------------------------------------------------------ microphone
-  const mic = { stream: null, ctx: null, node: null, src: null, on: false, available: false };
+  const mic = { stream: null, ctx: null, node: null, src: null, sink: null, on: false,
+    available: false };
   async function micStart() {
     if (mic.on) return;
     if (!mic.available) { setStatus($("micstatus").textContent); return; }
@@ -202,6 +203,15 @@
         if (ws && ws.readyState === WebSocket.OPEN) { ws.send(e.data); nmm.audioChunks = (nmm.audioChunks || 0) + 1; }
       };
       mic.src.connect(mic.node);
+      // Firefox renders only what reaches the output: a silent path keeps the node pulled
+      mic.sink = mic.ctx.createGain();
+      mic.sink.gain.value = 0;
+      mic.node.connect(mic.sink).connect(mic.ctx.destination);
+      if (mic.ctx.state !== "running") {  // it never runs without a sound device
+        await Promise.race([mic.ctx.resume(), new Promise((ok) => setTimeout(ok, 2000))]);
+        if (mic.ctx.state !== "running")
+          throw new Error("the browser's audio does not start (is there a sound device?)");
+      }
       mic.on = true;
       send({ type: "mic_start" });
       $("mic").setAttribute("aria-pressed", "true");
@@ -214,9 +224,10 @@
   function micCleanup() {
     if (mic.src) mic.src.disconnect();
     if (mic.node) mic.node.disconnect();
+    if (mic.sink) mic.sink.disconnect();
     if (mic.stream) mic.stream.getTracks().forEach((t) => t.stop());
     if (mic.ctx) mic.ctx.close();
-    mic.stream = mic.ctx = mic.node = mic.src = null;
+    mic.stream = mic.ctx = mic.node = mic.src = mic.sink = null;
     mic.on = false;
     $("mic").setAttribute("aria-pressed", "false");
     $("mic").textContent = "Hold to talk";

@@ -1,0 +1,218 @@
+"""The page in headless Firefox (Debian's firefox-esr), driven over WebDriver BiDi.
+
+Playwright cannot drive Debian's Firefox (it needs its own patched build, a download);
+Firefox itself speaks WebDriver BiDi (`--remote-debugging-port`), so a small client over the
+`websockets` package the server already needs is enough. Skipped, saying why, when no
+Firefox is installed (apt-get install -y firefox-esr).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import shutil
+import subprocess
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+Served = Any  # conftest.Served
+Bench = dict[str, Any]
+
+FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
+PREFS = {  # fake microphone without a prompt; nothing of Firefox's own goes on the network
+    "media.navigator.streams.fake": True,
+    "media.navigator.permission.disabled": True,
+    "app.update.disabledForTesting": True,
+    "browser.shell.checkDefaultBrowser": False,
+    "browser.safebrowsing.update.enabled": False,
+    "datareporting.policy.dataSubmissionEnabled": False,
+    "toolkit.telemetry.enabled": False,
+    "network.captive-portal-service.enabled": False,
+    "network.connectivity-service.enabled": False,
+    "extensions.update.enabled": False,
+    "media.autoplay.default": 0,
+    "remote.prefs.recommended": True,
+}
+
+
+class Bidi:
+    """A WebDriver BiDi session with one tab: commands, and the events seen so far."""
+
+    def __init__(self, socket: Any) -> None:
+        self.ws = socket
+        self._ids = itertools.count(1)
+        self.events: list[dict[str, Any]] = []
+        self.context = ""
+
+    def cmd(self, method: str, params: dict[str, Any], timeout_s: float = 30.0) -> Any:
+        i = next(self._ids)
+        self.ws.send(json.dumps({"id": i, "method": method, "params": params}))
+        deadline = time.monotonic() + timeout_s
+        while True:
+            msg = json.loads(self.ws.recv(max(0.1, deadline - time.monotonic())))
+            if msg.get("id") == i:
+                if msg.get("type") == "error":
+                    raise AssertionError(f"{method}: {msg.get('error')}: {msg.get('message')}")
+                return msg["result"]
+            if msg.get("type") == "event":
+                self.events.append(msg)
+
+    def js(self, expression: str, gesture: bool = False) -> Any:
+        """Evaluate in the page (awaiting a promise); returns the value as JSON data."""
+        res = self.cmd("script.evaluate", {
+            "expression": f"Promise.resolve(({expression})).then(v => JSON.stringify(v))",
+            "awaitPromise": True,
+            "target": {"context": self.context}, "userActivation": gesture})
+        if res.get("type") == "exception":
+            raise AssertionError(f"{expression}: {res['exceptionDetails'].get('text')}")
+        value = res["result"].get("value")
+        return None if value is None else json.loads(value)
+
+    def wait(self, expression: str, timeout_s: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not self.js(expression):
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out waiting for {expression}")
+            time.sleep(0.1)
+
+    def click(self, selector: str) -> None:
+        """A real pointer click (press and release) in the middle of the element."""
+        x, y = self.js(f"(() => {{ const e = document.querySelector({json.dumps(selector)});"
+                       " e.scrollIntoView({block: 'center'}); const r = "
+                       "e.getBoundingClientRect(); return [r.x + r.width / 2, "
+                       "r.y + r.height / 2]; })()")
+        self.cmd("input.performActions", {"context": self.context, "actions": [{
+            "type": "pointer", "id": "mouse", "actions": [
+                {"type": "pointerMove", "x": round(x), "y": round(y)},
+                {"type": "pointerDown", "button": 0}, {"type": "pointerUp", "button": 0}]}]})
+
+    def console_errors(self) -> list[str]:
+        return [e["params"].get("text", "") for e in self.events
+                if e.get("method") == "log.entryAdded" and e["params"].get("level") == "error"]
+
+    def requests(self) -> list[str]:
+        return [e["params"]["request"]["url"] for e in self.events
+                if e.get("method") == "network.beforeRequestSent"
+                and e["params"].get("context") == self.context]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def firefox(served: Served) -> Iterator[Bidi]:
+    if FIREFOX is None:
+        pytest.skip("no Firefox: apt-get install -y firefox-esr")
+    from websockets.sync.client import connect
+
+    port = _free_port()
+    with tempfile.TemporaryDirectory() as profile:
+        Path(profile, "user.js").write_text("".join(
+            f"user_pref({json.dumps(k)}, {json.dumps(v)});\n" for k, v in PREFS.items()))
+        proc = subprocess.Popen(
+            [FIREFOX, "--headless", "--no-remote", "--profile", profile,
+             f"--remote-debugging-port={port}", "about:blank"],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            assert proc.stdout is not None
+            seen = []
+            for line in proc.stdout:  # Firefox says when its BiDi server listens
+                seen.append(line)
+                if "WebDriver BiDi listening" in line:
+                    break
+            else:
+                pytest.fail("Firefox exited before it listened:\n" + "".join(seen))
+            with connect(f"ws://127.0.0.1:{port}/session", max_size=None) as ws:
+                bidi = Bidi(ws)
+                bidi.cmd("session.new", {"capabilities": {}})
+                bidi.cmd("session.subscribe", {"events": ["log.entryAdded",
+                                                          "network.beforeRequestSent"]})
+                bidi.context = bidi.cmd("browsingContext.getTree", {})["contexts"][0]["context"]
+                bidi.cmd("browsingContext.setViewport", {
+                    "context": bidi.context, "viewport": {"width": 1280, "height": 980}})
+                bidi.cmd("browsingContext.navigate", {"context": bidi.context,
+                                                      "url": served.url + "/",
+                                                      "wait": "complete"})
+                bidi.wait("window.nmm && nmm.frames > 2 && nmm.state !== ''")
+                yield bidi
+                bidi.cmd("session.end", {})
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def test_firefox_loads_the_page_without_errors_and_frames_arrive(firefox: Bidi, served: Served,
+                                                                bench: Bench) -> None:
+    ff = firefox
+    ff.wait("nmm.info && nmm.info.objects.length > 0")
+    assert ff.js("document.title").startswith("NMM-HRI")
+    f0 = ff.js("nmm.frames")
+    time.sleep(2.0)
+    fps = (ff.js("nmm.frames") - f0) / 2.0
+    bench["firefox_fps_page_at_rest"] = round(fps, 1)
+    assert fps >= 10.0, f"only {fps:.1f} frames/s in Firefox"
+    assert ff.js("nmm.header.overlay.objects.length") >= 5
+    external = [u for u in ff.requests()
+                if not u.startswith((served.url + "/", "ws://127.0.0.1", "data:", "blob:"))]
+    assert external == []
+    assert any(u.endswith("/static/app.js") for u in ff.requests())
+    assert ff.console_errors() == []
+
+
+def test_firefox_question_is_asked_aloud_and_a_click_answers_it(firefox: Bidi) -> None:
+    ff = firefox
+    if ff.js("document.getElementById('voice').disabled"):
+        pytest.skip("no offline voice on the server")
+    ff.click("#voice")  # a real click: it also lets the page play sound
+    ff.wait("document.getElementById('voice').checked")
+    n = ff.js("nmm.spoken.length")
+    ff.js("nmm.send({type: 'text', text: 'pick the cup'})")
+    ff.wait("nmm.state === 'clarify'")
+    assert "which cup" in ff.js("document.getElementById('question').textContent").lower()
+    ff.wait(f"nmm.spoken.length > {n}", timeout_s=60)
+    rec = ff.js("nmm.spoken[nmm.spoken.length - 1]")
+    assert "error" not in rec and rec["duration"] > 1.0, rec  # Firefox decoded the WAV
+    ff.click("#candidates button.cand")  # the first candidate's button
+    ff.wait("nmm.state === 'confirm'")
+    assert "pick up the" in ff.js("document.getElementById('program').textContent")
+    ff.click("#voice")
+    ff.click("#cancel")
+    ff.wait("nmm.state === 'idle'")
+    assert ff.console_errors() == []
+
+
+def test_firefox_microphone_streams_audio(firefox: Bidi, served: Served) -> None:
+    ff = firefox
+    speech = served.get("/api/info")["speech"]
+    if not speech["available"]:
+        pytest.skip("speech recognition is not installed on the server")
+    n0 = speech["samples_received"]
+    ff.js("nmm.micStart()", gesture=True)  # Firefox's fake microphone: a tone
+    status = ff.js("document.getElementById('micstatus').textContent")
+    if "does not start" in status:  # the page said why, and nothing hangs
+        assert ff.js("document.getElementById('mic').getAttribute('aria-pressed')") == "false"
+        pytest.skip(f"headless Firefox here has no audio output: {status}")
+    ff.wait("document.getElementById('mic').getAttribute('aria-pressed') === 'true'")
+    time.sleep(1.5)
+    ff.js("nmm.micStop()")
+    assert ff.js("nmm.audioChunks || 0") >= 5
+    received = served.get("/api/info")["speech"]["samples_received"] - n0
+    assert received >= 16000, f"only {received} samples reached the server"
+    ff.wait("['idle', 'clarify', 'confirm'].indexOf(nmm.state) >= 0", timeout_s=90)
+    if ff.js("nmm.state") != "idle":
+        ff.click("#cancel")
+        ff.wait("nmm.state === 'idle'")
+    assert ff.console_errors() == []
