@@ -56,6 +56,7 @@ def test_openai_backend_structured_output_from_a_real_server(llama_server: str) 
 
 def test_openai_planner_end_to_end_and_cache(llama_server: str, tmp_path: Path) -> None:
     config = {"backend": "openai", "cache_dir": str(tmp_path), "k_examples": 2,
+              "model_margin": 100.0,  # always ask the endpoint, however clear the prior
               "openai": {"base_url": llama_server, "model": "smollm2", "timeout_s": 60}}
     planner = make_planner(config)
     seq, sc, pointed = command([("get rid of the", None), ("rubbish", None)])

@@ -189,7 +189,6 @@ def test_a_decisive_prior_answers_without_the_model_and_says_so() -> None:
             return super().score(messages, options)
 
     seq, sc, pointed = command([("blick me that", "bottle"), ("bottle", None)])
-    # the default margin (2.0) is the model's largest score spread seen on the tune split
     decided = LLMPlanner(Counting(), LLMPlannerConfig(model_margin=0.01)).plan(seq, sc, pointed)
     assert Counting.calls == 0 and decided.program is not None
     assert any("answered by the candidates' prior" in n for n in decided.notes), decided.notes

@@ -82,10 +82,12 @@ class LLMPlannerConfig:
     prior_weight: float = 2.0
     fallback: str = "rules"
     calibrate: float = 0.5  # subtract this times each option's score with nothing said
-    # A candidate whose weighted prior trails the best by more than this is not scored: on
-    # the tune split (320-command bench, seed 0, with and without lexicon.toml) the
-    # calibrated model scores of one request never spread by more than 1.79.
-    model_margin: float = 2.0
+    # A candidate whose weighted prior trails the best by more than this is not scored, and
+    # with one left the model is not called. Tune split (160 commands, with and without
+    # lexicon.toml): the model's calibrated preference between the two best candidates had
+    # median 0.37-0.40, p75 0.46-0.61; asking it always (margin 100) changed no answer
+    # there, and each call costs 0.3-3 s on a shared core.
+    model_margin: float = 0.5
 
 
 def render_option(steps: Sequence[IntentStep], pointed: Sequence[Pointed] = (),
@@ -327,6 +329,8 @@ class LLMPlanner:
                 log.info("planner path: prior (%s), model not called", close[0][0].origin)
                 return (close[0][1], close[0][2]), close[0][0].reinterpreted
             chosen = close
+        ranked = sorted((c[0].prior for c in chosen), reverse=True)
+        gap = self.config.prior_weight * (ranked[0] - ranked[1]) if len(ranked) > 1 else 0.0
         if len(chosen) == 1:
             notes.append(f"one candidate ({chosen[0][0].origin}); the model was not needed")
             log.info("planner path: %s, model not needed", chosen[0][0].origin)
@@ -354,7 +358,7 @@ class LLMPlanner:
             best = self._ask(messages, choice_schema(len(options)),
                              lambda text: parse_choice_reply(text, len(options)))
         notes.append(f"the model chose {options[best]!r} ({chosen[best][0].origin}) "
-                     f"among {len(options)} candidates")
+                     f"among {len(options)} candidates (prior gap {gap:.2f})")
         log.info("planner path: model chose %r among %d", options[best], len(options))
         return (chosen[best][1], chosen[best][2]), chosen[best][0].reinterpreted
 
