@@ -105,7 +105,7 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
 
     pos_err: list[float] = []
     size_err: list[float] = []
-    found = total = correct = hidden = 0
+    found = total = correct = hidden = unmatched = 0
     colour_ok = 0
     per_class: dict[str, list[int]] = {}
     ms: list[float] = []
@@ -120,16 +120,18 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
             t0 = time.perf_counter()
             result = perception.process(frame, robot_q=q, robot_mask=mask)
             ms.append((time.perf_counter() - t0) * 1e3)
-            for truth in world.scene_state().objects:
+            truths = world.scene_state().objects
+            unmatched += sum(1 for o in result.objects if _match(truths, o) is None)
+            for truth in truths:
                 if truth.id not in visible or truth.width_m < 0.03:
                     continue
                 total += 1
                 m = _match(result.objects, truth)
-                stats = per_class.setdefault(truth.cls, [0, 0])
-                stats[1] += 1
                 if m is None:
                     continue
                 found += 1
+                stats = per_class.setdefault(truth.cls, [0, 0])
+                stats[1] += 1
                 pos_err.append(float(np.linalg.norm(np.subtract(m.position, truth.position))))
                 size_err.append(abs(m.height_m - truth.height_m))
                 size_err.append(abs(m.width_m - truth.width_m))
@@ -146,8 +148,12 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
         "object_size_error_m_median": float(np.median(size_err)) if size_err else None,
         "classification_accuracy": correct / max(found, 1),
         "colour_accuracy": colour_ok / max(found, 1),
+        # per class over the objects found, like classification_accuracy
         "classification_accuracy_per_class": {c: s[0] / max(s[1], 1)
                                               for c, s in sorted(per_class.items())},
+        # detections farther than the match gate from every object: mostly the visible
+        # sliver of an object the arm hides (it is not scored), else a phantom
+        "object_unmatched_detections": unmatched,
         "objects_ms_median": float(np.median(ms)) if ms else None,
     }
 
@@ -161,8 +167,8 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
     correct = 0
     statuses: dict[str, int] = {}
     failures: list[dict[str, Any]] = []
-    stage: dict[str, list[float]] = {"objects_ms": [], "pose_ms": [], "lift_ms": [],
-                                     "total_ms": []}
+    stage: dict[str, list[float]] = {"enhance_ms": [], "objects_ms": [], "pose_ms": [],
+                                     "lift_ms": [], "second_person_ms": [], "total_ms": []}
     with _world("six_cups", seed, camera) as world, Perception(seed=seed) as perception:
         cups = world.scene_state().objects
         for _ in range(trials):
@@ -181,7 +187,8 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
                     frame = simulate_low_light(frame, lux, rng)
                 res = perception.process(frame, robot_q=world.data.qpos[:6].copy())
                 statuses[res.person_status.value] = statuses.get(res.person_status.value, 0) + 1
-                for key in ("objects_ms", "pose_ms", "lift_ms"):
+                for key in ("enhance_ms", "objects_ms", "pose_ms", "lift_ms",
+                            "second_person_ms"):
                     stage[key].append(getattr(res.timings, key))
                 stage["total_ms"].append(res.timings.total_ms)
                 objects = res.objects

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from nmm_hri.messages import PointingRay, RGBDFrame, SceneObject, Skeleton
 from nmm_hri.perception.classify import is_container
 from nmm_hri.perception.detector import GeometryClassifier, ObjectClassifier
+from nmm_hri.perception.enhance import Enhancement, EnhancerConfig, LowLightEnhancer
 from nmm_hri.perception.objects import (
     SelfFilter,
     TableStatus,
@@ -53,6 +54,8 @@ class PerceptionConfig:
     second_person_min_visibility: float = 0.8
     video: bool = False  # MediaPipe tracking mode (faster; its wrist drifts on held poses)
     self_filter_margin_m: float = 0.015  # robot link capsules are padded by this
+    enhance_low_light: bool = True  # gain, denoise, average dark frames before the pose model
+    enhancer: EnhancerConfig = field(default_factory=EnhancerConfig)
 
 
 @dataclass(frozen=True)
@@ -63,10 +66,12 @@ class StageTimings:
     pose_ms: float = 0.0
     lift_ms: float = 0.0
     second_person_ms: float = 0.0
+    enhance_ms: float = 0.0
 
     @property
     def total_ms(self) -> float:
-        return self.objects_ms + self.pose_ms + self.lift_ms + self.second_person_ms
+        return (self.objects_ms + self.pose_ms + self.lift_ms + self.second_person_ms
+                + self.enhance_ms)
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,7 @@ class PerceptionResult:
     person_status: SkeletonStatus
     messages: tuple[str, ...] = ()
     timings: StageTimings = field(default_factory=StageTimings)
+    enhancement: Enhancement | None = None  # what low-light enhancement did (None: off)
 
     @property
     def ok(self) -> bool:
@@ -103,6 +109,7 @@ class Perception:
         self.classifier = classifier or GeometryClassifier()
         self.tracker = ObjectTracker(cfg.tracker)
         self.lifter = SkeletonLifter(cfg.skeleton)
+        self.enhancer = LowLightEnhancer(cfg.enhancer)
         self._pose = pose
         self._second_pose = second_pose
         self._frame_index = 0
@@ -165,18 +172,24 @@ class Perception:
         i = self._frame_index
         self._frame_index += 1
         messages: list[str] = []
-        pose_ms = lift_ms = second_ms = 0.0
+        pose_ms = lift_ms = second_ms = enhance_ms = 0.0
+        enhancement: Enhancement | None = None
         sk = SkeletonResult(SkeletonStatus.NO_PERSON, None, None, None, "pose disabled")
         t0 = time.perf_counter()
         if cfg.people:
-            kp = self.pose.detect(np.asarray(frame.colour))
+            rgb = np.asarray(frame.colour)
+            if cfg.enhance_low_light:
+                rgb, enhancement = self.enhancer(rgb)
+                enhance_ms = (time.perf_counter() - t0) * 1e3
+                t0 = time.perf_counter()
+            kp = self.pose.detect(rgb)
             t1 = time.perf_counter()
             sk = self.lifter.process(frame, kp)
             t2 = time.perf_counter()
             pose_ms, lift_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
             if kp is not None and cfg.second_person_every_n > 0 \
                     and i % cfg.second_person_every_n == 0:
-                if self._second_person(frame, kp, robot_q, robot_mask):
+                if self._second_person(frame, rgb, kp, robot_q, robot_mask):
                     self._two_people_until = i + cfg.second_person_every_n
                 second_ms = (time.perf_counter() - t2) * 1e3
             if kp is not None and i < self._two_people_until:
@@ -197,21 +210,22 @@ class Perception:
             t=frame.t, objects=self._objects, skeleton=sk.skeleton, ray=ray,
             table_status=self._table.status, person_status=sk.status,
             messages=tuple(m for m in messages if m),
-            timings=StageTimings(objects_ms, pose_ms, lift_ms, second_ms))
+            timings=StageTimings(objects_ms, pose_ms, lift_ms, second_ms, enhance_ms),
+            enhancement=enhancement)
 
     def run(self, frames: Iterable[RGBDFrame]) -> Iterator[PerceptionResult]:
         for frame in frames:
             yield self.process(frame)
 
-    def _second_person(self, frame: RGBDFrame, kp: Keypoints2D,
+    def _second_person(self, frame: RGBDFrame, rgb: npt.NDArray[np.uint8], kp: Keypoints2D,
                        robot_q: Sequence[float] | None = None,
                        robot_mask: npt.NDArray[np.bool_] | None = None) -> bool:
         """Blank the first person and look again. The pose model takes a robot arm for a
         person at times: a "person" whose shoulders lie on the robot (its pixel mask, or
-        within 5 cm of its link capsules) is no person."""
+        within 5 cm of its link capsules) is no person. rgb: the (enhanced) colour image."""
         if self._second_pose is None:
             self._second_pose = MediaPipePose(video=False)
-        img = np.array(frame.colour, copy=True)
+        img = np.array(rgb, copy=True)
         u0, v0, u1, v1 = kp.bbox()
         mu, mv = 0.25 * (u1 - u0) + 10, 0.25 * (v1 - v0) + 10
         h, w = img.shape[:2]
