@@ -525,6 +525,14 @@ def run_planner_bench(backends: Sequence[str] = ("rules", "local"), *, n: int = 
                 config["cache_dir"] = f"{cache_dir}/{name}"
             if name == "openai" and openai:
                 config["openai"] = dict(openai)
+            t0 = time.perf_counter()
             planner = make_planner(config)
+            load_s = time.perf_counter() - t0
+        else:
+            load_s = 0.0
         out["backends"][name] = evaluate(planner, items, seed=seed)
+        out["backends"][name]["load_s"] = round(load_s, 2)  # model + prompt state, if any
+        cache = getattr(planner, "cache", None)
+        if cache is not None:  # replayed replies cost no model time: say how many
+            out["backends"][name]["reply_cache_hits"] = cache.hits
     return out

@@ -8,6 +8,12 @@ where it was pointed at. Candidates come from
 - a tolerant re-reading of the words: paraphrases and mishearings from lexicon.toml,
   near-miss spellings of action and class words, pronouns matched to the pointing,
 - the example tasks of examples.toml whose words are close (multi-step household tasks).
+
+Each candidate's prior adds how well its reading fits the closest example's sentence frame
+(:func:`frame_fit`): a word no data file knows takes the action an example has at the same
+place in the same shape ("deliver me that bottle" ~ "bring me that bottle"). Each word read
+as an action it does not say costs (Occam), and so does each word a literal reading leaves
+unexplained; a spoken number no step can use counts against a reading.
 """
 
 from __future__ import annotations

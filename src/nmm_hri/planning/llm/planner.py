@@ -3,7 +3,8 @@
 Flow for one complete or clarify-worthy command sequence:
 1. build candidate intentions (fusion's reading, a tolerant re-reading of the words,
    retrieved example tasks); keep those the rule compiler turns into a program;
-2. one candidate: use it (the model is not needed); several: the model chooses
+2. one candidate, or one whose prior leads the rest by more than ``model_margin``: use it
+   (the model is not called; the notes and the log say so); several close: the model chooses
    (``local``: log-likelihood of each candidate; ``openai``: a JSON answer constrained to
    the candidates' indices). Modes "intention" and "program" instead let the model write
    the intention / the skill program itself under a JSON schema built from the API and
