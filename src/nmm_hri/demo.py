@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.journal import Journal
-from nmm_hri.messages import ExecutionStatus, SceneState, Verdict, Word
+from nmm_hri.messages import ExecutionStatus, PointingRay, SceneState, Verdict, Word
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.runtime import InteractionSystem, Stages
@@ -204,15 +204,17 @@ class Pointer(Protocol):
     name: str
     rate_hz: float
 
-    def watch(self, world: SimWorld, system: InteractionSystem) -> None: ...
+    def watch(self, world: SimWorld, see: Callable[[PointingRay], None]) -> None:
+        """Look at the world now; give each pointing ray found to see()."""
+        ...
 
 
 class TruthPointer:
     name = "simulator truth (forearm of the simulated person)"
     rate_hz = RAY_RATE_HZ
 
-    def watch(self, world: SimWorld, system: InteractionSystem) -> None:
-        system.see(world.pointing_ray())
+    def watch(self, world: SimWorld, see: Callable[[PointingRay], None]) -> None:
+        see(world.pointing_ray())
 
 
 class PerceivedPointer:
@@ -229,8 +231,8 @@ class PerceivedPointer:
             objects_every_n=1000)))
         self.name = "perception (MediaPipe pose on rendered RGB-D frames)"
 
-    def watch(self, world: SimWorld, system: InteractionSystem) -> None:
-        self.source.sink = system.see
+    def watch(self, world: SimWorld, see: Callable[[PointingRay], None]) -> None:
+        self.source.sink = see
         self.source.push_world(world)
 
 
@@ -270,7 +272,7 @@ def perform(system: InteractionSystem, scenario: Scenario, speaker: Speaker,
     pointer = pointer or TruthPointer()
     while world.time < end:
         world.advance(1.0 / pointer.rate_hz)
-        pointer.watch(world, system)
+        pointer.watch(world, system.see)
     for word in sorted(all_words, key=lambda w: w.t_start):
         system.hear(word)
     outcome = system.close()

@@ -44,6 +44,7 @@ TIP_BELOW_TCP = 0.011
 PALM_ABOVE_TCP = 0.045
 APPROACH_ABOVE_M = 0.05  # fingertips this far above an object's top before descending
 TRANSIT_CLEARANCE_M = 0.05  # over the tallest object during a transit
+VIA_RADIUS_M = 0.24  # where a transit too low over the table passes high by the base
 OPENING_MARGIN_M = 0.025
 DEFAULT_SPEED_M_S = 0.15
 APPROACH_SPEED_M_S = 0.08
@@ -167,16 +168,21 @@ def max_reach_z(x: float, y: float) -> float:
     return max(0.1, 0.38 - (r - 0.2) * 0.68)
 
 
-def transit_z(state: PlanState, xy_points: Sequence[tuple[float, float]],
-              exclude: Sequence[str] = ()) -> float:
-    """TCP height for a transit: over the tallest object, counting the carried object."""
+def clear_z(state: PlanState, exclude: Sequence[str] = ()) -> float:
+    """TCP height that carries the gripper and what it holds over the tallest object."""
     tops = [o.top_z for o in state.obstacles(exclude)]
     hang = TIP_BELOW_TCP
     if state.held is not None:
         hang = max(hang, state.held.tcp_above_bottom_m)
-    z = max([0.0, *tops]) + TRANSIT_CLEARANCE_M + hang
+    return max(max([0.0, *tops]) + TRANSIT_CLEARANCE_M + hang, 0.12)
+
+
+def transit_z(state: PlanState, xy_points: Sequence[tuple[float, float]],
+              exclude: Sequence[str] = ()) -> float:
+    """TCP height for a transit: over the tallest object, counting the carried object, as
+    far as the arm reaches up at xy_points."""
     cap = min(max_reach_z(x, y) for x, y in xy_points) - 0.01
-    return float(min(max(z, 0.12), cap))
+    return float(min(clear_z(state, exclude), cap))
 
 
 def grasp_tcp_height(o: SceneObject) -> float:
@@ -232,6 +238,18 @@ def _transit(state: PlanState, T_from: Mat4 | None, goal_xy: Sequence[float], go
     allowed = frozenset([state.held.obj.id]) if state.held else frozenset()
     if T_from is not None and T_from[2, 3] < z - 0.005:
         prims.append(Move("line", (_up_to(T_from, z),), speed, allowed, "lift"))
+    needed = clear_z(state, exclude)
+    if T_from is not None and needed > z + 0.005:
+        # stretched out, the arm cannot lift what it carries over the tallest object (a
+        # bottle over the bin): pass high by the base on the way, where it reaches higher
+        a0 = math.atan2(T_from[1, 3], T_from[0, 3])
+        a1 = math.atan2(float(goal_xy[1]), float(goal_xy[0]))
+        mid = a0 + math.remainder(a1 - a0, 2 * math.pi) / 2.0
+        via = (VIA_RADIUS_M * math.cos(mid), VIA_RADIUS_M * math.sin(mid))
+        z_via = min(needed, max_reach_z(*via) - 0.01)
+        yaw0 = math.atan2(T_from[1, 0], T_from[0, 0])
+        yaw = yaw0 + math.remainder(goal_yaw - yaw0, 2 * math.pi) / 2.0
+        prims.append(Move("joint", (_at(via, z_via, yaw),), speed, allowed, "transit high"))
     prims.append(Move("joint", (_at(goal_xy, z, goal_yaw),), speed, allowed, "transit"))
     return prims, z
 

@@ -10,15 +10,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nmm_hri.bench.paper.participants import Participant
-from nmm_hri.demo import ScriptedSpeaker, Speaker, judge, record_before
+from nmm_hri.demo import Pointer, ScriptedSpeaker, Speaker, TruthPointer, judge, record_before
 from nmm_hri.fusion import CommandFuser
 from nmm_hri.messages import ExecutionStatus, Verdict, Word
 from nmm_hri.pipeline import Outcome
 from nmm_hri.runtime import InteractionSystem
 from nmm_hri.session.examples import Scenario
 from nmm_hri.sim.world import SimWorld
-
-RAY_RATE_HZ = 30.0
 
 
 @dataclass
@@ -43,7 +41,10 @@ def _offset_m(p: Participant, rng: np.random.Generator) -> tuple[float, float, f
 
 
 def run_physical_trial(task: Scenario, seed: int, p: Participant,
-                       speaker: Speaker | None = None) -> PhysicalResult:
+                       speaker: Speaker | None = None,
+                       pointer: Pointer | None = None) -> PhysicalResult:
+    """One trial; speaker and pointer default to scripted words and the simulated forearm
+    (the demo's AsrSpeaker and PerceivedPointer run the real ASR and pose model)."""
     rng = np.random.default_rng(seed)
     speaker = speaker or ScriptedSpeaker(word_s=p.word_s)
     world = SimWorld("random", seed=seed)
@@ -74,9 +75,10 @@ def run_physical_trial(task: Scenario, seed: int, p: Participant,
             t += duration + p.pause_s
         speech_end = t - p.pause_s
         fuser = CommandFuser(scene.objects)
+        pointer = pointer or TruthPointer()
         while world.time < speech_end + 0.5:
-            world.advance(1.0 / RAY_RATE_HZ)
-            fuser.add_ray(world.pointing_ray())
+            world.advance(1.0 / pointer.rate_hz)
+            pointer.watch(world, fuser.add_ray)
         for w in sorted(words, key=lambda w: w.t_start):
             fuser.add_word(w)
         lat: dict[str, float] = {}

@@ -9,7 +9,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -24,8 +24,12 @@ from nmm_hri.bench.paper.trials import (
 )
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
 
+if TYPE_CHECKING:
+    from nmm_hri.demo import Pointer, Speaker
+
 T = TypeVar("T")
 GROUPS = ("simple", "causal", "sequential")
+REAL_STAGES_PER_GROUP = 8  # trials per group through the real ASR and pose model
 PAPER_CLAIMS = {
     "interaction_time_ratio": "about 0.5 of gesture-, language- and VLM-based baselines",
     "accuracy": "high accuracy across simple, causal and sequential commands",
@@ -81,13 +85,23 @@ def interpretation(per_group: int, seed: int
     return results, by_condition["distinct"], by_condition
 
 
-def physical(per_group: int, seed: int) -> dict[str, Any]:
+def physical(per_group: int, seed: int, real_stages: bool = False) -> dict[str, Any]:
+    """Physical trials of ours; real_stages: through the real ASR on the synthesised voice
+    and the real pose model on rendered frames (as the demo), else scripted word times and
+    the simulated forearm."""
     from nmm_hri.bench.paper.physical import run_physical_trial
 
+    speaker: Speaker | None = None
+    pointer: Pointer | None = None
+    if real_stages:
+        from nmm_hri.demo import AsrSpeaker, PerceivedPointer
+
+        speaker, pointer = AsrSpeaker(), PerceivedPointer()
     jobs = [(task, seed + i) for group in _tasks_by_group().values()
             for task in group for i in range(_trials_per_task(per_group, group))]
-    results = [run_physical_trial(t, s, sample_participant(s))
-               for t, s in _progress(jobs, "physical")]
+    results = [run_physical_trial(t, s, sample_participant(s), speaker, pointer)
+               for t, s in _progress(jobs, "physical, real ASR and pose" if real_stages
+                                     else "physical")]
     out: dict[str, Any] = {"trials": len(results), "groups": {}}
     for g in GROUPS:
         rs = [r for r in results if r.group == g]
@@ -242,6 +256,13 @@ def _report(results: dict[str, Any], plots: list[str]) -> str:
         ph = ", ".join(f"{g} {v['success_rate']:.2f} ({v['trials']})"
                        for g, v in phys["groups"].items())
         lines.append(f"| (end to end) | physical success per type: {ph} |")
+    real = results.get("physical_real_stages", {})
+    if real.get("groups"):
+        ph = ", ".join(f"{g} {v['success_rate']:.2f} ({v['trials']})"
+                       for g, v in real["groups"].items())
+        lines.append(f"| (end to end, real ASR and pose) | physical success per type: {ph} |")
+    elif real.get("error"):
+        lines.append(f"| (end to end, real ASR and pose) | {real['error']} |")
     cl = results["clutter_accuracy_vs_spacing"]
     lines.append(f"| {PAPER_CLAIMS['clutter']} | selection accuracy at 25 cm: "
                  f"{cl.get('0.25', float('nan')):.3f} |")
@@ -268,8 +289,10 @@ def _report(results: dict[str, Any], plots: list[str]) -> str:
               "or gestures made (gesture code). The baselines' time models are stated in "
               "`src/nmm_hri/bench/paper/methods.py`; the participants' in `participants.py`.",
               ""]
-    if phys.get("failures"):
-        lines += ["## Physical failures", ""] + [f"- {f}" for f in phys["failures"][:30]] + [""]
+    for title, part in (("Physical failures", phys),
+                        ("Physical failures through the real ASR and pose", real)):
+        if part.get("failures"):
+            lines += [f"## {title}", ""] + [f"- {f}" for f in part["failures"]] + [""]
     lines += [f"![{p}]({p})" for p in plots]
     return "\n".join(lines) + "\n"
 
@@ -283,13 +306,22 @@ def run_paper_bench(out: Path, quick: bool = False, seed: int = 0,
         "quick": quick, "per_group": per_group,
         "measured_at": time.strftime("%Y-%m-%d %H:%M"),
         "stages": "speech: scripted word times; pointing: simulated forearm rays "
-                  "(interpretation trials), simulated human in MuJoCo (physical trials); "
-                  "scene: simulator truth; planner: rules",
+                  "(interpretation trials), simulated human in MuJoCo (physical trials), "
+                  "and a slice of physical trials through the real ASR (Whisper on the "
+                  "Piper voice) and the real pose model (MediaPipe on rendered RGB-D "
+                  "frames); scene: simulator truth; planner: rules",
     }
     trials, summary, by_condition = interpretation(per_group, seed)
     results["interpretation"] = summary
     results["interpretation_by_condition"] = by_condition
     results["physical"] = physical(3 if quick else per_group, seed)
+    if not quick:  # about 25 s a trial on 2 cores
+        try:
+            results["physical_real_stages"] = physical(REAL_STAGES_PER_GROUP, seed,
+                                                       real_stages=True)
+        except ImportError as exc:
+            results["physical_real_stages"] = {"error": f"speech or vision not installed: "
+                                                        f"{exc}"}
     results["clutter_accuracy_vs_spacing"] = clutter(100 if quick else 1000, seed)
     results["lux_curve"] = lux_curve(6 if quick else 30, seed)
     results["wall_s"] = time.perf_counter() - t0
@@ -300,6 +332,10 @@ def run_paper_bench(out: Path, quick: bool = False, seed: int = 0,
         "accuracy_ours": summary["ours"]["accuracy"],
         "accuracy_ours_per_type": {g: summary["ours"]["groups"][g]["accuracy"] for g in GROUPS},
         "end_to_end_success": results["physical"]["success_rate"],
+        "end_to_end_success_per_type": {g: v["success_rate"] for g, v in
+                                        results["physical"]["groups"].items()},
+        "end_to_end_success_real_asr_and_pose": results.get(
+            "physical_real_stages", {}).get("success_rate"),
         "clutter_accuracy_25cm": results["clutter_accuracy_vs_spacing"]["0.25"],
         "interaction_time_ratio": _ratios(summary),
         "interaction_time_ratio_alike_objects": _ratios(by_condition["alike"]),
