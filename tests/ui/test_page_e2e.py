@@ -124,6 +124,7 @@ def test_spoken_feedback_asks_aloud_and_a_tap_answers(ui: PageWatch, served: Ser
     rec = page.evaluate("nmm.spoken.slice(-1)[0]")
     assert "which cup" in rec["text"].lower() and "error" not in rec, rec
     assert rec["duration"] > 1.0 and rec["bytes"] > 20000, rec  # the browser decoded it
+    ui.screenshot("spoken_question")
     data = urllib.request.urlopen(served.url + f"/api/speech/{rec['id']}.wav", timeout=5).read()
     channels, rate, duration = _wav_info(data)
     # the page decodes at its own output rate, so compare durations

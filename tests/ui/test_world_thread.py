@@ -56,7 +56,7 @@ def test_ambiguous_then_tap_answers(world: tuple[WorldThread, Hub]) -> None:
     _wait(lambda: hub.snapshot()[0].get("state") == "clarify", 20)
     q = hub.snapshot()[0]["question"]
     assert {c["id"] for c in q["candidates"]} == {"cup_red", "cup_blue"}
-    assert "which cup" in SAID[-1].lower(), SAID  # the question is said, not only shown
+    assert SAID[-1] == "Which cup, the red cup or the blue cup?", SAID  # said, not only shown
     assert _events(hub, "robot_says")[-1]["text"] == SAID[-1]
     wt.submit("tap", object_id="cup_red")
     _wait(lambda: hub.snapshot()[0].get("state") == "confirm", 20)

@@ -30,6 +30,7 @@ log = logging.getLogger(__name__)
 Publish = Callable[[dict[str, Any], bytes], None]
 MOVED_EPS = 2e-4  # rad or m: below this in every coordinate, the image is unchanged
 REUSE_MAX_S = 2.0  # render afresh at least this often, moved or not
+LIVE_FACETS = (12, 6)  # slices and stacks of the live view's round shapes
 
 
 @dataclass(frozen=True)
@@ -155,14 +156,17 @@ class FrameStreamer(threading.Thread):
     def _setup(self) -> tuple[Any, Any]:
         import mujoco
 
-        # without multisampling: half the cost on a software GL; the GL context is this
-        # thread's own (created here, used only here)
+        # Cheaper on a software GL, and no different at 480x360: no multisampling (half the
+        # cost) and coarser spheres, capsules and cylinders (12x6 instead of 28x16 facets:
+        # 18.5 -> ~11 ms of CPU a frame). Both are read when the context is made, so the
+        # model's own values are put back at once. The GL context is this thread's own.
         quality = self.model.vis.quality
-        samples, quality.offsamples = int(quality.offsamples), 0
+        saved = (int(quality.offsamples), int(quality.numslices), int(quality.numstacks))
+        quality.offsamples, quality.numslices, quality.numstacks = 0, *LIVE_FACETS
         try:
             renderer = mujoco.Renderer(self.model, self.height, self.width)
         finally:
-            quality.offsamples = samples
+            quality.offsamples, quality.numslices, quality.numstacks = saved
         return renderer, mujoco.MjData(self.model)
 
     def _render(self, renderer: Any, data: Any, snap: Snapshot) -> bytes:

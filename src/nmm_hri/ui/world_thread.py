@@ -575,7 +575,7 @@ class WorldThread(threading.Thread):
             "text": self._cmd.question.text,
             "candidates": list(self._cmd.question.candidates)}
         self._publish("outcome_view", view)
-        self._say(_spoken_outcome(outcome.verdict, view, self.config.confirm))
+        self._say(_spoken_outcome(outcome.verdict, view, self.config.confirm, scene))
         if outcome.verdict is Verdict.OK:
             if self.config.confirm:
                 self._set_state("confirm", "Press Confirm (or say 'yes') to run it, "
@@ -640,17 +640,28 @@ class WorldThread(threading.Thread):
             self._set_state("idle", f"It did not work: {result.message}")
 
 
-def _spoken_outcome(verdict: Verdict, view: dict[str, Any], confirm: bool) -> str:
+def _spoken_outcome(verdict: Verdict, view: dict[str, Any], confirm: bool,
+                    scene: SceneState | None) -> str:
     """The sentence the robot says about a fused and checked command."""
     if verdict is Verdict.OK:
         steps = list(view["program_words"]) or ["do nothing"]
-        said = steps[0] if len(steps) == 1 else ", ".join(steps[:-1]) + " and " + steps[-1]
-        text = f"I will {said}."
+        text = f"I will {_and(steps)}."
         return text + (" Shall I go ahead?" if confirm else "")
+    q = view.get("question")
+    if verdict is Verdict.CLARIFY and q and q["candidates"]:
+        # said, not read: "which cup, the red cup or the blue cup?" (no ids)
+        objs = [scene.get(c) if scene is not None else None for c in q["candidates"]]
+        classes = {o.cls for o in objs if o is not None}
+        what = classes.pop() if len(classes) == 1 else "one"
+        names = [object_name(c, scene) for c in q["candidates"]]
+        return f"Which {what}, {_and(names, 'or')}?"
     if verdict is Verdict.CLARIFY:
-        q = view.get("question")
-        return str(q["text"] if q else view["reason"])
+        return str(view["reason"])
     return str(view["verdict_words"])
+
+
+def _and(items: list[str], word: str = "and") -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + f" {word} " + items[-1]
 
 
 def _ordinal(n: int) -> str:
