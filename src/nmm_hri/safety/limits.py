@@ -75,7 +75,7 @@ def _planned_positions(program: ActionProgram, scene: SceneState
     try:
         plans = plan_program(program.steps, scene)
     except (SkillPlanningError, KeyError, ValueError, TypeError) as exc:
-        return f"the program could not be planned to check it: {exc}"
+        return f"the robot cannot do this: {exc}"  # as reachability says it: one reason
     out = []
     for i, plan in enumerate(plans):
         points: list[npt.NDArray[np.float64]] = []
