@@ -7,6 +7,7 @@ world: the last one leaves the arm stopped mid-motion.
 from __future__ import annotations
 
 import io
+import json
 import os
 import time
 import urllib.request
@@ -60,6 +61,29 @@ def _wav_info(data: bytes) -> tuple[int, int, float]:
     """(channels, sample rate, duration): raises if it is not a WAV."""
     with wave.open(io.BytesIO(data)) as w:
         return w.getnchannels(), w.getframerate(), w.getnframes() / w.getframerate()
+
+
+def test_bad_websocket_requests_are_ignored_and_the_connection_goes_on(served: Served) -> None:
+    from websockets.sync.client import connect
+
+    with connect(served.url.replace("http", "ws") + "/ws", max_size=None) as ws:
+        for bad in ("not json", "[1, 2]", '{"type": "tap", "u": "left"}',
+                    '{"type": "no such thing"}', '{"type": "text", "text": 7}'):
+            ws.send(bad)
+        ws.send(json.dumps({"type": "text", "text": "pick the cup"}))
+        deadline = time.monotonic() + 30
+        state = ""
+        while state != "clarify":
+            assert time.monotonic() < deadline, "no answer after the bad requests"
+            msg = ws.recv(30)
+            if isinstance(msg, str):
+                state = json.loads(msg).get("state", state)
+        ws.send(json.dumps({"type": "cancel"}))
+        while state != "idle":
+            msg = ws.recv(30)
+            if isinstance(msg, str):
+                state = json.loads(msg).get("state", state)
+    assert served.proc.poll() is None
 
 
 def test_live_frames_at_least_10_per_second_while_the_person_points(ui: PageWatch,

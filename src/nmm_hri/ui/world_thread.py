@@ -107,6 +107,7 @@ class WorldThread(threading.Thread):
         self._halt_watch_until: float | None = None
         self.stop_latencies_s: list[float] = []
         self.frame_count = 0
+        self._frames_failed = False
         self.vocab = default_vocabulary()
         self._stop_words = frozenset(self.vocab.control.get("stop", ("stop",)))
         self.info: dict[str, Any] = {}
@@ -292,6 +293,9 @@ class WorldThread(threading.Thread):
         }
         self.frame_count += 1
         self.frames.offer(world.data, header)
+        if self.frames.error is not None and not self._frames_failed:
+            self._frames_failed = True  # say it once; the robot and STOP go on regardless
+            self._publish("notice", {"text": f"the camera view stopped: {self.frames.error}"})
 
     def _pace(self, t: float) -> None:
         """Sleep so that simulated time runs at time_scale x wall time (never catch up)."""
