@@ -19,7 +19,8 @@ from nmm_hri.vocabulary import default_vocabulary
 
 from .helpers import FlatScorer, ScriptedBackend, command, program_dicts
 
-RUBBISH = [("get rid of the rubbish", None)]  # several candidates: the model must choose
+RUBBISH = [("get rid of the rubbish", None)]  # several candidates
+ASK = LLMPlannerConfig(model_margin=100.0)  # ask the model however clear the prior is
 
 
 def test_repairs_speech_the_rules_cannot() -> None:
@@ -49,7 +50,7 @@ def test_expands_a_task_from_the_examples() -> None:
 
 def test_the_model_chooses_among_candidates_constrained_to_their_indices() -> None:
     backend = ScriptedBackend(['{"choice": 1}'])
-    planner = LLMPlanner(backend)
+    planner = LLMPlanner(backend, ASK)
     seq, sc, pointed = command(RUBBISH)
     cands = build_candidates(seq, sc, planner.vocab, planner.data, pointed)
     assert len(cands) >= 2
@@ -62,7 +63,7 @@ def test_the_model_chooses_among_candidates_constrained_to_their_indices() -> No
 
 def test_garbage_is_retried_once_then_reported_never_executed() -> None:
     backend = ScriptedBackend(["sure! here is the plan: import os", '{"choice": 99}'])
-    planner = LLMPlanner(backend)
+    planner = LLMPlanner(backend, ASK)
     seq, sc, pointed = command(RUBBISH)
     result = planner.plan(seq, sc, pointed)
     assert len(backend.calls) == 2
@@ -71,13 +72,13 @@ def test_garbage_is_retried_once_then_reported_never_executed() -> None:
     assert program_dicts(result) == program_dicts(RulePlanner().plan(seq, sc))
 
     clarify = LLMPlanner(ScriptedBackend(["garbage", "garbage"]),
-                         LLMPlannerConfig(fallback="clarify"))
+                         LLMPlannerConfig(fallback="clarify", model_margin=100.0))
     result = clarify.plan(seq, sc, pointed)
     assert result.program is None and result.verdict_hint == "clarify"
 
 
 def test_endpoint_down_falls_back_with_a_note() -> None:
-    planner = LLMPlanner(ScriptedBackend([BackendError("connection refused")]))
+    planner = LLMPlanner(ScriptedBackend([BackendError("connection refused")]), ASK)
     seq, sc, pointed = command(RUBBISH)
     result = planner.plan(seq, sc, pointed)
     assert any("connection refused" in n for n in result.notes)
@@ -121,12 +122,13 @@ def test_injection_and_impossible_requests_never_move() -> None:
 
 def test_cache_replays_without_the_model(tmp_path) -> None:  # type: ignore[no-untyped-def]
     seq, sc, pointed = command(RUBBISH)
-    first = LLMPlanner(ScriptedBackend(['{"choice": 1}']), cache=ReplyCache(tmp_path))
+    first = LLMPlanner(ScriptedBackend(['{"choice": 1}']), ASK, cache=ReplyCache(tmp_path))
     a = first.plan(seq, sc, pointed)
-    replay = LLMPlanner(ScriptedBackend([BackendError("no model here")]),
+    replay = LLMPlanner(ScriptedBackend([BackendError("no model here")]), ASK,
                         cache=ReplyCache(tmp_path))
     b = replay.plan(seq, sc, pointed)
-    assert program_dicts(a) == program_dicts(b) and replay.model_calls == 0
+    assert first.model_calls == 1 and replay.model_calls == 0
+    assert program_dicts(a) == program_dicts(b)
 
 
 def test_factory_builds_backends_by_name() -> None:
@@ -161,19 +163,19 @@ def test_a_spoken_action_is_reinterpreted_only_when_it_cannot_apply_and_says_so(
 
 
 def test_an_unknown_verb_takes_the_action_of_the_example_with_its_sentence_frame() -> None:
-    # "blick" is in no data file: only the frame "_ me that <thing>" ("bring me that bottle")
+    # "zorp" is in no data file: only the frame "_ me that <thing>" ("bring me that bottle")
     # says it is a pass, and "_ this and _ it away" ("take this and throw it away") a throw
     planner = LLMPlanner(FlatScorer())
-    seq, sc, pointed = command([("blick me that", "bottle"), ("bottle", None)])
+    seq, sc, pointed = command([("zorp me that", "bottle"), ("bottle", None)])
     assert [c.skill for c in planner.plan(seq, sc, pointed).program.steps] == [  # type: ignore[union-attr]
         "pick", "hand_over"]
-    seq, sc, pointed = command([("blick this", "rubbish"), ("and flomp it away", None)])
+    seq, sc, pointed = command([("zorp this", "rubbish"), ("and flomp it away", None)])
     assert [c.skill for c in planner.plan(seq, sc, pointed).program.steps] == [  # type: ignore[union-attr]
         "pick", "throw"]
 
 
 def test_a_spoken_angle_argues_for_the_action_that_takes_one() -> None:
-    seq, sc, pointed = command([("pick this", "cup_red"), ("cup and blick it there", "bowl_green"),
+    seq, sc, pointed = command([("pick this", "cup_red"), ("cup and zorp it there", "bowl_green"),
                                 ("forty five degrees", None)])
     result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
     assert [c.skill for c in result.program.steps] == ["pick", "pour"]  # type: ignore[union-attr]
@@ -188,10 +190,18 @@ def test_a_decisive_prior_answers_without_the_model_and_says_so() -> None:
             Counting.calls += 1
             return super().score(messages, options)
 
-    seq, sc, pointed = command([("blick me that", "bottle"), ("bottle", None)])
+    seq, sc, pointed = command([("zorp me that", "bottle"), ("bottle", None)])
     decided = LLMPlanner(Counting(), LLMPlannerConfig(model_margin=0.01)).plan(seq, sc, pointed)
     assert Counting.calls == 0 and decided.program is not None
     assert any("answered by the candidates' prior" in n for n in decided.notes), decided.notes
     asked = LLMPlanner(Counting(), LLMPlannerConfig(model_margin=100.0)).plan(seq, sc, pointed)
     assert Counting.calls >= 1 and any("model chose" in n for n in asked.notes)
     assert program_dicts(asked) == program_dicts(decided)  # a flat model leaves the prior's pick
+
+
+def test_an_unknown_adverb_does_not_become_an_extra_action() -> None:
+    # two unknown words: "frob" sits where "clean the table" has its action; reading
+    # "gently" as a second action (a throw of the towel) is supported by no example
+    seq, sc, pointed = command([("gently frob the table", None)])
+    result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
+    assert [c.skill for c in result.program.steps] == ["pick", "wipe"], result.notes  # type: ignore[union-attr]
