@@ -11,14 +11,19 @@ Everything is journalled before it takes effect when a journal is given. The dem
 UI and the nodes drive the same object. The verifier also keeps the arm away from the
 person (safety/limits.py): the latest skeleton given to see_skeleton(), else the simulated
 person; near a tracked hand a program is slowed to the hand speed cap before it is verified.
+While the arm moves the person is watched too: a tracked hand, arm or head that comes
+within PERSON_STOP_M of the gripper stops it (not during a hand-over, which comes to them).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from nmm_hri.execute.executor import Executor
 from nmm_hri.fusion import CommandFuser, FusionConfig
@@ -38,12 +43,15 @@ from nmm_hri.messages import (
 from nmm_hri.pipeline import Outcome, plan_and_verify
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
+from nmm_hri.robot.kinematics import fk_tool
 from nmm_hri.robot.sim_robot import SimRobot
-from nmm_hri.safety.limits import cap_speed_near_hands, person_checks
+from nmm_hri.safety.limits import cap_speed_near_hands, person_checks, tracked_points
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.verify import Check, Verifier
 
 EventSink = Callable[[str, dict[str, Any]], None]
+PERSON_STOP_M = 0.10  # a tracked body point this near the gripper during a motion stops it
+PERSON_WATCH_S = 0.05  # how often (simulated time) the person is checked during a motion
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,8 @@ class InteractionSystem:
         self._scene: SceneState | None = None
         self._lock = threading.Lock()
         self.busy = False
+        self._skill: str | None = None  # the step running now
+        self._person_stop: str | None = None  # why the person watch stopped the arm
 
     # ------------------------------------------------------------------ state
     def holding(self) -> str | None:
@@ -216,7 +226,17 @@ class InteractionSystem:
                                        "cannot be written (is the disk full?), and nothing "
                                        "moves without a record")
             scene = self.scene()
-            result = self.executor.run(outcome.verified, scene)
+            self._person_stop = None
+            watch = self._person_watch()
+            self.world.add_step_hook(watch)
+            try:
+                result = self.executor.run(outcome.verified, scene)
+            finally:
+                self.world.remove_step_hook(watch)
+                self._skill = None
+            if self._person_stop is not None and result.status is ExecutionStatus.STOPPED:
+                result = dataclasses.replace(result, message=f"{self._person_stop}; "
+                                                             f"{result.message}")
             self._emit("result", {"status": result.status.value, "message": result.message,
                                   "steps": [_step_json(s) for s in result.steps]})
             return result
@@ -228,8 +248,33 @@ class InteractionSystem:
         self._emit("stop", {"busy": self.busy})
         self.executor.stop()
 
+    def _person_watch(self) -> Callable[[SimWorld], None]:
+        """A step hook: every PERSON_WATCH_S, stop the arm if the person is too near."""
+        due = [self.world.time]
+
+        def watch(world: SimWorld) -> None:
+            if world.time < due[0] or self._person_stop is not None \
+                    or self._skill == "hand_over":
+                return
+            due[0] = world.time + PERSON_WATCH_S
+            body = tracked_points(self.person())
+            if not body:
+                return
+            tool = fk_tool(world.data.qpos[:6])[:3, 3]
+            joint, p = min(body.items(), key=lambda kv: float(np.linalg.norm(
+                np.asarray(kv[1]) - tool)))
+            d = float(np.linalg.norm(np.asarray(p) - tool))
+            if d < PERSON_STOP_M:
+                self._person_stop = (f"stopped: your {joint.replace('_', ' ')} came within "
+                                     f"{d * 100:.0f} cm of the gripper")
+                self._emit("person_stop", {"joint": joint, "distance_m": d})
+                self.executor.stop()
+
+        return watch
+
     def _on_step(self, index: int, plan: Any) -> None:
         call = getattr(plan, "call", None)
+        self._skill = getattr(call, "skill", None)
         self._emit("step", {"index": index, "skill": getattr(call, "skill", str(plan))})
 
 

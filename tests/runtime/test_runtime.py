@@ -113,3 +113,32 @@ def test_the_arm_slows_near_a_hand_and_keeps_clear_of_the_person(system) -> None
     q_before = system.world.data.qpos[:6].copy()
     assert system.execute(over).status is ExecutionStatus.FAILED
     assert (system.world.data.qpos[:6] == q_before).all()
+
+
+def test_a_hand_reaching_in_during_a_motion_stops_the_arm(tmp_path) -> None:
+    """The person is watched while the arm moves: a hand that comes over the cup while the
+    arm goes to pick it stops the arm there, and the result says why."""
+    from nmm_hri.robot.kinematics import fk_tool
+
+    world = SimWorld("default", seed=0)
+    cup = world.scene_state().get("cup_red")
+    assert cup is not None
+    start = [0.0]
+    hand = (cup.position[0], cup.position[1], cup.top_z + 0.08)
+
+    def person():
+        # the hand reaches over the cup 1.5 s into the motion
+        return _hand_at(hand) if world.time > start[0] + 1.5 else None
+
+    system = InteractionSystem(world, skeleton_source=person)
+    outcome = _pick_red(system)
+    assert outcome.verdict is Verdict.OK, outcome.reason
+    start[0] = world.time
+    result = system.execute(outcome)
+    assert result.status is ExecutionStatus.STOPPED
+    assert "your right" in result.message and "came within" in result.message
+    tool = fk_tool(world.data.qpos[:6])[:3, 3]
+    assert abs(tool[0] - hand[0]) + abs(tool[1] - hand[1]) < 0.25  # stopped on the way
+    world.advance(0.2)
+    assert abs(world.data.qvel[:6]).max() < 0.05  # and holds still
+    world.close()
