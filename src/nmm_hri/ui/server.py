@@ -229,8 +229,8 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
 
     config = config or UiConfig()
     hub = Hub()
-    objects_cls: list[str] = []
-    recogniser, reason = detect(objects_cls)
+    classes, colours = _scene_words(config)
+    recogniser, reason = detect(classes, colours)
     speech = SpeechService(recogniser, reason)
     feedback = SpokenFeedback(hub.publish_event, voice)
     world = WorldThread(config, hub, speech.status, say=feedback.say)
@@ -238,6 +238,7 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
     world.ready.wait(120)
     if world.error:
         raise UiError(f"the simulated world did not start: {world.error}")
+    speech.warm_up()
     app = create_app(world, hub, speech, feedback)
     print(f"NMM-HRI web interface: http://{host}:{port}/  (Ctrl-C to quit)", flush=True)
     try:
@@ -247,6 +248,18 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
         world.shutdown()
         world.join(5)
     return 0
+
+
+def _scene_words(config: UiConfig) -> tuple[list[str] | None, list[str] | None]:
+    """The classes and colours of the scene's objects, for the recogniser's context."""
+    try:
+        from nmm_hri.sim.layouts import make_layout
+
+        objects = make_layout(config.layout, config.seed).objects
+    except Exception:  # the world thread reports a bad layout; recognise every word then
+        return None, None
+    colours = sorted({o.colour for o in objects if o.colour not in ("", "none", "unknown")})
+    return sorted({o.cls for o in objects}), colours
 
 
 def add_serve_arguments(parser: argparse.ArgumentParser) -> None:

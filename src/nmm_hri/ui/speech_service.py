@@ -33,27 +33,39 @@ class Recogniser(Protocol):
 class _StageRecogniser:
     """nmm_hri.speech's default backend, with the scene's vocabulary as context."""
 
-    def __init__(self, scene_classes: Iterable[str]) -> None:
+    def __init__(self, scene_classes: Iterable[str] | None,
+                 scene_colours: Iterable[str] | None = None) -> None:
         from nmm_hri.speech.backends import DEFAULT_BACKEND
 
         self.name = f"{DEFAULT_BACKEND} (nmm_hri.speech)"
-        self._classes = tuple(scene_classes)
+        # None = every class/colour of the vocabulary; an empty set would mean "none here"
+        self._classes = None if scene_classes is None else tuple(scene_classes)
+        self._colours = None if scene_colours is None else tuple(scene_colours)
         self._backend: Any = None
         self._context: Any = None
+        self._lock = threading.Lock()
+
+    def load(self) -> None:
+        """Load the model (seconds); recognise() does it on first use otherwise."""
+        with self._lock:
+            if self._backend is None:
+                from nmm_hri.speech.backends import get_backend
+                from nmm_hri.speech.context import SpeechContext
+
+                self._backend = get_backend("default")
+                self._context = SpeechContext.make(self._classes, self._colours)
 
     def recognise(self, samples: npt.NDArray[np.float32]) -> list[WordTuple]:
-        if self._backend is None:  # loads the model on first use (seconds)
-            from nmm_hri.speech.backends import get_backend
-            from nmm_hri.speech.context import SpeechContext
-
-            self._backend = get_backend("default")
-            self._context = SpeechContext.make(self._classes)
+        self.load()
         words = self._backend.recognise(samples, self._context)
         return [(w.text, float(w.t_start), float(w.t_end), float(w.confidence)) for w in words]
 
 
-def detect(scene_classes: Iterable[str] = ()) -> tuple[Recogniser | None, str]:
-    """(recogniser, why not): the speech stage if it and an ASR engine are installed."""
+def detect(scene_classes: Iterable[str] | None = None,
+           scene_colours: Iterable[str] | None = None) -> tuple[Recogniser | None, str]:
+    """(recogniser, why not): the speech stage if it and an ASR engine are installed.
+
+    scene_classes / scene_colours: what is in the scene, to bias the recogniser to it."""
     try:
         import nmm_hri.speech.backends
         import nmm_hri.speech.context  # noqa: F401
@@ -63,7 +75,7 @@ def detect(scene_classes: Iterable[str] = ()) -> tuple[Recogniser | None, str]:
     if not engines:
         return None, "no ASR engine is installed: pip install 'nmm-hri[speech]'"
     try:
-        return _StageRecogniser(scene_classes), ""
+        return _StageRecogniser(scene_classes, scene_colours), ""
     except Exception as exc:
         return None, f"the speech stage could not start ({type(exc).__name__}: {exc})"
 
@@ -88,6 +100,20 @@ class SpeechService:
                     "samples_received": self.samples_received}
         return {"available": True, "name": self.recogniser.name,
                 "samples_received": self.samples_received}
+
+    def warm_up(self) -> None:
+        """Load the recogniser's model in the background, so the first utterance is not slow."""
+        load = getattr(self.recogniser, "load", None)
+        if load is None:
+            return
+
+        def work() -> None:
+            try:
+                load()
+            except Exception:  # recognise() will fail again and say why on the page
+                log.exception("the speech model could not be loaded")
+
+        threading.Thread(target=work, name="nmm-hri-asr-load", daemon=True).start()
 
     def start(self) -> None:
         with self._lock:
