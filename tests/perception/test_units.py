@@ -158,3 +158,57 @@ def test_bad_input_gives_a_status() -> None:
     # two people: the second detector still finds someone after the first is blanked
     two = Perception(pose=_FakePose(joints, frame), second_pose=_FakePose(joints, frame))
     assert two.process(frame).person_status is SkeletonStatus.TWO_PEOPLE
+
+
+def test_an_unchanged_scene_is_not_segmented_again() -> None:
+    from nmm_hri.perception.pipeline import PerceptionConfig
+
+    cup = Primitive("cylinder", 0.35, 0.05, 0.09, 0.035)
+    box = Primitive("box", 0.3, -0.2, 0.1, 0.05, 0.05)
+    still = render_synthetic([cup, box])
+    rng = np.random.default_rng(0)
+    with Perception(PerceptionConfig(people=False)) as p:
+        first = p.process(still)
+        assert len(first.objects) == 2
+        for _ in range(3):  # the same scene with depth noise: nothing to do
+            noisy = still.depth_m + rng.normal(0, 0.004, still.depth_m.shape) * (still.depth_m > 0)
+            frame = type(still)(still.colour, noisy.astype(np.float32), still.intrinsics,
+                                still.T_base_camera, still.t)
+            assert p.process(frame).objects == first.objects
+        assert p.objects_skipped == 3
+        moved = p.process(render_synthetic([Primitive("cylinder", 0.35, 0.25, 0.09, 0.035),
+                                            box]))
+        assert p.objects_skipped == 3
+        assert any(abs(o.position[1] - 0.25) < 0.02 for o in moved.objects)
+        # the robot moving is a change too, even where the depth looks the same
+        p.process(still, robot_q=(0, -1.57, 0, -1.57, 0, 0))
+        p.process(still, robot_q=(0.2, -1.57, 0, -1.57, 0, 0))
+        assert p.objects_skipped == 3
+
+
+def test_too_dark_frames_are_not_given_to_the_pose_model() -> None:
+    class CountingPose:
+        calls = 0
+
+        def detect(self, rgb: np.ndarray) -> None:
+            CountingPose.calls += 1
+
+        def close(self) -> None:
+            pass
+
+    lit = render_synthetic([Primitive("box", 0.3, 0.0, 0.1, 0.05, 0.05)])
+    rng = np.random.default_rng(0)
+
+    def dark(level: float, noise: float):  # type: ignore[no-untyped-def]
+        c = lit.colour.astype(np.float64) * level + rng.normal(0.0, noise, lit.colour.shape)
+        return type(lit)(np.clip(c, 0, 255).astype(np.uint8), lit.depth_m, lit.intrinsics,
+                         lit.T_base_camera, lit.t)
+
+    with Perception(pose=CountingPose()) as p:
+        res = p.process(dark(0.03, 3.0))
+        assert res.person_status is SkeletonStatus.TOO_DARK and CountingPose.calls == 0
+        assert res.enhancement is not None and res.enhancement.noise_grey > 30
+        assert "dark" in res.status_message
+        res = p.process(dark(0.2, 0.5))  # dim but clean: enhanced and looked at
+        assert res.person_status is SkeletonStatus.NO_PERSON and CountingPose.calls == 1
+        assert res.enhancement is not None and res.enhancement.applied

@@ -159,8 +159,11 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
 
 
 def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
-                   lux: float | None = None, camera: Any | None = None) -> dict[str, Any]:
-    """Clutter trials: the pointed cup among six, optionally at an illuminance (lux)."""
+                   lux: float | None = None, camera: Any | None = None,
+                   config: PerceptionConfig | None = None, frame_rate_hz: float = 15.0
+                   ) -> dict[str, Any]:
+    """Clutter trials: the pointed cup among six, optionally at an illuminance (lux);
+    frames_per_trial frames at frame_rate_hz from 0.3 s into the hold."""
 
     rng = np.random.default_rng(seed)
     angle_err: list[float] = []
@@ -169,7 +172,9 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
     failures: list[dict[str, Any]] = []
     stage: dict[str, list[float]] = {"enhance_ms": [], "objects_ms": [], "pose_ms": [],
                                      "lift_ms": [], "second_person_ms": [], "total_ms": []}
-    with _world("six_cups", seed, camera) as world, Perception(seed=seed) as perception:
+    segmented: list[float] = []  # objects_ms of the frames that were segmented
+    with _world("six_cups", seed, camera) as world, \
+            Perception(config, seed=seed) as perception:
         cups = world.scene_state().objects
         for _ in range(trials):
             target = cups[int(rng.integers(len(cups)))]
@@ -185,7 +190,10 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
                 frame = world.render_rgbd(noise=True)
                 if lux is not None:
                     frame = simulate_low_light(frame, lux, rng)
+                skipped = perception.objects_skipped
                 res = perception.process(frame, robot_q=world.data.qpos[:6].copy())
+                if perception.objects_skipped == skipped:
+                    segmented.append(res.timings.objects_ms)
                 statuses[res.person_status.value] = statuses.get(res.person_status.value, 0) + 1
                 for key in ("enhance_ms", "objects_ms", "pose_ms", "lift_ms",
                             "second_person_ms"):
@@ -196,7 +204,7 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
                     rays.append(res.ray)
                     truth = world.pointing_ray()
                     angle_err.append(angle_between_deg(res.ray.direction, truth.direction))
-                world.advance(1.0 / 15.0)
+                world.advance(1.0 / frame_rate_hz)
             perceived_cups = [o for o in objects if o.cls == "cup"] or list(objects)
             choice = resolve_deictic(rays, perceived_cups, max_distance_m=0.2,
                                      min_separation=0.5)
@@ -220,20 +228,34 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
         "person_status_counts": statuses,
         "failures": failures,
         "stage_ms_median": {k: float(np.median(v)) if v else None for k, v in stage.items()},
+        # the tracker keeps the objects of an unchanged scene (a held pose): the table is
+        # segmented on this fraction of frames, taking objects_ms_when_segmented
+        "objects_segmented_fraction": len(segmented) / max(len(stage["total_ms"]), 1),
+        "objects_ms_when_segmented_median": float(np.median(segmented)) if segmented
+        else None,
     }
 
 
 def run_perception_bench(trials: int = 200, seed: int = 0, *, object_layouts: int = 20,
                          lux_levels: tuple[float, ...] = tuple(map(float, LUX_LEVELS)),
-                         lux_trials: int = 20, frames_per_trial: int = 4) -> dict[str, Any]:
-    """Everything issue 4 asks for, as one JSON-able dict (640x480, this machine)."""
+                         lux_trials: int = 20, frames_per_trial: int = 4,
+                         lux_frames_per_trial: int = 8, lux_frame_rate_hz: float = 30.0
+                         ) -> dict[str, Any]:
+    """Everything issue 4 asks for, as one JSON-able dict (640x480, this machine).
+
+    The low-light trials take the camera's own 30 fps over the same 0.27 s of the hold
+    as the clutter trials' 4 frames at 15 fps: in the dark, averaging frames while the
+    person holds still is what makes them visible, so the frame rate matters there."""
     t0 = time.perf_counter()
     objects = bench_objects(object_layouts, seed)
     pointing = bench_pointing(trials, seed, frames_per_trial)
     low: dict[str, float] = {}
+    low_status: dict[str, dict[str, int]] = {}
     for lux in lux_levels:
-        low[f"{lux:g}"] = bench_pointing(lux_trials, seed + 7, frames_per_trial,
-                                         lux=lux)["selection_accuracy"]
+        r = bench_pointing(lux_trials, seed + 7, lux_frames_per_trial, lux=lux,
+                           frame_rate_hz=lux_frame_rate_hz)
+        low[f"{lux:g}"] = r["selection_accuracy"]
+        low_status[f"{lux:g}"] = r["person_status_counts"]
     stage = pointing["stage_ms_median"]
     return {
         **objects,
@@ -244,7 +266,12 @@ def run_perception_bench(trials: int = 200, seed: int = 0, *, object_layouts: in
         "person_status_counts": pointing["person_status_counts"],
         "ms_per_frame_median": stage["total_ms"],
         "ms_per_stage_median": {k: v for k, v in stage.items() if k != "total_ms"},
+        "objects_segmented_fraction": pointing["objects_segmented_fraction"],
+        "objects_ms_when_segmented_median": pointing["objects_ms_when_segmented_median"],
         "low_light_trials_per_level": lux_trials,
+        "low_light_frames_per_trial": lux_frames_per_trial,
+        "low_light_frame_rate_hz": lux_frame_rate_hz,
         "low_light_selection_accuracy": low,
+        "low_light_person_status_counts": low_status,
         "bench_wall_s": time.perf_counter() - t0,
     }

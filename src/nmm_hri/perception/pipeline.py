@@ -22,6 +22,7 @@ from nmm_hri.messages import PointingRay, RGBDFrame, SceneObject, Skeleton
 from nmm_hri.perception.classify import is_container
 from nmm_hri.perception.detector import GeometryClassifier, ObjectClassifier
 from nmm_hri.perception.enhance import Enhancement, EnhancerConfig, LowLightEnhancer
+from nmm_hri.perception.geometry import backproject, transform_points
 from nmm_hri.perception.objects import (
     SelfFilter,
     TableStatus,
@@ -49,13 +50,35 @@ class PerceptionConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     track_objects: bool = True
     objects_every_n: int = 1  # segment the table every n-th frame (objects move slowly)
+    # ... and only when the scene changed: the depth moved by scene_change_m at
+    # scene_change_samples of a coarse grid of pixels, the robot moved, or what it holds
+    # changed; at least every objects_max_age frames anyway (0: every frame)
+    objects_max_age: int = 30
+    scene_change_m: float = 0.04
+    scene_change_samples: int = 4
+    scene_change_grid_px: int = 8
     people: bool = True  # run the pose model at all
     second_person_every_n: int = 10  # look for a second person every n frames (0: never)
     second_person_min_visibility: float = 0.8
     video: bool = False  # MediaPipe tracking mode (faster; its wrist drifts on held poses)
+    video_smoothing: bool | None = None  # MediaPipe's own landmark filter (None: = video)
     self_filter_margin_m: float = 0.015  # robot link capsules are padded by this
     enhance_low_light: bool = True  # gain, denoise, average dark frames before the pose model
     enhancer: EnhancerConfig = field(default_factory=EnhancerConfig)
+    # an enhanced frame noisier than this (grey levels, before the denoise) is not given
+    # to the pose model: in the dark its guesses are wild rays; a few more frames of
+    # averaging while the person holds still bring the noise down
+    max_pose_noise_grey: float = 30.0
+
+
+@dataclass(frozen=True)
+class _SceneKey:
+    """What the last segmented frame looked like (for skipping unchanged frames)."""
+
+    depth: npt.NDArray[np.float32]  # coarse grid of the depth image
+    robot_q: tuple[float, ...] | None
+    holding: str | None
+    workspace: npt.NDArray[np.bool_]  # grid samples inside the workspace box
 
 
 @dataclass(frozen=True)
@@ -116,11 +139,15 @@ class Perception:
         self._objects: tuple[SceneObject, ...] = ()
         self._table = TabletopResult(TableStatus.NO_DEPTH, (), None, "no frame yet")
         self._two_people_until = -1
+        self._objects_key: _SceneKey | None = None
+        self._objects_age = 0
+        self.objects_skipped = 0  # frames whose objects came from an unchanged scene
 
     @property
     def pose(self) -> PoseBackend:
         if self._pose is None:
-            self._pose = MediaPipePose(video=self.config.video)
+            self._pose = MediaPipePose(video=self.config.video,
+                                       smooth=self.config.video_smoothing)
         return self._pose
 
     def close(self) -> None:
@@ -182,9 +209,14 @@ class Perception:
                 rgb, enhancement = self.enhancer(rgb)
                 enhance_ms = (time.perf_counter() - t0) * 1e3
                 t0 = time.perf_counter()
-            kp = self.pose.detect(rgb)
+            too_dark = (enhancement is not None and enhancement.applied
+                        and enhancement.noise_grey > cfg.max_pose_noise_grey)
+            kp = None if too_dark else self.pose.detect(rgb)
             t1 = time.perf_counter()
             sk = self.lifter.process(frame, kp)
+            if too_dark:
+                sk = SkeletonResult(SkeletonStatus.TOO_DARK, None, None, None,
+                                    "it is too dark to see you: hold still a moment")
             t2 = time.perf_counter()
             pose_ms, lift_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
             if kp is not None and cfg.second_person_every_n > 0 \
@@ -197,9 +229,12 @@ class Perception:
                                     "I see two people: only one of you should point")
         t3 = time.perf_counter()
         if i % max(1, cfg.objects_every_n) == 0:
-            self._table, self._objects = self.detect_objects(
-                frame, holding=holding, gripper_position=gripper_position,
-                skeleton=sk.skeleton, robot_q=robot_q, robot_mask=robot_mask)
+            if self._scene_changed(frame, robot_q, holding, robot_mask):
+                self._table, self._objects = self.detect_objects(
+                    frame, holding=holding, gripper_position=gripper_position,
+                    skeleton=sk.skeleton, robot_q=robot_q, robot_mask=robot_mask)
+            else:
+                self.objects_skipped += 1
         objects_ms = (time.perf_counter() - t3) * 1e3
         if self._table.status is not TableStatus.OK:
             messages.append(self._table.message)
@@ -212,6 +247,50 @@ class Perception:
             messages=tuple(m for m in messages if m),
             timings=StageTimings(objects_ms, pose_ms, lift_ms, second_ms, enhance_ms),
             enhancement=enhancement)
+
+    def _scene_changed(self, frame: RGBDFrame, robot_q: Sequence[float] | None,
+                       holding: str | None, robot_mask: npt.NDArray[np.bool_] | None) -> bool:
+        """Whether the table must be segmented again. The tracker keeps the objects of an
+        unchanged scene, so a person holding a pointing pose costs no segmentation. A
+        hand over the table or a moving arm changes the depth inside the workspace, and
+        so does a new object; sensor noise (a few mm there) does not, nor does anything
+        outside the workspace (the far floor, whose noise is centimetres)."""
+        cfg = self.config
+        g = max(1, cfg.scene_change_grid_px)
+        depth = np.array(frame.depth_m[g // 2::g, g // 2::g], dtype=np.float32)
+        q = tuple(float(v) for v in robot_q) if robot_q is not None else None
+        last = self._objects_key
+        self._objects_age += 1
+        changed = (last is None or cfg.objects_max_age <= 0 or robot_mask is not None
+                   or self._objects_age >= cfg.objects_max_age
+                   or last.depth.shape != depth.shape or last.holding != holding
+                   or (last.robot_q is None) != (q is None)
+                   or (q is not None and last.robot_q is not None
+                       and max(abs(a - b) for a, b in zip(q, last.robot_q, strict=False))
+                       > 1e-3))
+        if not changed and last is not None:
+            valid = last.workspace & (depth > 0.05)
+            moved = np.count_nonzero(np.abs(depth - last.depth)[valid] > cfg.scene_change_m)
+            changed = moved >= cfg.scene_change_samples
+        if changed:
+            self._objects_age = 0
+            self._objects_key = _SceneKey(depth, q, holding,
+                                          self._workspace_mask(frame, depth, g))
+        return changed
+
+    def _workspace_mask(self, frame: RGBDFrame, depth: npt.NDArray[np.float32], g: int
+                        ) -> npt.NDArray[np.bool_]:
+        """The coarse depth samples whose points lie in the segmenter's workspace box."""
+        ws = self.config.tabletop
+        rows, cols = np.mgrid[g // 2: g // 2 + g * depth.shape[0]: g,
+                              g // 2: g // 2 + g * depth.shape[1]: g]
+        ok = (depth > 0.05) & (depth < ws.max_range_m)
+        pts = transform_points(frame.T_base_camera,
+                               backproject(cols[ok], rows[ok], depth[ok], frame.intrinsics))
+        inside = np.all((pts >= ws.workspace_min) & (pts <= ws.workspace_max), axis=1)
+        mask = np.zeros(depth.shape, bool)
+        mask[ok] = inside
+        return mask
 
     def run(self, frames: Iterable[RGBDFrame]) -> Iterator[PerceptionResult]:
         for frame in frames:

@@ -66,10 +66,11 @@ class MediaPipePose:
     """MediaPipe Pose (mediapipe==0.10.21, model_complexity=1: the model inside the wheel).
 
     video=True uses the tracker between frames (faster, steadier); False treats every
-    image on its own.
+    image on its own. smooth: MediaPipe's landmark filter (default: on in video mode).
     """
 
-    def __init__(self, *, video: bool = True, min_detection_confidence: float = 0.5,
+    def __init__(self, *, video: bool = True, smooth: bool | None = None,
+                 min_detection_confidence: float = 0.5,
                  min_tracking_confidence: float = 0.5) -> None:
         try:
             import mediapipe as mp
@@ -78,7 +79,8 @@ class MediaPipePose:
         if not hasattr(mp, "solutions"):  # pragma: no cover
             raise MissingExtraError("mediapipe==0.10.21", "vision")
         self._pose = mp.solutions.pose.Pose(
-            static_image_mode=not video, model_complexity=1, smooth_landmarks=video,
+            static_image_mode=not video, model_complexity=1,
+            smooth_landmarks=video if smooth is None else smooth,
             enable_segmentation=False, min_detection_confidence=min_detection_confidence,
             min_tracking_confidence=min_tracking_confidence)
 
@@ -104,6 +106,7 @@ class SkeletonStatus(enum.StrEnum):
     ARM_NOT_VISIBLE = "arm_not_visible"  # the pointing arm is occluded or out of view
     NO_DEPTH = "no_depth"  # no depth under the arm's keypoints
     NOT_POINTING = "not_pointing"  # the forearm does not point at the table
+    TOO_DARK = "too_dark"  # the colour image is too noisy for the pose model (yet)
 
 
 @dataclass(frozen=True)
