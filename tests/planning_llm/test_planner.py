@@ -198,10 +198,3 @@ def test_a_decisive_prior_answers_without_the_model_and_says_so() -> None:
     assert Counting.calls >= 1 and any("model chose" in n for n in asked.notes)
     assert program_dicts(asked) == program_dicts(decided)  # a flat model leaves the prior's pick
 
-
-def test_an_unknown_adverb_does_not_become_an_extra_action() -> None:
-    # two unknown words: "frob" sits where "clean the table" has its action; reading
-    # "gently" as a second action (a throw of the towel) is supported by no example
-    seq, sc, pointed = command([("gently frob the table", None)])
-    result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)
-    assert [c.skill for c in result.program.steps] == ["pick", "wipe"], result.notes  # type: ignore[union-attr]

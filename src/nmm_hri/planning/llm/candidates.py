@@ -230,15 +230,8 @@ def frame_fit(shape: Sequence[str], reader: Reader) -> float:
     """How well a reading fits the closest example's frame (0..1): reading an unknown word as
     the action that an example has at the same place in the same sentence shape fits best
     ("deliver me that bottle" ~ "bring me that bottle": deliver is pass)."""
-    acts = sum(t.startswith("A:") for t in shape)
-    best = 0.0
-    for ex in reader.example_frames():
-        m = difflib.SequenceMatcher(None, shape, ex, autojunk=False)
-        blocks = m.get_matching_blocks()
-        # only the actions the example has at the same place support this reading
-        held = sum(shape[b.a + j].startswith("A:") for b in blocks for j in range(b.size))
-        best = max(best, m.ratio() * (held / acts if acts else 1.0))
-    return best
+    return max((difflib.SequenceMatcher(None, shape, ex, autojunk=False).ratio()
+                for ex in reader.example_frames()), default=0.0)
 
 
 def read_drafts(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None],
@@ -486,10 +479,7 @@ def build_candidates(sequence: CommandSequence, scene: SceneState, vocab: Vocabu
     unexplained = sum(not _explained(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
     drafts = read_drafts(tokens, cues, pointed, scene, reader)
     doubtful = sum(_near_miss(t.text, c, reader) for t, c in zip(tokens, cues, strict=True))
-    # words a literal reading ignores or takes for a lookalike object, and (half as bad)
-    # words it reads as the action they sound like
-    sounded = sum(c is not None and c[1] < 0.8 for c in cues)
-    unclear = unexplained + doubtful - 0.5 * sounded
+    unclear = unexplained + doubtful  # words a literal reading ignores or only guesses at
     reading = steps_from_drafts(drafts, scene, vocab) if drafts else None
     if fused_steps is not None:
         if reading is not None and [(s.action, s.object_id) for s in fused_steps] == [
@@ -534,8 +524,9 @@ def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None
                add: Callable[[tuple[IntentStep, ...] | None, str, float,
                               Sequence[tuple[str, float] | None]], bool],
                *, reinterpret: bool) -> None:
-    """Minimal repair: take 1, then 2, ... not-understood words (and, if reinterpret, action
-    words) as other actions, stopping at the fewest changes that give an accepted reading."""
+    """Repair: take 1, then 2 not-understood words (and, if reinterpret, action words) as
+    other actions; each change costs (Occam), so 2 changes win only where they fit an example
+    better. Reinterpretation stops at the fewest changes that give an accepted reading."""
     vocab = reader.vocab
     # words not understood, and words understood only by a near-miss spelling ("leave" is
     # near "lift", "toss" near "towel"): those may be the unknown word for another action
@@ -563,10 +554,8 @@ def _enumerate(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | None
                     trial[i] = (action, 0.2)
                 drafts = read_drafts(tokens, trial, pointed, scene, reader)
                 steps = steps_from_drafts(drafts, scene, vocab) if drafts else None
-                # Occam: each word read as an action it does not say costs a tenth of a frame,
-                # twice that where it sounds like another action ("paur" is not "put")
-                cost = sum(2 if cues[i] is not None else 1 for i in subset)
-                found |= add(steps, origin, 0.3 * 0.2**k - 0.1 * FIT_WEIGHT * cost, trial)
+                # Occam: each word read as an action it does not say costs a tenth of a frame
+                found |= add(steps, origin, 0.3 * 0.2**k - 0.1 * FIT_WEIGHT * k, trial)
         if found and reinterpret:
             return
 
@@ -592,7 +581,7 @@ def _with_metrics(steps: tuple[IntentStep, ...] | None, drafts: Sequence[_Draft]
 def _takes(action: str, vocab: Vocabulary) -> set[str]:
     """The metrics an action uses: its defaults and the $names in its skill steps."""
     spec = vocab.actions[action]
-    names = set(spec.defaults) | {"near"} if spec.object_role == "contact" else set(spec.defaults)
+    names = set(spec.defaults)
     for step in spec.steps:
         names |= {v[1:] for v in step.values() if isinstance(v, str) and v.startswith("$")}
     return names
