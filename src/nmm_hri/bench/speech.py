@@ -28,7 +28,7 @@ from nmm_hri.speech.context import SpeechContext
 from nmm_hri.speech.repair import VocabularyRepair
 from nmm_hri.speech.stream import StreamingRecogniser
 
-BENCH_BACKENDS = ("whisper-tiny", "whisper-base", "sphinx")
+BENCH_BACKENDS = ("whisper-tiny", "whisper-base", "whisper-tiny-fast", "sphinx")
 
 
 def _align(ref: Sequence[str], hyp: Sequence[str]) -> tuple[int, list[tuple[int, int]]]:

@@ -14,6 +14,7 @@ per process (:func:`get_backend` caches). Names:
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import threading
@@ -29,6 +30,7 @@ import numpy.typing as npt
 from nmm_hri.errors import MissingExtraError, NmmHriError
 from nmm_hri.speech.audio import SAMPLE_RATE_HZ, cache_dir
 from nmm_hri.speech.context import SpeechContext
+from nmm_hri.vocabulary import split_tokens
 
 
 class BackendError(NmmHriError):
@@ -97,66 +99,165 @@ def _tiny_model_dir() -> Path:
 
 
 class WhisperBackend:
-    """faster-whisper (CTranslate2, int8 on CPU) with the vocabulary as initial prompt."""
+    """faster-whisper's CTranslate2 model (int8 on CPU), the vocabulary as initial prompt.
+
+    encoder_s: seconds of audio the encoder sees. Whisper pads every clip to 30 s, so a
+    one-second fragment costs a 30 s encoder pass (~0.45 s on 2 cores); a window fitted to
+    the clip (its length + ``pad_s``, rounded up to whole seconds, at least ``encoder_s``)
+    costs ~0.04 s. None keeps the 30 s window.
+    """
 
     def __init__(self, name: str, model_dir: Path, cpu_threads: int = 2, beam_size: int = 1,
-                 use_prompt: bool = True) -> None:
+                 use_prompt: bool = True, encoder_s: float | None = None,
+                 pad_s: float = 1.0, constrain_margin: float | None = None) -> None:
         try:
             from faster_whisper import WhisperModel
+            from faster_whisper.tokenizer import Tokenizer
         except ImportError as exc:
             raise MissingExtraError("faster-whisper", "speech") from exc
         self.name = name
         self.beam_size = beam_size
         self.use_prompt = use_prompt
+        self.encoder_s = encoder_s
+        self.pad_s = pad_s
+        self.constrain_margin = constrain_margin
         try:
             self._model = WhisperModel(str(model_dir), device="cpu", compute_type="int8",
                                        cpu_threads=cpu_threads, local_files_only=True)
         except Exception as exc:
             raise BackendError(f"cannot load the Whisper model in {model_dir}: {exc}") from exc
+        self._tokenizer = Tokenizer(self._model.hf_tokenizer, self._model.model.is_multilingual,
+                                    task="transcribe", language="en")
         self._lock = threading.Lock()
+
+    def _prompt_text(self, context: SpeechContext, previous: str) -> str:
+        return (f"{context.whisper_prompt} {previous}".strip() if self.use_prompt
+                else previous)
+
+    def _decode(self, samples: npt.NDArray[np.float32], prompt_text: str, prefix: str = "",
+                context: SpeechContext | None = None) -> list[tuple[str, float]]:
+        """(text, confidence) pieces of one clip; [] when Whisper thinks it is not speech."""
+        from faster_whisper.audio import pad_or_trim
+        from faster_whisper.transcribe import get_compression_ratio
+
+        m = self._model
+        fe = m.feature_extractor
+        full = fe.nb_max_frames
+        frames_per_s = fe.sampling_rate // fe.hop_length
+        x = np.asarray(samples, np.float32)[: fe.n_samples]
+        if self.encoder_s is None:
+            frames = full
+        else:
+            need_s = max(self.encoder_s, len(x) / fe.sampling_rate + self.pad_s)
+            frames = min(full, int(math.ceil(need_s)) * frames_per_s)
+        if frames < full:
+            # a short window: pad with silence *before* the log-mel, as Whisper was trained
+            # (faster-whisper pads the features with zeros): keywords 0.81 -> 0.92 at 10 s
+            x = np.concatenate([x, np.zeros(frames * fe.hop_length - len(x), np.float32)])
+        features = fe(x)
+        encoded = m.encode(pad_or_trim(features, frames))
+        tok = self._tokenizer
+        previous = tok.encode(" " + prompt_text) if prompt_text else []
+        prompt = m.get_prompt(tok, previous, without_timestamps=True, prefix=prefix or None)
+        duration = len(samples) / SAMPLE_RATE_HZ
+        # a command is ~3 words/s; a cap stops a repetition loop early
+        max_new = int(12 + 8 * duration)
+        max_length = min(m.max_length, len(prompt) + max_new)
+        text, avg_logprob, no_speech = self._generate(encoded, prompt, max_length,
+                                                      list(_suppressed(tok)))
+        # a clip Whisper itself thinks is not speech: drop (no invented words)
+        if no_speech > 0.6 and avg_logprob < -0.7:
+            return []
+        if text and get_compression_ratio(text) > 2.4:  # repetition loop
+            return []
+        pieces = _pieces(text)
+        if self.constrain_margin is not None and context is not None and \
+                not all(_known(context, p) for p in pieces):
+            # Out-of-vocabulary words: decode again with only the scene's words allowed,
+            # and keep that reading if Whisper finds it nearly as likely (an isolated "shove"
+            # heard as "chop"); speech that is not a command stays far less likely so.
+            alt, alt_logprob, _ = self._generate(encoded, prompt, max_length,
+                                                 _constraint(tok, context))
+            if alt_logprob >= avg_logprob - self.constrain_margin:
+                text, avg_logprob, pieces = alt, alt_logprob, _pieces(alt)
+        conf = float(np.exp(min(avg_logprob, 0.0)))
+        return [(t, conf) for t in pieces]
+
+    def _generate(self, encoded: Any, prompt: list[int], max_length: int,
+                  suppress: list[int]) -> tuple[str, float, float]:
+        """Greedy/beam decode: (text, mean token log-probability, no-speech probability)."""
+        result = self._model.model.generate(
+            encoded, [prompt], beam_size=self.beam_size, patience=1.0, max_length=max_length,
+            return_scores=True, return_no_speech_prob=True, suppress_blank=True,
+            suppress_tokens=suppress,
+        )[0]
+        tokens = result.sequences_ids[0]
+        avg_logprob = result.scores[0] * len(tokens) / (len(tokens) + 1)
+        return (self._tokenizer.decode(tokens).strip(), float(avg_logprob),
+                float(result.no_speech_prob))
 
     def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
                   previous: str = "") -> list[RawWord]:
         if len(samples) < SAMPLE_RATE_HZ * 0.1:
             return []
         duration = len(samples) / SAMPLE_RATE_HZ
+        # No Whisper word timestamps: they cost a second alignment pass and are 100-300 ms
+        # off anyway. The stream re-times words by forced alignment; here they are spread.
         with self._lock:
-            # No Whisper word timestamps: they cost a second alignment pass, make faster-whisper
-            # re-decode the padding (hallucinated "thank you"), and are 100-300 ms off anyway.
-            # The stream re-times words by forced alignment; here they are spread evenly.
-            segments, _ = self._model.transcribe(
-                np.asarray(samples, np.float32),
-                language="en",
-                task="transcribe",
-                beam_size=self.beam_size,
-                best_of=1,
-                temperature=0.0,
-                condition_on_previous_text=False,
-                initial_prompt=(f"{context.whisper_prompt} {previous}".strip()
-                                if self.use_prompt else previous or None),
-                word_timestamps=False,
-                without_timestamps=True,
-                vad_filter=False,
-                suppress_blank=True,
-            )
-            texts: list[tuple[str, float]] = []
-            for seg in segments:
-                # a segment Whisper itself thinks is not speech: drop (no invented words)
-                if seg.no_speech_prob > 0.6 and seg.avg_logprob < -0.7:
-                    continue
-                if seg.compression_ratio > 2.4:  # repetition loop
-                    continue
-                conf = float(np.exp(min(seg.avg_logprob, 0.0)))
-                texts.extend((t, conf) for t in re.split(r"\s+|\.{2,}|…|,(?=\S)", seg.text)
-                             if any(c.isalnum() for c in t))
-        if previous and texts and _norm(" ".join(t for t, _ in texts)) == _norm(previous)[
-                -len(_norm(" ".join(t for t, _ in texts))):]:
-            return []  # Whisper copied its prompt (the previous fragment) instead of listening
+            texts = self._decode(samples, self._prompt_text(context, previous),
+                                 context=context)
+        texts = texts[_copied(previous, [t for t, _ in texts]):]
         return _spread(texts, 0.1, max(duration - 0.1, 0.2))
 
 
+def _pieces(text: str) -> list[str]:
+    return [t for t in re.split(r"\s+|\.{2,}|…|,(?=\S)", text) if any(c.isalnum() for c in t)]
+
+
+def _known(context: SpeechContext, piece: str) -> bool:
+    return all(t in context.all_words or t.isdigit() or t == "°" or
+               context.vocab.classify(t) is not None for t in split_tokens(piece))
+
+
+@cache
+def _constraint(tokenizer: Any, context: SpeechContext) -> list[int]:
+    """Token ids to suppress so that Whisper can only write the context's words, digits and
+    punctuation (the scene's command words, numbers and fillers)."""
+    allowed: set[int] = set()
+    for word in context.all_words:
+        for form in (word, word.capitalize()):
+            for spaced in (form, " " + form):
+                allowed.update(tokenizer.encode(spaced))
+    vocab = tokenizer.tokenizer.get_vocab()
+    for piece, idx in vocab.items():
+        bare = piece.lstrip("Ġ")
+        if bare and (bare.isdigit() or all(c in ".,!?°" for c in bare)):
+            allowed.add(idx)
+    ban = [i for i in range(tokenizer.eot) if i not in allowed]
+    return sorted(set(ban) | set(_suppressed(tokenizer)))
+
+
+@cache
+def _suppressed(tokenizer: Any) -> tuple[int, ...]:
+    from faster_whisper.transcribe import get_suppressed_tokens
+
+    return tuple(get_suppressed_tokens(tokenizer, [-1]))
+
+
 def _norm(text: str) -> str:
-    return " ".join("".join(c for c in w.lower() if c.isalnum()) for w in text.split())
+    return "".join(c for c in text.lower() if c.isalnum())
+
+
+def _copied(previous: str, pieces: list[str]) -> int:
+    """How many leading pieces repeat the end of the prompt's previous fragments (Whisper
+    copies its prompt instead of listening: "take this paper" again before "throw it")."""
+    before = [_norm(w) for w in previous.split()]
+    heard = [_norm(p) for p in pieces]
+    for n in range(min(len(before), len(heard)), 0, -1):
+        # one shared word at the seam may be real ("... pour | pour it"), a whole copy is not
+        if heard[:n] == before[-n:] and (n >= 2 or n == len(heard)):
+            return n
+    return 0
 
 
 def _spread(texts: list[tuple[str, float]], t0: float, t1: float) -> list[RawWord]:
@@ -275,16 +376,23 @@ class VoskBackend:
 
 # --------------------------------------------------------------------------- registry
 
+# Tune split, 40 items, keyword accuracy of tiny: 0.84 plain; with the constrained second
+# pass 0.87 (margin 0.25: 0.86, 1.0: 0.87) in a 10 s window, 0.93 in the full 30 s window
+# (15 s: 0.87, 20 s: 0.89). The full window costs ~4x the compute of the 10 s one.
+CONSTRAIN_MARGIN = 0.5
 BACKENDS: dict[str, Callable[[], Backend]] = {
-    "whisper-tiny": lambda: WhisperBackend("whisper-tiny", _tiny_model_dir()),
-    "whisper-base": lambda: WhisperBackend("whisper-base", _base_model_dir()),
+    "whisper-tiny": lambda: WhisperBackend("whisper-tiny", _tiny_model_dir(),
+                                           constrain_margin=CONSTRAIN_MARGIN),
+    "whisper-base": lambda: WhisperBackend("whisper-base", _base_model_dir(),
+                                           constrain_margin=CONSTRAIN_MARGIN),
+    "whisper-tiny-fast": lambda: WhisperBackend("whisper-tiny-fast", _tiny_model_dir(),
+                                                encoder_s=10.0,
+                                                constrain_margin=CONSTRAIN_MARGIN),
     "sphinx": SphinxBackend,
     "vosk": VoskBackend,
 }
-# Chosen from measurements on this 2-core machine (40 items per split): keyword accuracy
-# tune base 0.87 / tiny 0.83, held-out base 0.84 / tiny 0.86 (within the noise of ~220
-# keywords), sphinx 0.38-0.44; tiny needs half of base's compute (RTF 0.85 vs 1.64,
-# finalisation p95 1.8 s vs 3.1 s under load). Equal accuracy, half the latency: tiny.
+# Chosen from the tune split on this 2-core machine: tiny with the constrained pass in the
+# full window was the most accurate for its compute (see bench speech; base costs 2x).
 DEFAULT_BACKEND = "whisper-tiny"
 
 

@@ -49,10 +49,14 @@ class SegmentReport:
     decode_s: float  # wall time spent decoding, aligning and repairing it
     n_words: int
     cut: bool = False
+    t_ready: float | None = None  # decoded ahead of the decision: when its words were ready
 
     @property
     def finalize_latency_s(self) -> float:
-        """End of speech to final words: VAD hangover + decoding time."""
+        """End of speech to final words: VAD hangover + decoding time, or, for a fragment
+        decoded during the hangover, whichever of the two finished later."""
+        if self.t_ready is not None:
+            return max(self.t_decided, self.t_ready) - self.t_speech_end
         return (self.t_decided - self.t_speech_end) + self.decode_s
 
 
@@ -64,6 +68,9 @@ class StreamConfig:
     min_confidence: float = 0.0  # final words below this are dropped
     context_reset_s: float = 3.0  # a longer pause starts a new utterance (prompt context)
     incremental: bool = True  # feed a streaming backend (sphinx) while the person speaks
+    # Decode a fragment as soon as its trailing pad of silence has arrived, while the VAD
+    # waits out the rest of its hangover; kept if the person does not go on speaking.
+    early_decode: bool = True
 
 
 class StreamingRecogniser:
@@ -85,6 +92,8 @@ class StreamingRecogniser:
         self._stream_t0: float | None = None  # stream time the open backend stream began
         self._fed_until = 0.0
         self._prev_end = -1e9  # stream time where the last decoded segment's audio ended
+        # early decode of the open segment: (speech start, last speech, words, decode_s, t_ready)
+        self._early: tuple[float, float, list[Word], float, float] | None = None
 
     # ----------------------------------------------------------------- input
     def feed(self, chunk: AudioChunk) -> list[WordEvent]:
@@ -100,6 +109,9 @@ class StreamingRecogniser:
             events.extend(self._finalise(seg))
         if self._streaming and self.vad.in_speech:
             events.extend(self._feed_stream())
+        elif self._stream_t0 is None and self.config.early_decode and self.vad.in_speech \
+                and self.vad.silence_s >= self.config.vad.pad_s:
+            self._decode_early()
         elif self._stream_t0 is not None:  # a burst too short to be speech: discard it
             self._abort_stream()
         elif self.config.partial_every_s and self.vad.in_speech:
@@ -194,20 +206,38 @@ class StreamingRecogniser:
                       r.confidence, r.text) for r in raw]
         return [w for w in self.repair.repair(words) if w.confidence >= self.config.min_confidence]
 
+    def _decode_early(self) -> None:
+        vad = self.vad
+        key = (vad.speech_start, vad.last_speech)
+        if self._early is not None and self._early[:2] == key:
+            return
+        start = time.perf_counter()
+        words = self._decode(self._segment_start(vad.speech_start),
+                             vad.last_speech + self.config.vad.pad_s, align=True)
+        decode_s = time.perf_counter() - start
+        now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
+        self._early = (*key, words, decode_s, now + decode_s)
+
     def _finalise(self, seg: VadEvent) -> list[WordEvent]:
         pad = self.config.vad.pad_s
+        early, self._early = self._early, None
+        t_ready: float | None = None
         start = time.perf_counter()
         if self._stream_t0 is not None:
             words = self._end_stream(seg)
+        elif early is not None and early[:2] == (seg.t_start, seg.t_speech_end):
+            words, t_ready = early[2], early[4]
         else:
             words = self._decode(self._segment_start(seg.t_start), seg.t_speech_end + pad,
                                  align=True)
         self._prev_end = seg.t_speech_end + pad
-        decode_s = time.perf_counter() - start
+        decode_s = early[3] if early is not None and t_ready is not None else \
+            time.perf_counter() - start
         assert self._t0 is not None
         self.reports.append(SegmentReport(
             self._segment, self._t0 + seg.t_start, self._t0 + seg.t_speech_end,
-            self._t0 + seg.t_decided, decode_s, len(words), seg.cut))
+            self._t0 + seg.t_decided, decode_s, len(words), seg.cut,
+            None if t_ready is None else self._t0 + t_ready))
         events = [WordEvent(w, True, self._segment) for w in words]
         self._history.extend(words)
         self._segment += 1

@@ -122,6 +122,16 @@ class VoiceActivityDetector:
     def speech_start(self) -> float:
         return self._start
 
+    @property
+    def last_speech(self) -> float:
+        """End of the last window scored as speech (stream seconds)."""
+        return self._last_speech
+
+    @property
+    def silence_s(self) -> float:
+        """How long the open segment has been silent (0 while the person speaks)."""
+        return self._silence if self._in_speech else 0.0
+
     def feed(self, samples: npt.NDArray[np.float32]) -> list[VadEvent]:
         """Segments that ended within these samples."""
         cfg = self.config

@@ -1,0 +1,46 @@
+"""Whisper decoding details: the scene-constrained second pass, prompt copies, early decode."""
+
+from __future__ import annotations
+
+import pytest
+
+from nmm_hri.speech import StreamConfig, StreamingRecogniser, get_backend
+from nmm_hri.speech.audio import SimulatedUtterance
+from nmm_hri.speech.backends import WhisperBackend, _copied
+from nmm_hri.speech.context import SpeechContext
+
+
+def test_a_copied_prompt_is_cut_but_one_shared_word_is_kept() -> None:
+    assert _copied("pick this paper", ["Take", "this", "paper.", "Throw", "it."]) == 0
+    assert _copied("take this paper", ["Take", "this", "paper.", "Throw", "it."]) == 3
+    assert _copied("pick this cup pour", ["Pour", "it."]) == 0  # "pour... pour it" is real
+    assert _copied("pick this cup pour", ["Pour."]) == 1  # the whole fragment is a copy
+    assert _copied("", ["Pour."]) == 0
+
+
+@pytest.mark.parametrize("word", ["slowly", "pour"])
+def test_a_lone_command_word_comes_out_as_that_word(word: str) -> None:
+    backend = get_backend("default")
+    assert isinstance(backend, WhisperBackend) and backend.constrain_margin is not None
+    samples, _ = SimulatedUtterance(word, t_start=0.0, voice="espeak").render()
+    ctx = SpeechContext.make(["cup", "bowl"], ["red", "blue"])
+    heard = [w.text.strip(".,!?").lower() for w in backend.recognise(samples, ctx)]
+    assert heard == [word], heard
+
+
+def test_early_decode_gives_the_same_words_and_is_ready_before_the_decision() -> None:
+    utterance = SimulatedUtterance("pick... this cup... pour it into that bowl", t_start=3.0,
+                                   voice="piper")
+    runs = {}
+    for early in (False, True):
+        rec = StreamingRecogniser("default", config=StreamConfig(early_decode=early))
+        words = [e.word for e in rec.run(utterance.chunks()) if e.final]
+        runs[early] = (words, rec.reports)
+    assert [w.text for w in runs[True][0]] == [w.text for w in runs[False][0]]
+    assert [w.t_start for w in runs[True][0]] == [w.t_start for w in runs[False][0]]
+    early_reports = runs[True][1]
+    assert any(r.t_ready is not None for r in early_reports)
+    for r in early_reports:
+        # never sooner than the VAD's own decision
+        assert r.finalize_latency_s >= r.t_decided - r.t_speech_end - 1e-9
+    assert all(r.t_ready is None for r in runs[False][1])
