@@ -86,6 +86,35 @@ def test_bad_websocket_requests_are_ignored_and_the_connection_goes_on(served: S
     assert served.proc.poll() is None
 
 
+def test_phone_screen_and_keyboard_only(ui: PageWatch) -> None:
+    page = ui.page
+    page.set_viewport_size({"width": 390, "height": 844})  # a phone, portrait
+    page.wait_for_timeout(300)
+    width = page.evaluate("document.documentElement.scrollWidth")
+    assert width <= 391, f"the page is {width} px wide on a 390 px screen"
+    stop = page.locator("#stop").bounding_box()
+    cam = page.locator("#camera").bounding_box()
+    assert stop["y"] + stop["height"] <= 844 and stop["x"] + stop["width"] <= 390
+    assert cam["width"] >= 300  # the camera view fills the width
+    ui.screenshot("phone")
+    page.mouse.wheel(0, 1500)  # STOP stays on screen while scrolling
+    page.wait_for_timeout(300)
+    assert 0 <= page.locator("#stop").bounding_box()["y"] < 200
+    page.set_viewport_size({"width": 1280, "height": 980})
+    page.mouse.wheel(0, -3000)
+    # keyboard only: focus the camera, an arrow chooses an object, Enter selects it
+    page.focus("#camera")
+    page.keyboard.press("ArrowRight")
+    assert page.inner_text("#focusname").startswith("Chosen:")
+    page.keyboard.press("Enter")
+    ui.wait_state("listening")
+    page.wait_for_function("nmm.header.selected.length === 1", timeout=5000)
+    page.keyboard.press("Escape")  # STOP from the keyboard drops the command
+    ui.wait_state("idle")
+    assert "Stopped" in page.inner_text("#status")
+    assert ui.errors == []
+
+
 def test_live_frames_at_least_10_per_second_while_the_person_points(ui: PageWatch,
                                                                      bench: Bench) -> None:
     page = ui.page
