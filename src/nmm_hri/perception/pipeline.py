@@ -60,8 +60,11 @@ class PerceptionConfig:
     people: bool = True  # run the pose model at all
     second_person_every_n: int = 10  # look for a second person every n frames (0: never)
     second_person_min_visibility: float = 0.8
-    video: bool = False  # MediaPipe tracking mode (faster; its wrist drifts on held poses)
-    video_smoothing: bool | None = None  # MediaPipe's own landmark filter (None: = video)
+    # MediaPipe's tracking mode: the person detector runs only when the track is lost
+    # (pose 80 -> 55 ms under load, ray error 2.3 -> 1.6 degrees on 30 clutter trials);
+    # its own landmark filter stays off: it lagged, and its wrist drifted on held poses
+    video: bool = True
+    video_smoothing: bool | None = False  # None: on in tracking mode
     self_filter_margin_m: float = 0.015  # robot link capsules are padded by this
     enhance_low_light: bool = True  # gain, denoise, average dark frames before the pose model
     enhancer: EnhancerConfig = field(default_factory=EnhancerConfig)
