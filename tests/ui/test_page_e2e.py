@@ -101,7 +101,21 @@ def test_phone_screen_and_keyboard_only(ui: PageWatch) -> None:
     page.wait_for_timeout(300)
     assert 0 <= page.locator("#stop").bounding_box()["y"] < 200
     page.set_viewport_size({"width": 1280, "height": 980})
+    # twice the page's large default text (the browser's font size at 200%): still no
+    # sideways scrolling
+    page.evaluate("document.documentElement.style.fontSize = '250%'")
+    page.wait_for_timeout(300)
+    width = page.evaluate("document.documentElement.scrollWidth")
+    # and no control sticks out of its panel (the command box did)
+    sticking_out = page.evaluate("""Array.from(document.querySelectorAll('.panel')).flatMap(
+        p => Array.from(p.querySelectorAll('input, button, select, canvas')).filter(
+            e => e.getBoundingClientRect().right > p.getBoundingClientRect().right + 1)
+        .map(e => e.id || e.tagName))""")
     page.mouse.wheel(0, -3000)
+    ui.screenshot("large_text")
+    page.evaluate("document.documentElement.style.fontSize = ''")
+    assert width <= 1281, f"the page is {width} px wide at 200% text size"
+    assert sticking_out == [], sticking_out
     # keyboard only: focus the camera, an arrow chooses an object, Enter selects it
     page.focus("#camera")
     page.keyboard.press("ArrowRight")
