@@ -252,6 +252,9 @@ class LlamaCppBackend:
             with os.fdopen(fd, "wb") as f:
                 f.write(memoryview(buf)[:n])
             os.replace(tmp, path)  # atomic: another process never reads half a state
+            # ~30 MB each: keep the newest few (prompt edits make new keys)
+            for old in sorted(path.parent.glob("*.kv"), key=lambda f: f.stat().st_mtime)[:-4]:
+                old.unlink(missing_ok=True)
         except OSError as exc:  # a read-only cache costs only load time
             log.warning("cannot save the prompt state to %s: %s", path, exc)
 
