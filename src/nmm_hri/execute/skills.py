@@ -12,7 +12,6 @@ Directions are the user's (who sits across the table at +x facing the robot): "l
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -27,12 +26,12 @@ from nmm_hri.robot.kinematics import (
     DH_ALPHA,
     DH_D,
     Q_HOME,
+    cartesian_waypoints,
     fk_tool,
     ik_tool,
     pose,
     rot_y,
-    rotation_angle,
-    slerp_rotation,
+    solve_waypoints,
     top_down_pose,
     top_down_rotation,
 )
@@ -62,7 +61,6 @@ POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0, -150.
 POUR_LIFTS_M = (0.0, 0.03, 0.06, 0.09)
 POUR_CARRY_TILT_RAD = math.radians(20.0)  # most the vessel may lean on its way to the pour
 POUR_SINGULARITY_SIN = 0.2  # keep |sin q5| above this along the tilt (IK refuses < 0.12)
-POUR_MAX_STEP_RAD = 0.25  # largest joint change per 2.5 degrees of tilt
 
 
 class SkillPlanningError(Exception):
@@ -420,39 +418,14 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
     return poses
 
 
-def _interpolated(poses: Sequence[Mat4], step_rad: float = math.radians(2.5),
-                  step_m: float = 0.01) -> list[Mat4]:
-    """The poses with straight (position) and slerp (rotation) steps in between, as the
-    robot moves along them."""
-    out = [poses[0]]
-    for a, b in itertools.pairwise(poses):
-        ang = rotation_angle(a[:3, :3], b[:3, :3])
-        dist = float(np.linalg.norm(b[:3, 3] - a[:3, 3]))
-        n = max(1, math.ceil(max(ang / step_rad, dist / step_m)))
-        for k in range(1, n + 1):
-            s = k / n
-            out.append(pose(slerp_rotation(a[:3, :3], b[:3, :3], s),
-                            ((1 - s) * a[:3, 3] + s * b[:3, 3]).tolist()))
-    return out
-
-
-def _joint_path(poses: Sequence[Mat4], q_ref: Floats) -> list[npt.NDArray[np.float64]] | None:
-    """IK along the poses without a joint jump and clear of the wrist singularity (with
-    margin: the executor interpolates between these poses); None where that fails."""
-    q = np.asarray(q_ref, dtype=float)
-    out = []
-    for T in poses:
-        res = ik_tool(T, q)
-        if res.q is None or float(np.max(np.abs(res.q - q))) > POUR_MAX_STEP_RAD \
-                or abs(math.sin(float(res.q[4]))) < POUR_SINGULARITY_SIN:
-            return None
-        q = res.q
-        out.append(q)
-    return out
-
-
-def _path_ok(poses: Sequence[Mat4], q_ref: Floats) -> bool:
-    return _joint_path(poses, q_ref) is not None
+def _line_path(T_poses: Sequence[Mat4], q: Floats) -> npt.NDArray[np.float64] | None:
+    """The joints along straight tool moves through T_poses from joints q, as the robot and
+    the verifier solve them (robot.kinematics.solve_waypoints), kept clear of the wrist
+    singularity with margin; None where that fails."""
+    qs, _ = solve_waypoints(cartesian_waypoints(fk_tool(q), T_poses), q)
+    if qs is None or float(np.min(np.abs(np.sin(qs[:, 4])))) < POUR_SINGULARITY_SIN:
+        return None
+    return qs
 
 
 def _joints_after(prims: Sequence[Primitive], q: Floats
@@ -476,7 +449,7 @@ def _joints_after(prims: Sequence[Primitive], q: Floats
                 tilt = max(tilt, math.acos(max(-1.0, min(1.0, -float(down)))))
             qa = res.q
         else:
-            path = _joint_path(_interpolated([fk_tool(qa), *prim.poses]), qa)
+            path = _line_path(prim.poses, qa)
             if path is None:
                 return None, tilt
             qa = path[-1]
@@ -597,10 +570,11 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
             q_start, tilt = _joints_after([*transit, Move("line", (T0,), speed)], q_ref)
             if tilt > POUR_CARRY_TILT_RAD:
                 continue  # the transit would tip the vessel over before the pour
-            dense = _interpolated([T0, *poses[1:], *reversed(poses[:-1])])
-            qs = None if q_start is None else _joint_path(dense, q_start)
-            if qs is None:
+            tilt_qs = None if q_start is None else _line_path(poses[1:], q_start)
+            back_qs = None if tilt_qs is None else _line_path(poses[-2::-1], tilt_qs[-1])
+            if tilt_qs is None or back_qs is None:
                 continue
+            qs = np.concatenate([tilt_qs, back_qs])
             # the verifier's rule: the arm links keep ARM_CLEARANCE_M from every object
             if arm_clearance(qs[::2], state.obstacles()) \
                     < ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M:

@@ -330,3 +330,51 @@ def axis_angle(axis: npt.ArrayLike, angle: float) -> npt.NDArray[np.float64]:
     R: npt.NDArray[np.float64] = np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (
         K @ K)
     return R
+
+
+# ------------------------------------------------------------- straight tool paths
+# one interpolation and one IK walk for a straight (movel) path, shared by the simulated
+# robot, the verifier's checks and the skill planner, so all three see the same joints
+
+CART_STEP_M = 0.005
+CART_STEP_RAD = math.radians(1.5)
+MAX_JOINT_JUMP_RAD = 0.35  # between two 5 mm waypoints: more means a branch flip/singularity
+
+
+def cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> list[Mat4]:
+    """Dense poses along straight segments T_start -> poses[0] -> poses[1] ..."""
+    out = [np.asarray(T_start, dtype=float)]
+    prev = out[0]
+    for T in poses:
+        T = np.asarray(T, dtype=float)
+        dist = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
+        ang = rotation_angle(prev[:3, :3], T[:3, :3])
+        n = max(1, math.ceil(max(dist / CART_STEP_M, ang / CART_STEP_RAD)))
+        for k in range(1, n + 1):
+            s = k / n
+            W = np.eye(4)
+            W[:3, 3] = (1 - s) * prev[:3, 3] + s * T[:3, 3]
+            W[:3, :3] = slerp_rotation(prev[:3, :3], T[:3, :3], s)
+            out.append(W)
+        prev = T
+    return out
+
+
+def solve_waypoints(waypoints: Sequence[Mat4], q_start: Floats
+                    ) -> tuple[npt.NDArray[np.float64] | None, str]:
+    """Joint solutions along dense waypoints, each nearest the previous. (N, 6) or a reason."""
+    qs = [np.asarray(q_start, dtype=float)]
+    for i, W in enumerate(waypoints[1:], start=1):
+        res = ik_tool(W, qs[-1])
+        if res.q is None:
+            p = W[:3, 3]
+            return None, (f"no arm configuration reaches ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m: "
+                          f"{res.reason}")
+        jump = float(np.max(np.abs(res.q - qs[-1])))
+        if jump > MAX_JOINT_JUMP_RAD and i > 0:
+            p = W[:3, 3]
+            return None, (f"the straight path passes too near a singularity at ({p[0]:.2f}, "
+                          f"{p[1]:.2f}, {p[2]:.2f}) m (a joint would jump {math.degrees(jump):.0f}"
+                          " degrees)")
+        qs.append(res.q)
+    return np.array(qs, dtype=float), ""

@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
-from numpy.typing import ArrayLike
 
 from nmm_hri.api import GRIPPER_MAX_OPENING_M
 from nmm_hri.robot.base import (
@@ -27,16 +26,13 @@ from nmm_hri.robot.base import (
 )
 from nmm_hri.robot.kinematics import (
     JOINT_MAX_SPEED_RAD_S,
+    cartesian_waypoints,
     fk_tool,
-    ik_tool,
     rotation_angle,
-    slerp_rotation,
+    solve_waypoints,
 )
 from nmm_hri.sim.world import SimWorld
 
-CART_STEP_M = 0.005
-CART_STEP_RAD = math.radians(1.5)
-MAX_JOINT_JUMP_RAD = 0.35  # between two 5 mm waypoints: more means a branch flip/singularity
 ROT_WEIGHT_M_PER_RAD = 0.12  # how rotation counts in the path length of a movel
 # geoms of the arm proper (sim/scene.py): contact with any object is unplanned
 ARM_LINK_GEOMS = frozenset(("g_base", "g_shoulder", "g_upper_arm", "g_upper_arm_joint",
@@ -56,45 +52,6 @@ def quintic_duration(distance: float, speed: float, accel: float, minimum: float
         return minimum
     return max(minimum, 1.875 * distance / max(speed, 1e-6),
                math.sqrt(5.7735 * distance / max(accel, 1e-6)))
-
-
-def cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> list[Mat4]:
-    """Dense poses along straight segments T_start -> poses[0] -> poses[1] ..."""
-    out = [np.asarray(T_start, dtype=float)]
-    prev = out[0]
-    for T in poses:
-        T = np.asarray(T, dtype=float)
-        dist = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
-        ang = rotation_angle(prev[:3, :3], T[:3, :3])
-        n = max(1, math.ceil(max(dist / CART_STEP_M, ang / CART_STEP_RAD)))
-        for k in range(1, n + 1):
-            s = k / n
-            W = np.eye(4)
-            W[:3, 3] = (1 - s) * prev[:3, 3] + s * T[:3, 3]
-            W[:3, :3] = slerp_rotation(prev[:3, :3], T[:3, :3], s)
-            out.append(W)
-        prev = T
-    return out
-
-
-def solve_waypoints(waypoints: Sequence[Mat4], q_start: ArrayLike
-                    ) -> tuple[npt.NDArray[np.float64] | None, str]:
-    """Joint solutions along dense waypoints, each nearest the previous. (N, 6) or a reason."""
-    qs = [np.asarray(q_start, dtype=float)]
-    for i, W in enumerate(waypoints[1:], start=1):
-        res = ik_tool(W, qs[-1])
-        if res.q is None:
-            p = W[:3, 3]
-            return None, (f"no arm configuration reaches ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m: "
-                          f"{res.reason}")
-        jump = float(np.max(np.abs(res.q - qs[-1])))
-        if jump > MAX_JOINT_JUMP_RAD and i > 0:
-            p = W[:3, 3]
-            return None, (f"the straight path passes too near a singularity at ({p[0]:.2f}, "
-                          f"{p[1]:.2f}, {p[2]:.2f}) m (a joint would jump {math.degrees(jump):.0f}"
-                          " degrees)")
-        qs.append(res.q)
-    return np.array(qs), ""
 
 
 class SimRobot(Robot):

@@ -36,8 +36,13 @@ from nmm_hri.execute.skills import (
     plan_program,
 )
 from nmm_hri.messages import ActionProgram, CheckResult, SceneState
-from nmm_hri.robot.kinematics import Q_HOME, fk_tool, ik_tool
-from nmm_hri.robot.sim_robot import cartesian_waypoints, solve_waypoints
+from nmm_hri.robot.kinematics import (
+    Q_HOME,
+    cartesian_waypoints,
+    fk_tool,
+    ik_tool,
+    solve_waypoints,
+)
 from nmm_hri.sim.world import SimWorld
 
 Check = Callable[[ActionProgram, SceneState], list[CheckResult]]
