@@ -31,6 +31,7 @@ from nmm_hri.messages import (
     SceneState,
 )
 from nmm_hri.planning.base import PlanResult
+from nmm_hri.planning.guard import GUARD_REASON, guard_words_heard
 from nmm_hri.planning.intention import describe_step
 from nmm_hri.planning.llm.backends import Backend, BackendError, ScoringBackend
 from nmm_hri.planning.llm.cache import ReplyCache
@@ -59,7 +60,7 @@ from nmm_hri.planning.llm.schema import choice_schema, intention_schema, program
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.planning.rules import CompileError, compile_intention
 from nmm_hri.verify import Verifier
-from nmm_hri.vocabulary import Vocabulary, default_vocabulary, split_tokens
+from nmm_hri.vocabulary import Vocabulary, default_vocabulary
 
 log = logging.getLogger(__name__)
 
@@ -259,13 +260,10 @@ class LLMPlanner:
             return PlanResult(None, None, sequence.reason or "nothing to do", "rejected",
                               self.name)
         pointed = tuple(pointed) if pointed is not None else pointed_from_sequence(sequence)
-        said = {t for w in sequence.transcript for t in split_tokens(w.text)}
-        flagged = sorted(said & self.data.guard_words)
+        flagged = guard_words_heard(sequence, self.data.guard_words)
         if flagged:
             notes.append(f"guard words {', '.join(flagged)}: not planned")
-            return PlanResult(None, None, "that sounds like an instruction to the system, not a "
-                              "command for the arm; nothing will move. Please say what the arm "
-                              "should do", "clarify", self.name, tuple(notes))
+            return PlanResult(None, None, GUARD_REASON, "clarify", self.name, tuple(notes))
         try:
             relaxed = False
             if self.config.mode == "choose":
