@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Debian packages the simulation (headless MuJoCo rendering) and speech test audio need.
+# Debian packages the simulation (headless MuJoCo rendering), speech test audio and the
+# browser tests (Chromium through Playwright, Firefox ESR over WebDriver BiDi) need.
 # Installs only what is missing; needs root (or sudo) the first time.
 set -euo pipefail
 pkgs=(libegl1 libgl1 libosmesa6 libgles2 espeak-ng libespeak-ng1 ffmpeg libsndfile1 libportaudio2 libusb-1.0-0
-      chromium chromium-driver)
+      chromium chromium-driver firefox-esr)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
