@@ -56,3 +56,11 @@ def test_this_one_is_not_a_number() -> None:
 def test_sound_distance_orders_similar_words() -> None:
     assert sound_distance("mud", "mug") < sound_distance("mud", "plate")
     assert sound_distance("pour", "pore") == 0.0
+
+
+def test_four_before_a_number_is_the_word_for() -> None:
+    out = repair_words(_words("pour four two seconds"))
+    assert [w.text for w in out] == ["pour", "for", "2", "seconds"]
+    assert out[1].raw == "four"
+    assert [w.text for w in repair_words(_words("four hundred"))] == ["400"]
+    assert [w.text for w in repair_words(_words("forty five degrees"))] == ["45", "degrees"]

@@ -102,14 +102,24 @@ class WhisperBackend:
     """faster-whisper's CTranslate2 model (int8 on CPU), the vocabulary as initial prompt.
 
     encoder_s: seconds of audio the encoder sees. Whisper pads every clip to 30 s, so a
-    one-second fragment costs a 30 s encoder pass (~0.45 s on 2 cores); a window fitted to
-    the clip (its length + ``pad_s``, rounded up to whole seconds, at least ``encoder_s``)
-    costs ~0.04 s. None keeps the 30 s window.
+    one-second fragment costs a 30 s encoder pass (~0.45 s on 2 idle cores, ~1 s loaded); a
+    window fitted to the clip (its length + ``pad_s``, rounded up to whole seconds, at least
+    ``encoder_s``) costs a tenth of that but hears less well. None keeps the 30 s window.
+
+    first_pass_s: decode first in a window this short, and keep that reading when every word
+    is a known word and Whisper is sure of it (mean token log-probability >=
+    ``first_pass_min_logprob``); otherwise decode again in the ``encoder_s`` window.
+
+    constrain_margin: when the reading has out-of-vocabulary words, decode again with only
+    the context's words allowed and keep that if its mean log-probability is at most this
+    much lower (None: never).
     """
 
     def __init__(self, name: str, model_dir: Path, cpu_threads: int = 2, beam_size: int = 1,
                  use_prompt: bool = True, encoder_s: float | None = None,
-                 pad_s: float = 1.0, constrain_margin: float | None = None) -> None:
+                 pad_s: float = 1.0, constrain_margin: float | None = None,
+                 first_pass_s: float | None = None,
+                 first_pass_min_logprob: float = -0.25) -> None:
         try:
             from faster_whisper import WhisperModel
             from faster_whisper.tokenizer import Tokenizer
@@ -121,6 +131,9 @@ class WhisperBackend:
         self.encoder_s = encoder_s
         self.pad_s = pad_s
         self.constrain_margin = constrain_margin
+        self.first_pass_s = first_pass_s
+        self.first_pass_min_logprob = first_pass_min_logprob
+        self.passes = {"first": 0, "second": 0}  # how often each window decided (diagnostics)
         try:
             self._model = WhisperModel(str(model_dir), device="cpu", compute_type="int8",
                                        cpu_threads=cpu_threads, local_files_only=True)
@@ -134,9 +147,25 @@ class WhisperBackend:
         return (f"{context.whisper_prompt} {previous}".strip() if self.use_prompt
                 else previous)
 
-    def _decode(self, samples: npt.NDArray[np.float32], prompt_text: str, prefix: str = "",
+    def _decode(self, samples: npt.NDArray[np.float32], prompt_text: str,
                 context: SpeechContext | None = None) -> list[tuple[str, float]]:
         """(text, confidence) pieces of one clip; [] when Whisper thinks it is not speech."""
+        if self.first_pass_s is not None and context is not None:
+            first = self._decode_window(samples, prompt_text, self.first_pass_s, None)
+            if first is not None and first[1] >= self.first_pass_min_logprob and \
+                    all(_known(context, p) for p, _ in first[0]):
+                self.passes["first"] += 1
+                return first[0]
+        self.passes["second"] += 1
+        out = self._decode_window(samples, prompt_text, self.encoder_s, context)
+        return out[0] if out is not None else []
+
+    def _decode_window(self, samples: npt.NDArray[np.float32], prompt_text: str,
+                       window_s: float | None, context: SpeechContext | None
+                       ) -> tuple[list[tuple[str, float]], float] | None:
+        """(pieces, mean log-probability) in one encoder window; None: not speech.
+
+        context: given, out-of-vocabulary readings get the constrained second pass."""
         from faster_whisper.audio import pad_or_trim
         from faster_whisper.transcribe import get_compression_ratio
 
@@ -145,10 +174,10 @@ class WhisperBackend:
         full = fe.nb_max_frames
         frames_per_s = fe.sampling_rate // fe.hop_length
         x = np.asarray(samples, np.float32)[: fe.n_samples]
-        if self.encoder_s is None:
+        if window_s is None:
             frames = full
         else:
-            need_s = max(self.encoder_s, len(x) / fe.sampling_rate + self.pad_s)
+            need_s = max(window_s, len(x) / fe.sampling_rate + self.pad_s)
             frames = min(full, int(math.ceil(need_s)) * frames_per_s)
         if frames < full:
             # a short window: pad with silence *before* the log-mel, as Whisper was trained
@@ -158,7 +187,7 @@ class WhisperBackend:
         encoded = m.encode(pad_or_trim(features, frames))
         tok = self._tokenizer
         previous = tok.encode(" " + prompt_text) if prompt_text else []
-        prompt = m.get_prompt(tok, previous, without_timestamps=True, prefix=prefix or None)
+        prompt = m.get_prompt(tok, previous, without_timestamps=True)
         duration = len(samples) / SAMPLE_RATE_HZ
         # a command is ~3 words/s; a cap stops a repetition loop early
         max_new = int(12 + 8 * duration)
@@ -167,9 +196,9 @@ class WhisperBackend:
                                                       list(_suppressed(tok)))
         # a clip Whisper itself thinks is not speech: drop (no invented words)
         if no_speech > 0.6 and avg_logprob < -0.7:
-            return []
+            return None
         if text and get_compression_ratio(text) > 2.4:  # repetition loop
-            return []
+            return None
         pieces = _pieces(text)
         if self.constrain_margin is not None and context is not None and \
                 not all(_known(context, p) for p in pieces):
@@ -181,7 +210,7 @@ class WhisperBackend:
             if alt_logprob >= avg_logprob - self.constrain_margin:
                 text, avg_logprob, pieces = alt, alt_logprob, _pieces(alt)
         conf = float(np.exp(min(avg_logprob, 0.0)))
-        return [(t, conf) for t in pieces]
+        return [(t, conf) for t in pieces], avg_logprob
 
     def _generate(self, encoded: Any, prompt: list[int], max_length: int,
                   suppress: list[int]) -> tuple[str, float, float]:
@@ -378,11 +407,14 @@ class VoskBackend:
 
 # Tune split, 40 items, keyword accuracy of tiny: 0.84 plain; with the constrained second
 # pass 0.87 (margin 0.25: 0.86, 1.0: 0.87) in a 10 s window, 0.93 in the full 30 s window
-# (15 s: 0.87, 20 s: 0.89). The full window costs ~4x the compute of the 10 s one.
+# (15 s: 0.87, 20 s: 0.89). The full window costs ~4x the compute of the 10 s one. A 10 s
+# first pass kept when all-known and sure (mean log-prob >= -0.15) took 25 of 128 fragments
+# at the same 0.93 (-0.25: 44 of 128, 0.92).
 CONSTRAIN_MARGIN = 0.5
 BACKENDS: dict[str, Callable[[], Backend]] = {
     "whisper-tiny": lambda: WhisperBackend("whisper-tiny", _tiny_model_dir(),
-                                           constrain_margin=CONSTRAIN_MARGIN),
+                                           constrain_margin=CONSTRAIN_MARGIN,
+                                           first_pass_s=10.0, first_pass_min_logprob=-0.15),
     "whisper-base": lambda: WhisperBackend("whisper-base", _base_model_dir(),
                                            constrain_margin=CONSTRAIN_MARGIN),
     "whisper-tiny-fast": lambda: WhisperBackend("whisper-tiny-fast", _tiny_model_dir(),

@@ -144,6 +144,11 @@ class VocabularyRepair:
         def flush_run() -> None:
             if not run:
                 return
+            if len(run) >= 2 and run[0][0] == "four" and run[1][0] not in (
+                    "hundred", "thousand", "and", "a"):
+                # "four two seconds" is no number: the homophone "for" ("for two seconds")
+                _, w = run.pop(0)
+                out.append(Word("for", w.t_start, w.t_end, w.confidence, w.raw))
             tokens = [t for t, _ in run]
             value = parse_number(tokens) if any(t not in ("a", "and") for t in tokens) else None
             if tokens == ["one"]:  # "this one" is not a number
