@@ -565,8 +565,8 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
             T0 = poses[0]
             transit, _ = _transit(state, T_now, (T0[0, 3], T0[1, 3]),
                                   math.atan2(T0[1, 0], T0[0, 0]), speed, exclude=(target.id,))
-            # the joints the executor will have at the upright pose: the transit's joint
-            # move picks the IK branch nearest where the arm is, as the robot does
+            # the joints the executor will have at the upright pose, solved as the robot
+            # and the verifier solve the transit (in the arm's configuration)
             q_start, tilt = _joints_after([*transit, Move("line", (T0,), speed)], q_ref)
             if tilt > POUR_CARRY_TILT_RAD:
                 continue  # the transit would tip the vessel over before the pour
@@ -595,7 +595,7 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
         Move("line", (T0,), min(speed, APPROACH_SPEED_M_S), allowed, "over the target"),
         Move("line", tuple(poses[1:]), tilt_speed, allowed, "tilt"),
         Pause(hold, "pour"),
-        Move("line", tuple(reversed(poses[:-1])), tilt_speed, allowed, "upright"),
+        Move("line", tuple(poses[-2::-1]), tilt_speed, allowed, "upright"),
     ]
     return SkillPlan(call, tuple(prims), state, frozenset([target.id, held.obj.id]),
                      {"source": held.obj.id, "target": target.id,
