@@ -217,7 +217,7 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
                 correct += ok
             if not ok:
                 failures.append({"target": target.id, "chosen": choice.object_id,
-                                 "status": choice.status if hasattr(choice, "status") else "",
+                                 "reason": choice.reason,
                                  "cups_seen": len(perceived_cups), "rays": len(rays)})
             world.advance(1.0)  # lower the arm
     return {
@@ -239,13 +239,15 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
 def run_perception_bench(trials: int = 200, seed: int = 0, *, object_layouts: int = 20,
                          lux_levels: tuple[float, ...] = tuple(map(float, LUX_LEVELS)),
                          lux_trials: int = 20, frames_per_trial: int = 4,
-                         lux_frames_per_trial: int = 8, lux_frame_rate_hz: float = 30.0
+                         lux_frames_per_trial: int = 12, lux_frame_rate_hz: float = 30.0
                          ) -> dict[str, Any]:
     """Everything issue 4 asks for, as one JSON-able dict (640x480, this machine).
 
-    The low-light trials take the camera's own 30 fps over the same 0.27 s of the hold
-    as the clutter trials' 4 frames at 15 fps: in the dark, averaging frames while the
-    person holds still is what makes them visible, so the frame rate matters there."""
+    The low-light trials take the camera's own 30 fps, 12 frames (0.37 s of the 1.2 s
+    hold): in the dark, averaging frames while the person holds still is what makes them
+    visible, so the frame rate matters there; and the span must pass the lifter's 0.35 s
+    "still" window, or the one still ray left decides alone (8 frames did that: 0.8 at
+    100 lux, every miss "between" two cups)."""
     t0 = time.perf_counter()
     objects = bench_objects(object_layouts, seed)
     pointing = bench_pointing(trials, seed, frames_per_trial)

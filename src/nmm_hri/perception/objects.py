@@ -28,7 +28,6 @@ from nmm_hri.perception.geometry import (
     Plane,
     backproject,
     fit_plane_ransac,
-    transform_points,
 )
 
 F64 = npt.NDArray[np.float64]
@@ -128,6 +127,7 @@ class TabletopSegmenter:
         self.self_filter = self_filter
         self._rng = np.random.default_rng(seed)
         self._last_plane: Plane | None = None
+        self._ray_cache: tuple[object, F64, F64] | None = None
 
     def segment(self, frame: RGBDFrame, exclude: Sequence[Capsule] = (), *,
                 self_filter: SelfFilter | None = None,
@@ -148,8 +148,8 @@ class TabletopSegmenter:
                                   "no depth: the depth image is (nearly) empty")
         vi, ui = np.nonzero(valid)
         v_px, u_px = rows[vi], cols[ui]
-        pts_cam = backproject(u_px, v_px, depth[vi, ui], frame.intrinsics)
-        pts = transform_points(frame.T_base_camera, pts_cam)
+        rays, origin = self._rays(frame, rows, cols)
+        pts = origin + rays[vi, ui] * depth[vi, ui, None].astype(np.float64)
         lo, hi = np.asarray(cfg.workspace_min), np.asarray(cfg.workspace_max)
         inside = np.all((pts >= lo) & (pts <= hi), axis=1)
         pts, v_px, u_px = pts[inside], v_px[inside], u_px[inside]
@@ -191,6 +191,21 @@ class TabletopSegmenter:
         if not objects:
             return TabletopResult(TableStatus.EMPTY, (), plane, "the table is empty")
         return TabletopResult(TableStatus.OK, tuple(objects), plane)
+
+    def _rays(self, frame: RGBDFrame, rows: npt.NDArray[np.int64], cols: npt.NDArray[np.int64]
+              ) -> tuple[F64, F64]:
+        """Base-frame directions (scaled to unit depth) of the sampled pixels and the
+        camera centre; cached, since the camera rarely moves (same result as
+        transform_points(T, backproject(u, v, z)))."""
+        T = np.asarray(frame.T_base_camera, dtype=np.float64)
+        key = (frame.intrinsics, T.tobytes(), len(rows), len(cols), int(rows[1] - rows[0])
+               if len(rows) > 1 else 1)
+        if self._ray_cache is None or self._ray_cache[0] != key:
+            vv, uu = np.meshgrid(rows, cols, indexing="ij")
+            cam = backproject(uu, vv, np.ones(uu.size), frame.intrinsics)
+            rays = (cam @ T[:3, :3].T).reshape(len(rows), len(cols), 3)
+            self._ray_cache = (key, rays, T[:3, 3].copy())
+        return self._ray_cache[1], self._ray_cache[2]
 
     # ---------------------------------------------------------------- plane
     def _fit_plane(self, pts: F64) -> Plane | None:
