@@ -4,7 +4,9 @@ The :class:`StreamingRecogniser` runs the VAD on every chunk. While the person s
 may decode the speech so far (partial words, ``final=False``, replaced by later events);
 when the VAD sees the pause that ends a fragment it decodes the fragment, re-times the
 words by forced alignment (Whisper backends), repairs them against the vocabulary, and
-emits them as final. Times are on the session clock (the chunks' ``t``).
+emits them as final. Times are on the session clock (the chunks' ``t``). A non-streaming
+backend decodes the fragment early, once its trailing pad of silence has arrived, while the
+VAD waits out the rest of its hangover; if the person goes on speaking, that is discarded.
 
 Bounded memory: only the current segment (at most ``VadConfig.max_segment_s``) and a short
 pre-roll are buffered, so a 10-minute recording streams in constant memory.
