@@ -236,10 +236,15 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
     }
 
 
+LOW_LIGHT_FRAMES_PER_TRIAL = 12  # see run_perception_bench
+LOW_LIGHT_FRAME_RATE_HZ = 30.0
+
+
 def run_perception_bench(trials: int = 200, seed: int = 0, *, object_layouts: int = 20,
                          lux_levels: tuple[float, ...] = tuple(map(float, LUX_LEVELS)),
                          lux_trials: int = 20, frames_per_trial: int = 4,
-                         lux_frames_per_trial: int = 12, lux_frame_rate_hz: float = 30.0
+                         lux_frames_per_trial: int = LOW_LIGHT_FRAMES_PER_TRIAL,
+                         lux_frame_rate_hz: float = LOW_LIGHT_FRAME_RATE_HZ
                          ) -> dict[str, Any]:
     """Everything issue 4 asks for, as one JSON-able dict (640x480, this machine).
 

@@ -135,13 +135,18 @@ def clutter(trials: int, seed: int) -> dict[str, float]:
 
 def lux_curve(trials: int, seed: int) -> dict[str, Any]:
     try:
-        from nmm_hri.bench.perception import bench_pointing
+        from nmm_hri.bench.perception import (
+            LOW_LIGHT_FRAME_RATE_HZ,
+            LOW_LIGHT_FRAMES_PER_TRIAL,
+            bench_pointing,
+        )
     except ImportError as exc:
         return {"error": f"perception not installed: {exc}"}
     out = {}
-    for lux in (1, 5, 10, 50, 100, 300, 600):
-        out[str(lux)] = bench_pointing(trials, seed, frames_per_trial=3,
-                                       lux=float(lux))["selection_accuracy"]
+    for lux in (1, 5, 10, 50, 100, 300, 600):  # the perception bench's protocol
+        out[str(lux)] = bench_pointing(trials, seed, LOW_LIGHT_FRAMES_PER_TRIAL,
+                                       lux=float(lux), frame_rate_hz=LOW_LIGHT_FRAME_RATE_HZ
+                                       )["selection_accuracy"]
     return out
 
 
