@@ -476,22 +476,50 @@ ARM_CLEARANCE_M = 0.01  # as the verifier's clearance check (sim/checks.py)
 ARM_CLEARANCE_MARGIN_M = 0.008  # on top: the verifier samples the path a little differently
 
 
+def _segment_samples() -> dict[int, tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
+    """Per body: points along its segments (about 1 cm apart, body frame) and their radii."""
+    out = {}
+    for i, segments in _LINK_SEGMENTS.items():
+        pts: list[npt.NDArray[np.float64]] = []
+        radii: list[float] = []
+        for r, a, b in segments:
+            pa, pb = np.asarray(a), np.asarray(b)
+            n = max(2, math.ceil(float(np.linalg.norm(pb - pa)) / 0.01) + 1)
+            pts.extend((1 - t) * pa + t * pb for t in np.linspace(0.0, 1.0, n))
+            radii.extend([r] * n)
+        out[i] = (np.array(pts), np.array(radii))
+    return out
+
+
+_SEGMENT_SAMPLES = _segment_samples()
+
+
+def _link_points_batch(qs: Sequence[Floats]
+                       ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Points along the arm links' axes for every joint vector in qs (N, 6) at once:
+    (N * M, 3) points and their (N * M,) link radii, M points per configuration."""
+    q = np.array([np.asarray(v, dtype=float)[:6] for v in qs]).reshape(-1, 6)
+    n = len(q)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    pts, radii = [], []
+    for i in range(5):
+        Rz = np.tile(np.eye(4), (n, 1, 1))
+        c, s = np.cos(q[:, i]), np.sin(q[:, i])
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1] = c, -s, s, c
+        Tb = T @ Rz
+        if i in _SEGMENT_SAMPLES:
+            local, r = _SEGMENT_SAMPLES[i]
+            pts.append(np.einsum("nij,mj->nmi", Tb[:, :3, :3], local) + Tb[:, None, :3, 3])
+            radii.append(np.broadcast_to(r, (n, len(r))))
+        T = Tb @ _DH_LOCAL[i]
+    return (np.concatenate(pts, axis=1).reshape(-1, 3),
+            np.concatenate(radii, axis=1).reshape(-1))
+
+
 def _link_points(q: Floats) -> list[tuple[npt.NDArray[np.float64], float]]:
     """Points along the arm links' axes (about 1 cm apart) with the link radius."""
-    T = np.eye(4)
-    out: list[tuple[npt.NDArray[np.float64], float]] = []
-    for i in range(5):
-        c, s = math.cos(float(q[i])), math.sin(float(q[i]))
-        Tb = T @ np.array([[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
-                           [0.0, 0.0, 0.0, 1.0]])
-        for r, a, b in _LINK_SEGMENTS.get(i, ()):
-            pa = Tb[:3, :3] @ np.asarray(a) + Tb[:3, 3]
-            pb = Tb[:3, :3] @ np.asarray(b) + Tb[:3, 3]
-            n = max(2, math.ceil(float(np.linalg.norm(pb - pa)) / 0.01) + 1)
-            for t in np.linspace(0.0, 1.0, n):
-                out.append(((1 - t) * pa + t * pb, r))
-        T = Tb @ _DH_LOCAL[i]
-    return out
+    pts, radii = _link_points_batch([q])
+    return [(p, float(r)) for p, r in zip(pts, radii, strict=True)]
 
 
 def _object_radius(o: SceneObject) -> float:
@@ -504,11 +532,9 @@ def arm_clearance(qs: Sequence[Floats], objects: Sequence[SceneObject]) -> float
     """Smallest distance between the arm links (upper arm to wrist 2) and any object (as an
     upright cylinder of its width and height) or the table top (z = 0) along the joint
     samples qs (metres)."""
-    links = [pr for q in qs for pr in _link_points(q)]
-    if not links:
+    if len(qs) == 0:
         return math.inf
-    pts = np.array([p for p, _ in links])
-    radii = np.array([r for _, r in links])
+    pts, radii = _link_points_batch(qs)
     best = float(np.min(pts[:, 2] - radii))  # the table
     if objects:
         cxy = np.array([o.position[:2] for o in objects])

@@ -96,6 +96,25 @@ def _planned_positions(program: ActionProgram, scene: SceneState
     return out
 
 
+Planned = list[tuple[int, npt.NDArray[np.float64], list[float]]] | str
+PlannedSource = Callable[[ActionProgram, SceneState], Planned]
+
+
+def _last_planned() -> PlannedSource:
+    """_planned_positions remembering the last (program, scene): the checks of one
+    verification (and the speed cap before it) plan the program once."""
+    memo: list[tuple[ActionProgram, SceneState, Planned]] = []
+
+    def planned(program: ActionProgram, scene: SceneState) -> Planned:
+        if memo and memo[0][0] is program and memo[0][1] is scene:
+            return memo[0][2]
+        value = _planned_positions(program, scene)
+        memo[:] = [(program, scene, value)]
+        return value
+
+    return planned
+
+
 def _nearest(points: npt.NDArray[np.float64], body: dict[str, Vec3]
              ) -> tuple[float, str]:
     best, name = math.inf, ""
@@ -116,18 +135,19 @@ def _speed_of(call: SkillCall) -> float:
 
 
 def make_hand_speed_check(skeleton: SkeletonSource, radius_m: float = 0.25,
-                          cap_m_s: float = 0.08) -> Check:
+                          cap_m_s: float = 0.08,
+                          planned: PlannedSource = _planned_positions) -> Check:
     """Near the tracked hands the tool moves at most cap_m_s (default 8 cm/s)."""
 
     def check_hand_speed(program: ActionProgram, scene: SceneState) -> list[CheckResult]:
         hands = tracked_points(skeleton(), HAND_JOINTS)
         if not hands:
             return [CheckResult("hand_speed", True, "no hand tracked")]
-        planned = _planned_positions(program, scene)
-        if isinstance(planned, str):
-            return [CheckResult("hand_speed", False, planned)]
+        plan = planned(program, scene)
+        if isinstance(plan, str):
+            return [CheckResult("hand_speed", False, plan)]
         results: list[CheckResult] = []
-        for i, points, _ in planned:
+        for i, points, _ in plan:
             call = program.steps[i]
             d, joint = _nearest(points, hands)
             speed = _speed_of(call)
@@ -165,7 +185,8 @@ def cap_speed_near_hands(program: ActionProgram, scene: SceneState, skeleton: Sk
 
 
 def make_person_clearance_check(skeleton: SkeletonSource, clearance_m: float = 0.12,
-                                when_untracked: Verdict | None = None) -> Check:
+                                when_untracked: Verdict | None = None,
+                                planned: PlannedSource = _planned_positions) -> Check:
     """Every planned tool position keeps clearance_m from the person's tracked body.
 
     when_untracked: None passes when nobody is tracked; Verdict.CLARIFY or REJECTED fails
@@ -180,11 +201,11 @@ def make_person_clearance_check(skeleton: SkeletonSource, clearance_m: float = 0
             return [CheckResult("person_clearance", False, "I cannot see you, so I will not "
                                 "move: please stay in view of the camera", None,
                                 when_untracked)]
-        planned = _planned_positions(program, scene)
-        if isinstance(planned, str):
-            return [CheckResult("person_clearance", False, planned)]
+        plan = planned(program, scene)
+        if isinstance(plan, str):
+            return [CheckResult("person_clearance", False, plan)]
         results: list[CheckResult] = []
-        for i, points, _ in planned:
+        for i, points, _ in plan:
             d, joint = _nearest(points, body)
             if d < clearance_m:
                 results.append(CheckResult(
@@ -210,15 +231,16 @@ class ToolBox:
         return result
 
 
-def make_tool_box_check(box: ToolBox | None = None) -> Check:
+def make_tool_box_check(box: ToolBox | None = None,
+                        planned: PlannedSource = _planned_positions) -> Check:
     box = box or ToolBox()
 
     def check_tool_box(program: ActionProgram, scene: SceneState) -> list[CheckResult]:
-        planned = _planned_positions(program, scene)
-        if isinstance(planned, str):
-            return [CheckResult("tool_box", False, planned)]
+        plan = planned(program, scene)
+        if isinstance(plan, str):
+            return [CheckResult("tool_box", False, plan)]
         results: list[CheckResult] = []
-        for i, points, _ in planned:
+        for i, points, _ in plan:
             if points.size == 0:
                 continue
             bad = box.outside(points)
@@ -237,7 +259,9 @@ def make_tool_box_check(box: ToolBox | None = None) -> Check:
 def person_checks(skeleton: SkeletonSource, *, hand_radius_m: float = 0.25,
                   hand_cap_m_s: float = 0.08, clearance_m: float = 0.12,
                   box: ToolBox | None = None) -> Sequence[Check]:
-    """All three, for Verifier(extra_checks=[*sim_checks(world), *person_checks(...)])."""
-    return (make_hand_speed_check(skeleton, hand_radius_m, hand_cap_m_s),
-            make_person_clearance_check(skeleton, clearance_m),
-            make_tool_box_check(box))
+    """All three, for Verifier(extra_checks=[*sim_checks(world), *person_checks(...)]);
+    they plan each program once between them."""
+    planned = _last_planned()
+    return (make_hand_speed_check(skeleton, hand_radius_m, hand_cap_m_s, planned),
+            make_person_clearance_check(skeleton, clearance_m, planned=planned),
+            make_tool_box_check(box, planned))
