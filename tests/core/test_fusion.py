@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from nmm_hri.bench.core import bench_clutter, clutter_trial
-from nmm_hri.fusion import CommandFuser, fuse, point_to_ray_distance
+from nmm_hri.fusion import CommandFuser, FusionConfig, fuse, point_to_ray_distance
 from nmm_hri.fusion.deictic import resolve_deictic
+from nmm_hri.fusion.fuser import close_after_speech
 from nmm_hri.messages import FusionStatus, PointingRay, SceneObject, Skeleton, Word
 from nmm_hri.session.synth import default_scene
 from nmm_hri.vocabulary import parse_number
@@ -88,6 +89,86 @@ def test_pause_closes_a_complete_intention() -> None:
     assert fuser.poll(0.5) is None
     closed = fuser.poll(2.5)
     assert closed is not None and closed.closed_by == "pause"
+
+
+def _heard(text: str) -> CommandFuser:
+    fuser = CommandFuser(SCENE.objects)
+    for w in words(text):
+        fuser.add_word(w)
+    return fuser
+
+
+@pytest.mark.parametrize("text", [
+    "home", "throw it away", "push the plate near", "push the plate left",
+    "pick the red cup and put it in the green bowl",
+    "pick the red cup and pour it into the green bowl ninety degrees",
+])
+def test_a_complete_terminal_command_closes_after_the_short_pause(text: str) -> None:
+    fuser = _heard(text)
+    cfg = fuser.config
+    assert cfg.short_pause_s < cfg.pause_s
+    last = fuser.last_word_t
+    assert last is not None
+    assert fuser.pause_needed() == cfg.short_pause_s
+    assert fuser.poll(last + cfg.short_pause_s - 0.05) is None
+    closed = fuser.poll(last + cfg.short_pause_s + 0.01)
+    assert closed is not None and closed.closed_by == "pause"
+    assert closed.status is FusionStatus.COMPLETE
+
+
+@pytest.mark.parametrize("text", [
+    "pick the red cup",  # a pick usually continues
+    "pick the red cup and pour it into the green bowl",  # the angle may follow
+    "push the plate",  # no direction yet
+    "home and",  # a trailing connector
+    "pick the red cup and pour it into the green bowl ninety",  # the unit may follow
+])
+def test_a_command_that_may_continue_waits_for_the_long_pause(text: str) -> None:
+    fuser = _heard(text)
+    cfg = fuser.config
+    last = fuser.last_word_t
+    assert last is not None
+    assert fuser.pause_needed() == cfg.pause_s
+    assert fuser.poll(last + cfg.short_pause_s + 0.2) is None
+    closed = fuser.poll(last + cfg.pause_s + 0.01)
+    assert closed is not None and closed.closed_by == "pause"
+
+
+def test_the_pause_keeps_a_trailing_number() -> None:
+    fuser = _heard("pick the red cup and pour it into the green bowl ninety")
+    closed = fuser.poll(100.0)
+    assert closed is not None
+    assert dict(closed.subcommands[-1].metrics)["angle_deg"] == 90
+
+
+def test_a_fragment_after_a_short_pause_still_attaches() -> None:
+    # "pick the red cup" ... 0.6 s ... "and put it in the green bowl": the pick waits
+    fuser = CommandFuser(SCENE.objects)
+    ws = words("pick the red cup") + words("and put it in the green bowl", t0=2.2)
+    for w in ws:
+        assert fuser.poll(w.t_start) is None
+        fuser.add_word(w)
+    seq = fuser.finish()
+    assert [s.action for s in seq.subcommands] == ["pick", "put"]
+
+
+def test_close_after_speech_polls_on_a_tick_and_a_long_pause_is_configurable() -> None:
+    fuser = CommandFuser(SCENE.objects, config=FusionConfig(pause_s=2.0, short_pause_s=0.3))
+    for w in words("home"):
+        fuser.add_word(w)
+    t = close_after_speech(fuser, 0.02)
+    assert t is not None and 0.3 <= t - 0.3 < 0.3 + 0.021
+    fuser = CommandFuser(SCENE.objects, config=FusionConfig(pause_s=2.0, short_pause_s=0.3))
+    for w in words("pick the red cup"):
+        fuser.add_word(w)
+    t = close_after_speech(fuser, 0.05)
+    assert t is not None and 2.0 <= t - fuser.last_word_t < 2.051  # type: ignore[operator]
+    with pytest.raises(ValueError, match="tick_s"):
+        close_after_speech(fuser, 0.0)
+    unresolved = CommandFuser(SCENE.objects)
+    for w in words("pick this cup"):  # "this" but no pointing: never complete
+        unresolved.add_word(w)
+    assert close_after_speech(unresolved, 0.05) is None
 
 
 def test_ambiguity_is_a_result_with_candidates() -> None:

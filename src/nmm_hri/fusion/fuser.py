@@ -42,6 +42,7 @@ from nmm_hri.vocabulary import (
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
 _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
+_CONNECTORS = frozenset(("and", "then", "also", "after", "afterwards", "next"))
 # words that pick one of several alike objects by its place from the user's left (-y):
 # "the leftmost cup", "the second cup from the right", "the middle bowl"
 _ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5,
@@ -57,7 +58,15 @@ class FusionConfig:
     max_distance_m: float = 0.20  # farther than this from every ray: "pointed at nothing"
     min_separation: float = 0.5  # best must beat the runner-up by this many standard errors
     conflict_distance_m: float = 0.06  # words' object this far off a ray that is on another
-    pause_s: float = 1.5  # silence that ends an utterance whose intention is complete
+    pause_s: float = 1.5  # silence that ends a complete command to which more may attach
+    # Silence that ends a complete command to which nothing more can attach ("home", a
+    # throw, a push with its direction, a pour with its angle). The simulated participants
+    # pause 0.2-0.6 s between fragments, but inside a command that pause comes where more is
+    # needed (before the object, the target, the angle), which keeps the long pause. 0.4 s
+    # is their median pause and leaves ~100 ms of the 500 ms end-of-speech-to-motion budget
+    # for processing; a new step ("... then pick") after a longer pause is cut off (heard,
+    # kept as ignored).
+    short_pause_s: float = 0.4
     arm: str = "right"  # which forearm points
 
 
@@ -113,6 +122,7 @@ class CommandFuser:
         self._number: list[tuple[str, float]] = []
         self._closed: CommandSequence | None = None
         self._last_word_t: float | None = None
+        self._last_token: str | None = None
 
     # ------------------------------------------------------------------ input
     def add_ray(self, ray: PointingRay) -> None:
@@ -142,21 +152,59 @@ class CommandFuser:
             return
         self._last_word_t = word.t_end
         for token in split_tokens(word.text):
+            self._last_token = token
             self._token(token, word)
             if self._closed is not None:
                 return
 
     def poll(self, now: float) -> CommandSequence | None:
-        """The closed sequence, if "finish", "cancel" or a pause after a complete intention."""
+        """The closed sequence, if "finish", "cancel" or a pause after a complete intention
+        (pause_needed() long)."""
         if self._closed is not None:
             return self._closed
-        if (self._last_word_t is not None and now - self._last_word_t >= self.config.pause_s
-                and self._drafts):
+        if (self._last_word_t is not None and self._drafts
+                and now - self._last_word_t >= self.pause_needed()):
+            self._flush_number(None)  # the pause ends a number too ("... ninety")
             result = self._build("pause")
             if result.status is FusionStatus.COMPLETE:
                 self._closed = result
                 return result
         return None
+
+    @property
+    def closed(self) -> bool:
+        return self._closed is not None
+
+    @property
+    def last_word_t(self) -> float | None:
+        """When the last word heard ended (None before any)."""
+        return self._last_word_t
+
+    def pause_needed(self) -> float:
+        """The silence after the last word that ends the command as it stands: the short
+        pause when nothing more can attach to its last step, else the long one."""
+        if self._open_ended():
+            return self.config.pause_s
+        return min(self.config.short_pause_s, self.config.pause_s)
+
+    def _open_ended(self) -> bool:
+        """More is likely: a connector last, a number without its unit yet, or a last step
+        with an open optional slot (a pick usually continues, a pour may get its angle, a
+        push its direction)."""
+        if not self._drafts or self._number or self._last_token in _CONNECTORS:
+            return True
+        draft = self._drafts[-1]
+        action = self.vocab.actions[draft.action]
+        role = action.object_role
+        if role == "grasp":
+            return True
+        if role == "contact":
+            return not (draft.near or "direction" in draft.metrics or len(draft.slots) >= 2)
+        if role == "target" and not draft.slots:
+            return True
+        # the action's main metric (a pour's angle, a wipe's passes) not said yet
+        main = next((m for m in _UNIT_METRIC.values() if m in action.defaults), None)
+        return main is not None and main not in draft.metrics
 
     def finish(self) -> CommandSequence:
         """End of input: close whatever was said."""
@@ -500,6 +548,23 @@ def forearm_ray(skeleton: Skeleton, arm: str = "right") -> PointingRay | None:
     if sum(d * d for d in direction) < 1e-6:
         return None
     return PointingRay(t=skeleton.t, origin=elbow, direction=direction, arm=arm)  # type: ignore[arg-type]
+
+
+def close_after_speech(fuser: CommandFuser, tick_s: float) -> float | None:
+    """Poll the fuser on a tick after its last word, as a live runtime does, until a pause
+    closes the command; the time it closed, or None when no pause does (the command is not
+    complete, or it was closed already by a word)."""
+    if tick_s <= 0:
+        raise ValueError(f"tick_s must be > 0, got {tick_s}")
+    last = fuser.last_word_t
+    if last is None or fuser.closed:
+        return None
+    # ticks on a grid after the last word; a little past the long pause is enough
+    for k in range(1, math.ceil(fuser.config.pause_s / tick_s) + 2):
+        t = last + k * tick_s
+        if fuser.poll(t) is not None:
+            return t
+    return None
 
 
 def fuse(
