@@ -28,6 +28,7 @@ import numpy as np
 from nmm_hri.execute.executor import Executor
 from nmm_hri.fusion import CommandFuser, FusionConfig
 from nmm_hri.fusion.clarify import answer_clarification
+from nmm_hri.fusion.fuser import POLL_TICK_S as POLL_TICK_S  # the drivers' poll tick
 from nmm_hri.journal import Journal, JournalError
 from nmm_hri.messages import (
     ActionProgram,
@@ -45,9 +46,15 @@ from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.robot.kinematics import fk_tool
 from nmm_hri.robot.sim_robot import SimRobot
-from nmm_hri.safety.limits import cap_speed_near_hands, person_checks, tracked_points
+from nmm_hri.safety.limits import (
+    cap_speed_near_hands,
+    person_checks,
+    planned_with,
+    tracked_points,
+)
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.verify import Check, Verifier
+from nmm_hri.verify.plans import PlanCache
 
 EventSink = Callable[[str, dict[str, Any]], None]
 PERSON_STOP_M = 0.10  # a tracked body point this near the gripper during a motion stops it
@@ -64,11 +71,11 @@ class Stages:
     planner: str = "rules"
 
 
-def sim_checks(world: SimWorld) -> list[Check]:
+def sim_checks(world: SimWorld, plans: PlanCache | None = None) -> list[Check]:
     """The simulator's verifier checks (reachability, clearance), when available."""
     from nmm_hri.sim import checks
 
-    return list(checks.sim_checks(world))
+    return list(checks.sim_checks(world, plans))
 
 
 class InteractionSystem:
@@ -87,12 +94,17 @@ class InteractionSystem:
         self.world = world
         self.robot = SimRobot(world)
         self.robot.connect()
-        self.executor = Executor(self.robot, world, on_step=self._on_step)
         self.planner = planner or RulePlanner()
         self._skeleton: Skeleton | None = None
         self._skeleton_source = skeleton_source
-        self.verifier = Verifier(extra_checks=[*sim_checks(world),
-                                               *person_checks(self.person)])
+        # one plan per program and scene for the speed cap, every check and the executor
+        self.plans = PlanCache(joints=lambda: world.data.qpos[:6])
+        self._planned = planned_with(self.plans)
+        self.verifier = Verifier(extra_checks=[*sim_checks(world, self.plans),
+                                               *person_checks(self.person, plans=self.plans)],
+                                 plans=self.plans)
+        self.executor = Executor(self.robot, world, on_step=self._on_step,
+                                 verifier=self.verifier)
         self.journal = journal
         self.fusion_config = fusion_config or FusionConfig()
         self._scene_source = scene_source
@@ -120,7 +132,7 @@ class InteractionSystem:
 
     def slow_near_hands(self, program: ActionProgram, scene: SceneState) -> ActionProgram:
         """The unverified program with its steps near a tracked hand slowed to the cap."""
-        return cap_speed_near_hands(program, scene, self.person())
+        return cap_speed_near_hands(program, scene, self.person(), planned=self._planned)
 
     def scene(self) -> SceneState:
         if self._scene_source is not None:
@@ -175,6 +187,10 @@ class InteractionSystem:
         self._need_fuser().add_selection(object_id, t)
 
     def poll(self, now: float) -> Outcome | None:
+        """Close the command if a pause has ended it by `now` (call every POLL_TICK_S).
+
+        now: the speech clock, the time up to which the listener knows what was said: while
+        a word is being spoken (voice activity) but not yet recognised, its start."""
         fuser = self._need_fuser()
         if fuser.poll(now) is None:
             return None

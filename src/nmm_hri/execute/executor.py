@@ -1,9 +1,14 @@
 """The executor: runs a VerifiedProgram (and nothing else) on a Robot.
 
-Each step is planned from the current scene (refreshed from the scene source between
-steps when one is given), executed primitive by primitive, and its immediate outcome
-checked (a pick must end with the object in the gripper). Any robot fault or a stop()
-ends the program with status STOPPED, leaving the arm holding still.
+With the verifier that passed the program (Executor(..., verifier=...)), each step runs
+the very plan that was verified (Verifier.plans_for). Before each step the scene (refreshed
+from the scene source between steps) and the gripper's pose are compared with what that
+plan was made from; if an object moved beyond a tolerance, or a step left the world
+otherwise than planned, the rest of the program is planned again from here and verified
+again before anything moves (verify.plans). Without a verifier each step is planned from
+the current scene, as before. Each step is executed primitive by primitive and its
+immediate outcome checked (a pick must end with the object in the gripper). Any robot
+fault or a stop() ends the program with status STOPPED, leaving the arm holding still.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from nmm_hri.execute.skills import (
     plan_skill,
 )
 from nmm_hri.messages import (
+    ActionProgram,
     ExecutionResult,
     ExecutionStatus,
     SceneState,
@@ -39,6 +45,8 @@ from nmm_hri.messages import (
 )
 from nmm_hri.robot.base import Robot, RobotFault, RobotStopped
 from nmm_hri.robot.kinematics import fk_tool
+from nmm_hri.verify import Verifier
+from nmm_hri.verify.plans import scene_moved, tool_moved
 
 
 def joint_speed_for_tool_speed(q0: npt.ArrayLike, q1: npt.ArrayLike,
@@ -70,14 +78,20 @@ class Executor:
     """
 
     def __init__(self, robot: Robot, world: SceneSource | None = None, *,
-                 on_step: StepCallback | None = None, joint_speed_rad_s: float = 1.2) -> None:
+                 on_step: StepCallback | None = None, joint_speed_rad_s: float = 1.2,
+                 verifier: Verifier | None = None) -> None:
         self.robot = robot
         self.world = world
         self.on_step = on_step
         self.joint_speed_rad_s = joint_speed_rad_s
+        self.verifier = verifier
         self._stop = threading.Event()
         self.held: Held | None = None
         self.plans: list[SkillPlan] = []
+        # of the last run: when (time.perf_counter()) the robot got its first motion
+        # command, and why steps were planned again (empty: all ran as verified)
+        self.first_motion_t: float | None = None
+        self.replans: list[str] = []
 
     def stop(self) -> None:
         """Halt at once: the robot stops and the running program ends STOPPED."""
@@ -97,9 +111,19 @@ class Executor:
             self.robot.connect()
             connected_here = True
         state = self._initial_state(scene)
+        self.first_motion_t, self.replans = None, []
+        steps = verified.program.steps
+        entry = self.verifier.plans_for(verified) if self.verifier is not None else None
+        # verified[j] is the plan of step offset + j; it was made from expected / expected_T
+        plans = list(entry.plans) if entry is not None and entry.plans is not None \
+            and len(entry.plans) == len(steps) else None
+        offset = 0
+        expected = entry.scene if entry is not None else None
+        expected_T = fk_tool(np.asarray(entry.q0)) if entry is not None and \
+            entry.q0 is not None else None
         succeeded = False
         try:
-            for i, call in enumerate(verified.program.steps):
+            for i, call in enumerate(steps):
                 t0 = time.perf_counter()
                 if self._stop.is_set():
                     return self._stopped(outcomes, i, call.skill, "stopped before this step")
@@ -107,14 +131,41 @@ class Executor:
                     fresh = self.world.scene_state(holding=state.held.obj.id
                                                    if state.held else None)
                     state = PlanState(fresh, state.held)
-                try:
-                    plan = plan_skill(call, state, self.robot.state().T_base_tool)
-                except SkillPlanningError as exc:
-                    outcomes.append(StepOutcome(i, call.skill, False, str(exc),
-                                                time.perf_counter() - t0))
-                    return ExecutionResult(ExecutionStatus.FAILED, tuple(outcomes),
-                                           f"step {i + 1} ({call.skill}) could not be planned: "
-                                           f"{exc}")
+                T_now = self.robot.state().T_base_tool
+                plan: SkillPlan | None = None
+                why = "no verified plan was given"
+                if plans is not None and expected is not None:
+                    why = self._drift(expected, expected_T, state, T_now)
+                    if not why:
+                        plan = plans[i - offset]
+                if plan is None and self.verifier is not None:
+                    # plan the rest again from here; it moves only if it verifies again
+                    self.replans.append(f"step {i + 1}: {why}")
+                    rest = ActionProgram(steps[i:], source=verified.program.source)
+                    now = SceneState(state.scene.objects,
+                                     state.held.obj.id if state.held else None)
+                    report, again = self.verifier.verify(rest, now)
+                    entry = self.verifier.plans_for(again) if again is not None else None
+                    if again is None or entry is None or entry.plans is None:
+                        reason = report.reason if again is None else "it could not be planned"
+                        outcomes.append(StepOutcome(i, call.skill, False, reason,
+                                                    time.perf_counter() - t0))
+                        return ExecutionResult(
+                            ExecutionStatus.FAILED, tuple(outcomes),
+                            f"step {i + 1} ({call.skill}) not run: the scene changed since "
+                            f"verification ({why}) and the rest of the program does not "
+                            f"verify again: {reason}")
+                    plans, offset = list(entry.plans), i
+                    plan = plans[0]
+                if plan is None:  # no verifier: plan the step from the scene as it is now
+                    try:
+                        plan = plan_skill(call, state, T_now)
+                    except SkillPlanningError as exc:
+                        outcomes.append(StepOutcome(i, call.skill, False, str(exc),
+                                                    time.perf_counter() - t0))
+                        return ExecutionResult(ExecutionStatus.FAILED, tuple(outcomes),
+                                               f"step {i + 1} ({call.skill}) could not be "
+                                               f"planned: {exc}")
                 self.plans.append(plan)
                 if self.on_step:
                     self.on_step(i, plan)
@@ -138,6 +189,10 @@ class Executor:
                                            f"step {i + 1} ({call.skill}) failed: {message}")
                 state = plan.after
                 self.held = state.held
+                expected = plan.after.scene
+                moves = [p for p in plan.primitives if isinstance(p, Move)]
+                if moves:
+                    expected_T = moves[-1].poses[-1]
             succeeded = True
             return ExecutionResult(ExecutionStatus.SUCCEEDED, tuple(outcomes),
                                    f"all {len(outcomes)} steps done")
@@ -148,6 +203,17 @@ class Executor:
                 self.robot.disconnect()
 
     # ------------------------------------------------------------------ internals
+
+    @staticmethod
+    def _drift(expected: SceneState, expected_T: npt.NDArray[np.float64] | None,
+               state: PlanState, T_now: npt.NDArray[np.float64]) -> str:
+        """Why the next verified plan no longer fits the world (see verify.plans), or ""."""
+        held = state.held.obj.id if state.held else None
+        now = SceneState(state.scene.objects, held)
+        why = scene_moved(expected, now, ignore=(held,) if held else ())
+        if not why and expected_T is not None:
+            why = tool_moved(expected_T, T_now)
+        return why
 
     def _resync_held(self, scene: SceneState) -> None:
         """After a step that did not finish, believe the gripper, not the plan: a stop
@@ -174,6 +240,8 @@ class Executor:
 
     def _run_primitive(self, prim: Primitive) -> None:
         robot = self.robot
+        if self.first_motion_t is None and isinstance(prim, Move | Grip):
+            self.first_motion_t = time.perf_counter()
         if hasattr(robot, "allowed_contacts"):
             allowed = prim.allowed if isinstance(prim, Move | Grip) else frozenset()
             robot.allowed_contacts = allowed

@@ -42,6 +42,9 @@ from nmm_hri.vocabulary import (
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
 _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
+# how often a driver should poll(now) while listening: a pause's end is found this much late
+# at worst, and a poll that does not close costs microseconds
+POLL_TICK_S = 0.02
 _CONNECTORS = frozenset(("and", "then", "also", "after", "afterwards", "next"))
 # words that pick one of several alike objects by its place from the user's left (-y):
 # "the leftmost cup", "the second cup from the right", "the middle bowl"

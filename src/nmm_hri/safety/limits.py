@@ -31,6 +31,7 @@ from nmm_hri.api import SKILLS
 from nmm_hri.execute.skills import (
     DEFAULT_SPEED_M_S,
     Move,
+    SkillPlan,
     SkillPlanningError,
     plan_program,
 )
@@ -44,6 +45,7 @@ from nmm_hri.messages import (
     Verdict,
 )
 from nmm_hri.verify import Check
+from nmm_hri.verify.plans import PlanCache, ProgramPlan
 
 SkeletonSource = Callable[[], Skeleton | None]
 HAND_JOINTS = ("right_wrist", "left_wrist", "right_index", "left_index", "right_hand",
@@ -76,6 +78,11 @@ def _planned_positions(program: ActionProgram, scene: SceneState
         plans = plan_program(program.steps, scene)
     except (SkillPlanningError, KeyError, ValueError, TypeError) as exc:
         return f"the robot cannot do this: {exc}"  # as reachability says it: one reason
+    return _positions(plans)
+
+
+def _positions(plans: Sequence[SkillPlan]
+               ) -> list[tuple[int, npt.NDArray[np.float64], list[float]]]:
     out = []
     for i, plan in enumerate(plans):
         points: list[npt.NDArray[np.float64]] = []
@@ -98,6 +105,23 @@ def _planned_positions(program: ActionProgram, scene: SceneState
 
 Planned = list[tuple[int, npt.NDArray[np.float64], list[float]]] | str
 PlannedSource = Callable[[ActionProgram, SceneState], Planned]
+
+
+def planned_with(cache: PlanCache) -> PlannedSource:
+    """Tool positions from a shared PlanCache: the plan the simulator checks and the
+    executor use too (from the arm's joints now), made once per program and scene."""
+    memo: list[tuple[ProgramPlan, Planned]] = []
+
+    def planned(program: ActionProgram, scene: SceneState) -> Planned:
+        entry = cache.get(program, scene)
+        if memo and memo[0][0] is entry:
+            return memo[0][1]
+        value: Planned = (f"the robot cannot do this: {entry.error}" if entry.plans is None
+                          else _positions(entry.plans))
+        memo[:] = [(entry, value)]
+        return value
+
+    return planned
 
 
 def _last_planned() -> PlannedSource:
@@ -164,16 +188,18 @@ def make_hand_speed_check(skeleton: SkeletonSource, radius_m: float = 0.25,
 
 
 def cap_speed_near_hands(program: ActionProgram, scene: SceneState, skeleton: Skeleton | None,
-                         radius_m: float = 0.25, cap_m_s: float = 0.08) -> ActionProgram:
-    """The program with the speed of every step that passes near a hand set to cap_m_s.
+                         radius_m: float = 0.25, cap_m_s: float = 0.08,
+                         planned: PlannedSource = _planned_positions) -> ActionProgram:
+    """The program with the speed of every step that passes near a hand set to cap_m_s
+    (the program itself when no step changes).
 
     The result is still an unverified ActionProgram: verify it as usual."""
     hands = tracked_points(skeleton, HAND_JOINTS)
-    planned = _planned_positions(program, scene) if hands else []
-    if isinstance(planned, str) or not planned:
+    positions = planned(program, scene) if hands else []
+    if isinstance(positions, str) or not positions:
         return program
     steps = list(program.steps)
-    for i, points, _ in planned:
+    for i, points, _ in positions:
         call = steps[i]
         spec = SKILLS.get(call.skill)
         if spec is None or spec.arg("speed") is None:
@@ -181,6 +207,8 @@ def cap_speed_near_hands(program: ActionProgram, scene: SceneState, skeleton: Sk
         if _nearest(points, hands)[0] < radius_m and _speed_of(call) > cap_m_s:
             args = (*((k, v) for k, v in call.args if k != "speed"), ("speed", cap_m_s))
             steps[i] = SkillCall(call.skill, args)
+    if tuple(steps) == program.steps:
+        return program  # unchanged: its plan (and a PlanCache entry) still holds
     return ActionProgram(tuple(steps), source=program.source)
 
 
@@ -258,10 +286,12 @@ def make_tool_box_check(box: ToolBox | None = None,
 
 def person_checks(skeleton: SkeletonSource, *, hand_radius_m: float = 0.25,
                   hand_cap_m_s: float = 0.08, clearance_m: float = 0.12,
-                  box: ToolBox | None = None) -> Sequence[Check]:
+                  box: ToolBox | None = None, plans: PlanCache | None = None
+                  ) -> Sequence[Check]:
     """All three, for Verifier(extra_checks=[*sim_checks(world), *person_checks(...)]);
-    they plan each program once between them."""
-    planned = _last_planned()
+    they plan each program once between them (once with the simulator checks and the
+    executor too when all share one PlanCache: plans)."""
+    planned = planned_with(plans) if plans is not None else _last_planned()
     return (make_hand_speed_check(skeleton, hand_radius_m, hand_cap_m_s, planned),
             make_person_clearance_check(skeleton, clearance_m, planned=planned),
             make_tool_box_check(box, planned))

@@ -14,7 +14,8 @@ Each is a callable (ActionProgram, SceneState) -> list[CheckResult] for
   touch nothing but each step's targets.
 
 Both checks share one plan and one joint path per (program, scene, joints): planning and IK
-run once per verification.
+run once per verification; with a shared verify.plans.PlanCache the person checks and the
+executor use the same plan.
 """
 
 from __future__ import annotations
@@ -28,13 +29,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import ArrayLike
 
-from nmm_hri.execute.skills import (
-    Grip,
-    Move,
-    SkillPlan,
-    SkillPlanningError,
-    plan_program,
-)
+from nmm_hri.execute.skills import Grip, Move, SkillPlan
 from nmm_hri.messages import ActionProgram, CheckResult, SceneState
 from nmm_hri.robot.kinematics import (
     Q_HOME,
@@ -44,6 +39,7 @@ from nmm_hri.robot.kinematics import (
     solve_waypoints,
 )
 from nmm_hri.sim.world import SimWorld
+from nmm_hri.verify.plans import PlanCache, ProgramPlan
 
 Check = Callable[[ActionProgram, SceneState], list[CheckResult]]
 JointsSource = Callable[[], Sequence[float]]
@@ -101,29 +97,28 @@ JointPaths = list[list[tuple[object, npt.NDArray[np.float64]]]]
 
 
 class _PlanCache:
-    """The plan and joint paths of the last (program, scene, joints): the reachability and
-    clearance checks of one verification share them."""
+    """The plan (from a shared PlanCache) and joint paths of the last (program, scene,
+    joints): the reachability and clearance checks of one verification share them."""
 
-    def __init__(self) -> None:
-        self._key: tuple[object, ...] | None = None
+    def __init__(self, plans: PlanCache | None = None) -> None:
+        self.plans = plans or PlanCache()
+        self._key: ProgramPlan | None = None
         self._value: tuple[list[SkillPlan] | None, JointPaths, CheckResult | None, str] | None \
             = None
 
     def get(self, program: ActionProgram, scene: SceneState, q0: npt.NDArray[np.float64]
             ) -> tuple[list[SkillPlan] | None, JointPaths, CheckResult | None, str]:
-        key = (program, scene, tuple(np.round(q0, 9)))
-        if self._key is not None and self._value is not None and key[0] is self._key[0] \
-                and key[1] is self._key[1] and key[2] == self._key[2]:
+        entry = self.plans.get(program, scene, q0)
+        if self._key is entry and self._value is not None:
             return self._value
-        try:
-            plans = plan_program(program.steps, scene, fk_tool(q0))
-        except SkillPlanningError as exc:
-            value: tuple[list[SkillPlan] | None, JointPaths, CheckResult | None, str] = (
-                None, [], None, str(exc))
+        value: tuple[list[SkillPlan] | None, JointPaths, CheckResult | None, str]
+        if entry.plans is None:
+            value = (None, [], None, entry.error)
         else:
+            plans = list(entry.plans)
             paths, failure = _joint_paths(plans, q0)
             value = (plans, paths, failure, "")
-        self._key, self._value = key, value
+        self._key, self._value = entry, value
         return value
 
 
@@ -301,9 +296,10 @@ def make_clearance_check(world: SimWorld, cache: _PlanCache | None = None) -> Ch
     return check_clearance
 
 
-def sim_checks(world: SimWorld) -> list[Check]:
+def sim_checks(world: SimWorld, plans: PlanCache | None = None) -> list[Check]:
     """Both simulator checks for Verifier(extra_checks=sim_checks(world)); they share one
-    plan and joint path per verification."""
-    cache = _PlanCache()
+    plan and joint path per verification. plans: a PlanCache shared with other checks and
+    the verifier (Verifier(plans=...)), so the program is planned once for all of them."""
+    cache = _PlanCache(plans)
     return [make_reachability_check(lambda: world.data.qpos[:6].tolist(), cache),
             make_clearance_check(world, cache)]

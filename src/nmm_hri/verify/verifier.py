@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 
 from nmm_hri.messages import (
@@ -21,6 +22,7 @@ from nmm_hri.verify.checks import (
     make_precondition_check,
     make_workspace_check,
 )
+from nmm_hri.verify.plans import PlanCache, ProgramPlan
 from nmm_hri.vocabulary import Vocabulary, default_vocabulary
 
 
@@ -28,7 +30,9 @@ class Verifier:
     """Runs every check; the program passes only if all pass.
 
     extra_checks plug in checks that need more than the symbolic scene (reachability and
-    clearance from the simulator's dry run).
+    clearance from the simulator's dry run). plans: the PlanCache those checks plan with;
+    then plans_for(verified) gives the very plans a passed program was checked on, for the
+    executor to run without planning again.
     """
 
     def __init__(
@@ -36,6 +40,7 @@ class Verifier:
         vocabulary: Vocabulary | None = None,
         workspace: Workspace | None = None,
         extra_checks: Sequence[Check] = (),
+        plans: PlanCache | None = None,
     ) -> None:
         vocab = vocabulary or default_vocabulary()
         self.checks: list[Check] = [
@@ -45,6 +50,17 @@ class Verifier:
             make_workspace_check(workspace or Workspace()),
         ]
         self.extra_checks = list(extra_checks)
+        self.plans = plans
+        # the plans of the last few passed programs, by the VerifiedProgram object itself
+        self._verified_plans: list[tuple[weakref.ref[VerifiedProgram], ProgramPlan]] = []
+
+    def plans_for(self, verified: VerifiedProgram) -> ProgramPlan | None:
+        """The plans `verified` was checked on (None if this verifier has no PlanCache, or
+        did not make `verified`)."""
+        for ref, plan in self._verified_plans:
+            if ref() is verified:
+                return plan
+        return None
 
     def verify(self, program: ActionProgram, scene: SceneState
                ) -> tuple[VerificationReport, VerifiedProgram | None]:
@@ -68,6 +84,12 @@ class Verifier:
             report = VerificationReport(Verdict.OK, "all checks passed", tuple(results))
             verified = VerifiedProgram(program, report, scene.ids,
                                        _token=_verifier_seal(program, scene.ids))
+            if self.plans is not None:
+                plan = self.plans.get(program, scene)  # the checks' entry: no new plan
+                if plan.plans is not None:
+                    self._verified_plans = [(weakref.ref(verified), plan),
+                                            *[(r, p) for r, p in self._verified_plans[:7]
+                                              if r() is not None]]
             return report, verified
         verdict = (Verdict.CLARIFY if all(f.severity is Verdict.CLARIFY for f in failures)
                    else Verdict.REJECTED)

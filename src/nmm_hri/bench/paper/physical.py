@@ -14,7 +14,7 @@ from nmm_hri.demo import Pointer, ScriptedSpeaker, Speaker, TruthPointer, judge,
 from nmm_hri.fusion import CommandFuser
 from nmm_hri.messages import ExecutionStatus, Verdict, Word
 from nmm_hri.pipeline import Outcome
-from nmm_hri.runtime import InteractionSystem
+from nmm_hri.runtime import POLL_TICK_S, InteractionSystem
 from nmm_hri.session.examples import Scenario
 from nmm_hri.sim.world import SimWorld
 
@@ -73,18 +73,43 @@ def run_physical_trial(task: Scenario, seed: int, p: Participant,
                                      lower_s=0.45, offset_m=offset, noise_m=0.01)
             words.extend(heard)
             t += duration + p.pause_s
-        speech_end = t - p.pause_s
-        fuser = CommandFuser(scene.objects)
+        words.sort(key=lambda w: w.t_start)
+        speech_end = max((w.t_end for w in words), default=t)
+        fuser = CommandFuser(scene.objects, config=system.fusion_config)
         pointer = pointer or TruthPointer()
-        while world.time < speech_end + 0.5:
-            world.advance(1.0 / pointer.rate_hz)
-            pointer.watch(world, fuser.add_ray)
-        for w in sorted(words, key=lambda w: w.t_start):
-            fuser.add_word(w)
+        # as the runtime runs: rays as the camera sees them, each word once it has ended,
+        # and the fuser polled on every tick until a word or a pause closes the command
         lat: dict[str, float] = {}
-        t0 = time.perf_counter()
-        sequence = fuser.finish()
-        lat["fusion"] = (time.perf_counter() - t0) * 1000
+        frame_s, next_frame = 1.0 / pointer.rate_hz, world.time
+        pending = list(words)
+        t_close: float | None = None
+        give_up = speech_end + system.fusion_config.pause_s + 2 * POLL_TICK_S
+        while t_close is None and world.time <= give_up:
+            world.advance(POLL_TICK_S)
+            if world.time >= next_frame:
+                pointer.watch(world, fuser.add_ray)
+                next_frame += frame_s
+            while pending and pending[0].t_end <= world.time:
+                fuser.poll(pending[0].t_start)
+                fuser.add_word(pending.pop(0))
+            # the speech clock: voice activity shows a word being spoken before its text is
+            # known, so there is no silence after the start of a word in progress
+            now = min(world.time, pending[0].t_start) if pending else world.time
+            t0 = time.perf_counter()
+            if fuser.poll(now) is not None:
+                t_close = world.time
+                sequence = fuser.finish()
+                lat["fusion"] = (time.perf_counter() - t0) * 1000
+        if t_close is None:  # no pause closes it (not complete): end of input
+            for w in pending:
+                fuser.add_word(w)
+            t0 = time.perf_counter()
+            sequence = fuser.finish()
+            lat["fusion"] = (time.perf_counter() - t0) * 1000
+            t_close = world.time
+        # settle the arm's pointing on the clock as before (the human lowers the arm)
+        while world.time < speech_end + 0.5:
+            world.advance(frame_s)
         t0 = time.perf_counter()
         plan = system.planner.plan(sequence, scene) if sequence.status.value == "complete" \
             else None
@@ -97,17 +122,22 @@ def run_physical_trial(task: Scenario, seed: int, p: Participant,
             lat["verification"] = (time.perf_counter() - t0) * 1000
             outcome = Outcome(sequence, plan.intention, adjusted, report, verified,
                               report.verdict, report.reason, system.planner.name)
-        closing_s = 1.5 if sequence.closed_by in ("pause", "end") else 0.0
-        lat["end_of_utterance"] = closing_s * 1000
+        # the silence the fuser waited for after the last word, on the session clock
+        lat["end_of_utterance"] = max(0.0, t_close - speech_end) * 1000
         world.human.clear()
         if outcome is None or outcome.verdict is not Verdict.OK:
             reason = outcome.reason if outcome else (plan.reason if plan else sequence.reason)
             return PhysicalResult(task.name, task.kind, seed,
                                   outcome.verdict.value if outcome else "clarify", reason,
                                   "not run", False, math.nan, lat)
-        interaction = (speech_end - t_first) + sum(lat.values()) / 1000
         program = [c.as_dict() for c in outcome.program.steps] if outcome.program else []
+        t0 = time.perf_counter()
         result = system.execute(outcome)
+        # the runtime's and the executor's work before the robot got its first motion
+        first = system.executor.first_motion_t
+        if first is not None:
+            lat["to_first_motion"] = (first - t0) * 1000
+        interaction = (speech_end - t_first) + sum(lat.values()) / 1000
         ok = result.status is ExecutionStatus.SUCCEEDED
         checks: list[str] = []
         if ok:

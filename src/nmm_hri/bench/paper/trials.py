@@ -26,8 +26,9 @@ from nmm_hri.bench.paper.methods import (
     verbal_script,
 )
 from nmm_hri.bench.paper.participants import CORRECTION_S, Participant, offset_xy_rad
-from nmm_hri.fusion import FusionConfig, fuse
+from nmm_hri.fusion import CommandFuser, FusionConfig
 from nmm_hri.fusion.deictic import resolve_deictic
+from nmm_hri.fusion.fuser import POLL_TICK_S, close_after_speech
 from nmm_hri.messages import PointingRay, SceneObject, SceneState, Word
 from nmm_hri.pipeline import plan_and_verify
 from nmm_hri.session.examples import Scenario
@@ -189,15 +190,31 @@ def run_interpretation_trial(task: Scenario, method: str, seed: int, p: Particip
         effort, corrections, added = chars, 0, 0.0
     else:
         words, spans, speech_end = _speak(fragments, p, listen, scene, rng)
+        speech_end -= p.pause_s  # _speak's end includes the pause after the last fragment
         rays, corrections, added = (_rays(spans, p, scene, rng) if method == "ours"
                                     else ([], 0, 0.0))
         speech_end += added
         effort = sum(len(text.split()) for text, _ in fragments)
     t0 = time.perf_counter()
-    sequence = fuse(words, rays, scene.objects, config=config)
+    fuser = CommandFuser(scene.objects, config=config)
+    for ray in rays:
+        fuser.add_ray(ray)
+    for word in sorted(words, key=lambda w: w.t_start):
+        fuser.poll(word.t_start)  # a pause may close the command before this word
+        fuser.add_word(word)
+    # the end of the utterance as the runtime finds it: the fuser polled on a tick after
+    # the last word (typed text is sent with Enter and closed at once, as the UI does)
+    t_close = None if method == "typed_text" else close_after_speech(fuser, POLL_TICK_S)
+    sequence = fuser.finish()
     outcome = plan_and_verify(sequence, scene)
     processing_s = time.perf_counter() - t0
-    closing = config.pause_s if sequence.closed_by in ("pause", "end") else 0.0
+    last_word = max((w.t_end for w in words), default=0.3)
+    if method == "typed_text" or sequence.closed_by not in ("pause", "end"):
+        closing = 0.0
+    elif t_close is not None:
+        closing = t_close - last_word
+    else:  # no pause closes it (it asks a question): the long pause, as before
+        closing = config.pause_s
     first_word = min((w.t_start for w in words), default=0.3)
     interaction = speech_end - first_word + closing + processing_s
     js = outcome.to_json()
