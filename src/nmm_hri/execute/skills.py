@@ -59,7 +59,13 @@ POUR_BETAS_DEG = (135.0, 120.0, 150.0, 105.0, -135.0, -120.0, 165.0, 90.0, -150.
 # extra height of the whole pour where the wrist would meet a tall neighbour (the bin) at
 # the usual height; the water still falls into the target from 4.5 + lift cm over its rim
 POUR_LIFTS_M = (0.0, 0.03, 0.06, 0.09)
+# where no direction and lift works (a far target: the upright start is out of reach), the
+# lip starts this far along the pour direction and slides back while tilting; 4 cm keeps it
+# within a cup's opening at the first tilt steps, long before the water leaves
+POUR_APPROACHES_M = (0.04, 0.08)
+POUR_APPROACH_DONE_RAD = math.radians(30.0)
 POUR_CARRY_TILT_RAD = math.radians(20.0)  # most the vessel may lean on its way to the pour
+HELD_CLEARANCE_M = 0.02  # the held vessel from the arm's own links along a pour
 POUR_SINGULARITY_SIN = 0.2  # keep |sin q5| above this along the tilt (IK refuses < 0.12)
 
 
@@ -226,8 +232,10 @@ def _free_spot(state: PlanState, preferred: Sequence[tuple[float, float]], radiu
 
 
 def _transit(state: PlanState, T_from: Mat4 | None, goal_xy: Sequence[float], goal_yaw: float,
-             speed: float, exclude: Sequence[str] = ()) -> tuple[list[Primitive], float]:
-    """Lift straight up, joint move to above the goal. Returns primitives and the height."""
+             speed: float, exclude: Sequence[str] = (), arrive_z: float | None = None
+             ) -> tuple[list[Primitive], float]:
+    """Lift straight up, joint move to above the goal (no lower than arrive_z). Returns
+    primitives and the height."""
     pts = [(float(goal_xy[0]), float(goal_xy[1]))]
     if T_from is not None:
         pts.append((float(T_from[0, 3]), float(T_from[1, 3])))
@@ -248,7 +256,8 @@ def _transit(state: PlanState, T_from: Mat4 | None, goal_xy: Sequence[float], go
         yaw0 = math.atan2(T_from[1, 0], T_from[0, 0])
         yaw = yaw0 + math.remainder(goal_yaw - yaw0, 2 * math.pi) / 2.0
         prims.append(Move("joint", (_at(via, z_via, yaw),), speed, allowed, "transit high"))
-    prims.append(Move("joint", (_at(goal_xy, z, goal_yaw),), speed, allowed, "transit"))
+    z_goal = z if arrive_z is None else max(z, arrive_z)
+    prims.append(Move("joint", (_at(goal_xy, z_goal, goal_yaw),), speed, allowed, "transit"))
     return prims, z
 
 
@@ -387,14 +396,18 @@ def plan_throw(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPl
 
 
 def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: float,
-               steps: int = 12, lift_m: float = 0.0) -> list[Mat4]:
+               steps: int = 12, lift_m: float = 0.0, approach_m: float = 0.0,
+               start_lift_m: float | None = None) -> list[Mat4]:
     """TCP poses tilting the held vessel from upright to angle_rad over the target.
 
     The tool yaw is the target's radial direction plus beta; the tilt is about the tool's
     y axis (the fingers' axis), so the rim on the tool's +x side goes down. That lip moves
     from above the target (vessel bottom 3 cm over the target's top) down to 4.5 cm over
     the target's rim while tilting, so the water leaves over the target's middle; lift_m
-    raises the whole path."""
+    raises the whole path (start_lift_m, if given, its upright start instead). approach_m
+    starts the lip that far along the pour direction (towards the base when the tool faces
+    it) and slides it back by POUR_APPROACH_DONE_RAD of tilt, before any water leaves: the
+    upright start over a far target is out of reach where the tilted poses are not."""
     o = held.obj
     radius = o.width_m / 2.0
     rim_tool_z = held.tcp_above_bottom_m - o.height_m  # rim height in the tool frame (z down)
@@ -404,7 +417,8 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
     R0 = top_down_rotation(psi + beta_rad)
     x_dir = R0[:, 0]
     lip_xy = np.array([tx, ty]) - 0.012 * x_dir[:2]  # a little short of the centre
-    z_start = target.top_z + 0.03 + o.height_m + lift_m
+    z_start = target.top_z + 0.03 + o.height_m + (lift_m if start_lift_m is None
+                                                  else start_lift_m)
     z_end = target.top_z + 0.045 + lift_m
     poses = []
     for k in range(steps + 1):
@@ -412,7 +426,9 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
         a = s * angle_rad
         R = R0 @ rot_y(-a)
         frac = min(1.0, a / max(math.radians(90.0), 1e-6)) if angle_rad > 0 else 0.0
-        lip = np.array([lip_xy[0], lip_xy[1], (1 - frac) * z_start + frac * z_end])
+        shift = approach_m * max(0.0, 1.0 - a / POUR_APPROACH_DONE_RAD)
+        lip = np.array([lip_xy[0] + shift * x_dir[0], lip_xy[1] + shift * x_dir[1],
+                        (1 - frac) * z_start + frac * z_end])
         p = lip - R @ lip_local
         poses.append(pose(R, p))
     return poses
@@ -547,6 +563,27 @@ def arm_clearance(qs: Sequence[Floats], objects: Sequence[SceneObject]) -> float
     return best
 
 
+def held_clearance(qs: Sequence[Floats], held: Held) -> float:
+    """Smallest distance between the arm links (upper arm to wrist 2) and the held object
+    (a cylinder of its width along the tool axis) along the joint samples qs (metres): a
+    vessel tilted near the base swings its bottom into the arm's own upper arm."""
+    if len(qs) == 0:
+        return math.inf
+    pts, radii = _link_points_batch(qs)
+    m = len(pts) // len(qs)
+    o = held.obj
+    best = math.inf
+    for k, q in enumerate(qs):
+        T = fk_tool(q)
+        axis = T[:3, 2]  # tool z: from the rim down to the bottom
+        bottom = T[:3, 3] + held.tcp_above_bottom_m * axis
+        p = pts[k * m:(k + 1) * m] - bottom
+        t = np.clip(p @ -axis, 0.0, o.height_m)  # along the object from its bottom
+        d = np.linalg.norm(p + t[:, None] * axis, axis=1) - o.width_m / 2.0
+        best = min(best, float(np.min(d - radii[k * m:(k + 1) * m])))
+    return best
+
+
 def _pour_room(poses: Sequence[Mat4], held: Held, others: Sequence[SceneObject]) -> float:
     """Smallest horizontal gap between the gripper or the tilted vessel and any other
     object tall enough to be met, along a pour path (metres; bigger is better)."""
@@ -582,15 +619,24 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     if T_now is not None:
         now = ik_tool(T_now, Q_HOME)
         q_ref = now.q if now.q is not None else Q_HOME
-    for lift in POUR_LIFTS_M:  # the lowest height where some direction works
+    # straight over the target first (lifting the whole path); else from nearer the base,
+    # lifting only the tilted end (where the wrist is low)
+    candidates: list[tuple[float, float, float | None]] = [
+        (0.0, lift, None) for lift in POUR_LIFTS_M]
+    candidates += [(a, lift, 0.0) for a in POUR_APPROACHES_M for lift in POUR_LIFTS_M]
+    for approach, lift, start_lift in candidates:
         for beta_deg in POUR_BETAS_DEG:
-            poses = pour_poses(held, target, angle, math.radians(beta_deg), lift_m=lift)
+            poses = pour_poses(held, target, angle, math.radians(beta_deg), lift_m=lift,
+                               approach_m=approach, start_lift_m=start_lift)
             room = _pour_room(poses, held, others)
             if room <= best_room + 0.01:
                 continue  # not roomier than the one already chosen: skip the IK
             T0 = poses[0]
+            # arrive no lower than the upright start: lower, the vessel would swing into
+            # the target from the side on its way up
             transit, _ = _transit(state, T_now, (T0[0, 3], T0[1, 3]),
-                                  math.atan2(T0[1, 0], T0[0, 0]), speed, exclude=(target.id,))
+                                  math.atan2(T0[1, 0], T0[0, 0]), speed, exclude=(target.id,),
+                                  arrive_z=float(T0[2, 3]))
             # the joints the executor will have at the upright pose, solved as the robot
             # and the verifier solve the transit (in the arm's configuration)
             q_start, tilt = _joints_after([*transit, Move("line", (T0,), speed)], q_ref)
@@ -605,6 +651,8 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
             if arm_clearance(qs[::2], state.obstacles()) \
                     < ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M:
                 continue
+            if held_clearance(qs[::2], held) < HELD_CLEARANCE_M:
+                continue  # the tilted vessel would hit the arm itself
             chosen, best_room = (poses, transit), room
             if room >= 0.08:
                 break
