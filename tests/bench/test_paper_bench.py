@@ -59,3 +59,28 @@ def test_interpretation_trials_compare_all_methods(tmp_path: Path) -> None:
     assert "interaction time" in report
     for p in plots:
         assert (tmp_path / p).stat().st_size > 1000
+
+
+def test_physical_latency_is_measured_as_the_runtime_closes_and_moves() -> None:
+    """The end of utterance comes from polling the fuser (a short pause after a command
+    nothing can attach to, none after 'finish'), and the time to the first motion command
+    is a stage of its own."""
+    import pytest
+
+    pytest.importorskip("mujoco")
+    from nmm_hri.bench.paper.participants import sample_participant
+    from nmm_hri.bench.paper.physical import run_physical_trial
+    from nmm_hri.fusion import FusionConfig
+    from nmm_hri.fusion.fuser import POLL_TICK_S
+
+    cfg = FusionConfig()
+    tasks = {s.name: s for s in PAPER_SCENARIOS}
+    home = run_physical_trial(tasks["home"], 0, sample_participant(0))
+    assert home.success, home.checks
+    eou = home.latency_ms["end_of_utterance"]
+    assert cfg.short_pause_s * 1000 <= eou <= (cfg.short_pause_s + 2 * POLL_TICK_S) * 1000
+    assert 0 < home.latency_ms["to_first_motion"] < 1000
+    pick = run_physical_trial(tasks["pick_cup"], 0, sample_participant(0))
+    assert pick.success, pick.checks
+    assert pick.latency_ms["end_of_utterance"] <= 2 * POLL_TICK_S * 1000  # "finish" closed it
+    assert "to_first_motion" in pick.latency_ms

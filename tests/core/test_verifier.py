@@ -81,3 +81,68 @@ def test_extra_checks_plug_in_and_a_crashing_check_fails_closed() -> None:
     report, verified = Verifier(extra_checks=[crashing]).verify(
         program(("home", {})), SCENE)
     assert verified is None and "could not run" in report.reason
+
+
+def _moved(scene: SceneState, object_id: str, dy: float) -> SceneState:
+    import dataclasses
+
+    return SceneState(tuple(
+        dataclasses.replace(o, position=(o.position[0], o.position[1] + dy, o.position[2]))
+        if o.id == object_id else o for o in scene.objects), scene.holding)
+
+
+def test_a_plan_cache_plans_a_program_once_per_scene_and_joints() -> None:
+    from nmm_hri.robot.kinematics import Q_HOME
+    from nmm_hri.verify.plans import PlanCache
+
+    q = [list(Q_HOME)]
+    cache = PlanCache(joints=lambda: q[0])
+    p = program(("pick", {"object": "cup_red"}))
+    first = cache.get(p, SCENE)
+    assert first.plans is not None and cache.plans_made == 1
+    assert cache.get(program(("pick", {"object": "cup_red"})), SCENE) is first  # equal: kept
+    assert cache.get(p, _moved(SCENE, "cup_red", 0.01)) is not first
+    q[0] = [v + 0.1 for v in Q_HOME]
+    assert cache.get(p, SCENE) is not first and cache.plans_made == 3
+    bad = cache.get(program(("pick", {"object": "no_such_cup"})), SCENE)
+    assert bad.plans is None and "no_such_cup" in bad.error
+    with pytest.raises(ValueError, match="size"):
+        PlanCache(size=0)
+
+
+def test_the_verifier_keeps_the_plans_of_what_it_passed() -> None:
+    from nmm_hri.verify.plans import PlanCache
+
+    cache = PlanCache()
+    verifier = Verifier(plans=cache)
+    _, verified = verifier.verify(program(("pick", {"object": "cup_red"})), SCENE)
+    assert verified is not None
+    kept = verifier.plans_for(verified)
+    assert kept is not None and kept.plans is not None and kept.program == verified.program
+    _, other = Verifier().verify(program(("pick", {"object": "cup_red"})), SCENE)
+    assert other is not None and verifier.plans_for(other) is None  # not made by it
+    _, failed = verifier.verify(program(("pick", {"object": "plate_9"})), SCENE)
+    assert failed is None
+
+
+def test_scene_and_tool_drift_beyond_the_tolerances() -> None:
+    import numpy as np
+
+    from nmm_hri.verify.plans import POSITION_TOLERANCE_M, scene_moved, tool_moved
+
+    assert scene_moved(SCENE, SCENE) == ""
+    assert scene_moved(SCENE, _moved(SCENE, "cup_red", POSITION_TOLERANCE_M / 2)) == ""
+    assert "cup_red moved" in scene_moved(SCENE, _moved(SCENE, "cup_red", 0.02))
+    assert scene_moved(SCENE, _moved(SCENE, "cup_red", 0.02), ignore=("cup_red",)) == ""
+    assert "holds cup_red" in scene_moved(SCENE, SceneState(SCENE.objects, "cup_red"))
+    fewer = SceneState(tuple(o for o in SCENE.objects if o.id != "plate"))
+    assert "plate gone" in scene_moved(SCENE, fewer)
+    T = np.eye(4)
+    near = T.copy()
+    near[0, 3] = 0.001
+    far = T.copy()
+    far[0, 3] = 0.02
+    assert tool_moved(T, near) == "" and "cm from where" in tool_moved(T, far)
+    turned = T.copy()
+    turned[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    assert "turned 90" in tool_moved(T, turned)

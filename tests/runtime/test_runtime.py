@@ -142,3 +142,60 @@ def test_a_hand_reaching_in_during_a_motion_stops_the_arm(tmp_path) -> None:
     world.advance(0.2)
     assert abs(world.data.qvel[:6]).max() < 0.05  # and holds still
     world.close()
+
+
+def _shift(world: SimWorld, object_id: str, dx: float, dy: float) -> None:
+    """Move an object on the table (as a person would), after the program was verified."""
+    import mujoco
+
+    m = world.model
+    adr = int(m.jnt_qposadr[m.body_jntadr[world.object_body[object_id]]])
+    world.data.qpos[adr] += dx
+    world.data.qpos[adr + 1] += dy
+    mujoco.mj_forward(m, world.data)
+
+
+def test_the_executor_runs_the_plans_that_were_verified(system) -> None:
+    system.begin()
+    for i, text in enumerate("pick the red cup and put it on the plate finish".split()):
+        system.hear(Word(text, i * 0.4, i * 0.4 + 0.3))
+    made = system.plans.plans_made
+    outcome = system.close()
+    assert outcome.verdict is Verdict.OK, outcome.reason
+    assert system.plans.plans_made == made + 1  # the cap and every check share one plan
+    assert outcome.verified is not None
+    verified_plans = system.verifier.plans_for(outcome.verified)
+    assert verified_plans is not None and verified_plans.plans is not None
+    result = system.execute(outcome)
+    assert result.status is ExecutionStatus.SUCCEEDED, result.message
+    assert system.executor.replans == []
+    assert system.plans.plans_made == made + 1  # nothing was planned again
+    assert all(a is b for a, b in zip(system.executor.plans[-2:], verified_plans.plans,
+                                      strict=True))
+    assert system.executor.first_motion_t is not None
+
+
+def test_an_object_moved_after_verification_is_planned_and_verified_again(system) -> None:
+    outcome = _pick_red(system)
+    assert outcome.verdict is Verdict.OK and outcome.verified is not None
+    made = system.plans.plans_made
+    _shift(system.world, "cup_red", 0.0, 0.03)
+    system.world.settle(0.1)
+    result = system.execute(outcome)
+    assert result.status is ExecutionStatus.SUCCEEDED, result.message
+    assert len(system.executor.replans) == 1 and "cup_red moved" in system.executor.replans[0]
+    assert system.plans.plans_made == made + 1  # planned again, from where the cup is now
+    assert system.world.held_object() == "cup_red"
+
+
+def test_a_plan_that_no_longer_verifies_never_moves(system) -> None:
+    outcome = _pick_red(system)
+    assert outcome.verdict is Verdict.OK
+    _shift(system.world, "cup_red", 0.5, 0.0)  # out of the arm's reach
+    system.world.settle(0.1)
+    q_before = system.world.data.qpos[:6].copy()
+    result = system.execute(outcome)
+    assert result.status is ExecutionStatus.FAILED
+    assert "does not verify again" in result.message and "cup_red moved" in result.message
+    assert system.executor.first_motion_t is None
+    assert abs(system.world.data.qpos[:6] - q_before).max() < 1e-3
