@@ -37,7 +37,7 @@ def test_silence_gives_no_words() -> None:
     assert words == [] and reports == []
 
 
-@pytest.mark.parametrize("backend", ["whisper-tiny", "sphinx"])
+@pytest.mark.parametrize("backend", ["default", "whisper-tiny", "sphinx"])
 def test_noise_only_invents_no_command_words(backend: str) -> None:
     rng = np.random.default_rng(3)
     noise = (0.05 * rng.standard_normal(SAMPLE_RATE_HZ * 4)).astype(np.float32)
@@ -46,10 +46,11 @@ def test_noise_only_invents_no_command_words(backend: str) -> None:
     assert _commands(words) == []
 
 
-def test_clipped_audio_is_still_recognised() -> None:
+@pytest.mark.parametrize("backend", ["default", "whisper-tiny"])
+def test_clipped_audio_is_still_recognised(backend: str) -> None:
     samples, _ = SimulatedUtterance("pick... this cup", voice="espeak").render()
     clipped = np.clip(samples * 8.0, -1.0, 1.0)
-    words, _ = recognise_samples(clipped, backend="whisper-tiny")
+    words, _ = recognise_samples(clipped, backend=backend)
     assert "cup" in [w.text for w in words] or "this" in [w.text for w in words]
 
 
@@ -127,3 +128,37 @@ def test_microphone_without_sounddevice_names_the_extra(monkeypatch: pytest.Monk
     monkeypatch.setitem(sys.modules, "sounddevice", None)
     with pytest.raises(MissingExtraError, match="hardware"):
         MicrophoneSource()
+
+
+def _music(seconds: float = 4.0) -> np.ndarray:  # type: ignore[type-arg]
+    """A melody of harmonic notes with attacks and decays (no words in it)."""
+    sr = SAMPLE_RATE_HZ
+    notes = [262, 330, 392, 523, 392, 330, 294, 349]
+    per = int(sr * seconds / len(notes))
+    t = np.arange(per) / sr
+    env = np.exp(-3.0 * t) * np.minimum(1.0, t / 0.01)
+    out = [sum(0.3 / k * np.sin(2 * np.pi * f * k * t) for k in (1, 2, 3, 4)) * env
+           for f in notes]
+    return np.concatenate(out).astype(np.float32)
+
+
+def _coughs() -> np.ndarray:  # type: ignore[type-arg]
+    """Three cough-like bursts: band-limited noise with a sharp onset, in silence."""
+    sr = SAMPLE_RATE_HZ
+    rng = np.random.default_rng(7)
+    parts = [np.zeros(int(0.5 * sr))]
+    for _ in range(3):
+        n = int(0.3 * sr)
+        burst = np.fft.irfft(np.fft.rfft(rng.standard_normal(n)) *
+                             (np.fft.rfftfreq(n, 1 / sr) < 2500), n)
+        t = np.arange(n) / sr
+        parts += [0.6 * burst / np.abs(burst).max() * np.exp(-12 * t), np.zeros(int(0.4 * sr))]
+    return np.concatenate(parts).astype(np.float32)
+
+
+@pytest.mark.parametrize("kind", ["music", "cough"])
+@pytest.mark.parametrize("backend", ["default", "whisper-tiny"])
+def test_music_and_coughs_invent_no_command_words(kind: str, backend: str) -> None:
+    samples = _music() if kind == "music" else _coughs()
+    words, _ = recognise_samples(samples, backend=backend)
+    assert _commands(words) == [], [w.raw for w in words]

@@ -6,7 +6,7 @@ import pytest
 
 from nmm_hri.speech import StreamConfig, StreamingRecogniser, get_backend
 from nmm_hri.speech.audio import SimulatedUtterance
-from nmm_hri.speech.backends import WhisperBackend, _copied
+from nmm_hri.speech.backends import WhisperBackend, _collapse, _copied, _loops, _pieces
 from nmm_hri.speech.context import SpeechContext
 
 
@@ -16,6 +16,22 @@ def test_a_copied_prompt_is_cut_but_one_shared_word_is_kept() -> None:
     assert _copied("pick this cup pour", ["Pour", "it."]) == 0  # "pour... pour it" is real
     assert _copied("pick this cup pour", ["Pour."]) == 1  # the whole fragment is a copy
     assert _copied("", ["Pour."]) == 0
+
+
+def test_loops_are_found_and_cut_but_a_real_repeat_is_kept() -> None:
+    assert _collapse(_pieces("Slowly. Slowly. Slowly. Slowly")) == ["Slowly."]
+    assert _collapse(_pieces("It's a cup, a cup, a cup, a cup.")) == ["It's", "a", "cup,"]
+    assert _collapse(_pieces("Pour. Pour it.")) == ["Pour.", "Pour", "it."]
+    assert _loops(_pieces("back, back, back")) and _loops(_pieces("a cup, a cup, a cup"))
+    assert not _loops(_pieces("That plate. That plate. Finish."))
+
+
+def test_the_default_decodes_in_a_short_window_with_a_constrained_beam() -> None:
+    backend = get_backend("default")
+    assert isinstance(backend, WhisperBackend)
+    # the goals' finalisation <= 300 ms rules out the 30 s window on 2 cores (see README)
+    assert backend.encoder_s is not None and backend.encoder_s <= 10
+    assert backend.constrain_beam is not None and backend.constrain_beam > 1
 
 
 @pytest.mark.parametrize("word", ["slowly", "pour"])
@@ -37,7 +53,11 @@ def test_early_decode_gives_the_same_words_and_is_ready_before_the_decision() ->
         words = [e.word for e in rec.run(utterance.chunks()) if e.final]
         runs[early] = (words, rec.reports)
     assert [w.text for w in runs[True][0]] == [w.text for w in runs[False][0]]
-    assert [w.t_start for w in runs[True][0]] == [w.t_start for w in runs[False][0]]
+    # the same audio is decoded; pocketsphinx's aligner keeps noise/CMN estimates across
+    # clips, so a second run may place a word one 10 ms frame apart
+    early_t = [w.t_start for w in runs[True][0]]
+    late_t = [w.t_start for w in runs[False][0]]
+    assert max(abs(a - b) for a, b in zip(early_t, late_t, strict=True)) <= 0.011
     early_reports = runs[True][1]
     assert any(r.t_ready is not None for r in early_reports)
     for r in early_reports:

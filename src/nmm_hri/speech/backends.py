@@ -18,6 +18,7 @@ import math
 import os
 import re
 import threading
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
@@ -29,7 +30,7 @@ import numpy.typing as npt
 
 from nmm_hri.errors import MissingExtraError, NmmHriError
 from nmm_hri.speech.audio import SAMPLE_RATE_HZ, cache_dir
-from nmm_hri.speech.context import SpeechContext
+from nmm_hri.speech.context import FILLER_WORDS, SpeechContext
 from nmm_hri.vocabulary import split_tokens
 
 
@@ -112,14 +113,22 @@ class WhisperBackend:
 
     constrain_margin: when the reading has out-of-vocabulary words, decode again with only
     the context's words allowed and keep that if its mean log-probability is at most this
-    much lower (None: never).
+    much lower (None: never). constrain_beam: beam width of that constrained pass (a greedy
+    pass under the constraint is forced down the first allowed token; a beam recovers).
+
+    lead_s: silence put before the clip (Whisper hears a clip's first word better with a
+    little silence before it, as in its training windows).
     """
 
     def __init__(self, name: str, model_dir: Path, cpu_threads: int = 2, beam_size: int = 1,
                  use_prompt: bool = True, encoder_s: float | None = None,
                  pad_s: float = 1.0, constrain_margin: float | None = None,
                  first_pass_s: float | None = None,
-                 first_pass_min_logprob: float = -0.25) -> None:
+                 first_pass_min_logprob: float = -0.25, lead_s: float = 0.0,
+                 constrain_beam: int | None = None,
+                 constrain_min_logprob: float = -math.inf,
+                 constrain_lone_filler: bool = False,
+                 loop_min_logprob: float = math.inf) -> None:
         try:
             from faster_whisper import WhisperModel
             from faster_whisper.tokenizer import Tokenizer
@@ -133,7 +142,15 @@ class WhisperBackend:
         self.constrain_margin = constrain_margin
         self.first_pass_s = first_pass_s
         self.first_pass_min_logprob = first_pass_min_logprob
-        self.passes = {"first": 0, "second": 0}  # how often each window decided (diagnostics)
+        self.lead_s = lead_s
+        self.constrain_beam = constrain_beam
+        self.constrain_min_logprob = constrain_min_logprob
+        self.constrain_lone_filler = constrain_lone_filler
+        self.loop_min_logprob = loop_min_logprob
+        # the last constrained decisions (free, constrained log-prob, kept), for tuning
+        self.constrain_log: deque[tuple[float, float, bool]] = deque(maxlen=1000)
+        # diagnostics: which window decided; how often the constrained reading was kept
+        self.passes = {"first": 0, "second": 0, "constrained": 0, "free": 0}
         try:
             self._model = WhisperModel(str(model_dir), device="cpu", compute_type="int8",
                                        cpu_threads=cpu_threads, local_files_only=True)
@@ -173,7 +190,10 @@ class WhisperBackend:
         fe = m.feature_extractor
         full = fe.nb_max_frames
         frames_per_s = fe.sampling_rate // fe.hop_length
-        x = np.asarray(samples, np.float32)[: fe.n_samples]
+        x = np.asarray(samples, np.float32)
+        if self.lead_s > 0:
+            x = np.concatenate([np.zeros(int(self.lead_s * fe.sampling_rate), np.float32), x])
+        x = x[: fe.n_samples]
         if window_s is None:
             frames = full
         else:
@@ -197,26 +217,53 @@ class WhisperBackend:
         # a clip Whisper itself thinks is not speech: drop (no invented words)
         if no_speech > 0.6 and avg_logprob < -0.7:
             return None
-        if text and get_compression_ratio(text) > 2.4:  # repetition loop
-            return None
         pieces = _pieces(text)
+        if text and get_compression_ratio(text) > 2.4:  # repetition loop
+            # a sure reading that loops on its words ("Slowly. Slowly. ...") keeps them once;
+            # an unsure loop is not speech
+            if avg_logprob < self.loop_min_logprob:
+                return None
+            pieces = _collapse(pieces)
+            text = " ".join(pieces)
         if self.constrain_margin is not None and context is not None and \
                 not all(_known(context, p) for p in pieces):
             # Out-of-vocabulary words: decode again with only the scene's words allowed,
             # and keep that reading if Whisper finds it nearly as likely (an isolated "shove"
             # heard as "chop"); speech that is not a command stays far less likely so.
-            alt, alt_logprob, _ = self._generate(encoded, prompt, max_length,
-                                                 _constraint(tok, context))
-            if alt_logprob >= avg_logprob - self.constrain_margin:
-                text, avg_logprob, pieces = alt, alt_logprob, _pieces(alt)
+            text, avg_logprob, pieces = self._constrained(encoded, prompt, max_length, context,
+                                                          text, avg_logprob, fillers=True)
+        if self.constrain_lone_filler and self.constrain_margin is not None and \
+                context is not None and len(pieces) == 1 and \
+                all(t in FILLER_WORDS for t in split_tokens(pieces[0])):
+            # one filler word alone ("Okay." for an isolated "pick"): again without fillers
+            text, avg_logprob, pieces = self._constrained(encoded, prompt, max_length, context,
+                                                          text, avg_logprob, fillers=False)
         conf = float(np.exp(min(avg_logprob, 0.0)))
         return [(t, conf) for t in pieces], avg_logprob
 
+    def _constrained(self, encoded: Any, prompt: list[int], max_length: int,
+                     context: SpeechContext, text: str, avg_logprob: float, fillers: bool
+                     ) -> tuple[str, float, list[str]]:
+        """The constrained reading if it is kept, else the free one: (text, log-prob, pieces)."""
+        assert self.constrain_margin is not None
+        alt, alt_logprob, _ = self._generate(encoded, prompt, max_length,
+                                             _constraint(self._tokenizer, context, fillers),
+                                             beam_size=self.constrain_beam)
+        # ... but not a reading Whisper itself finds unlikely, or a loop ("a cup, a cup,
+        # a cup"): foreign speech gets those, since anything beats its free reading
+        keep = alt_logprob >= max(avg_logprob - self.constrain_margin,
+                                  self.constrain_min_logprob) and not _loops(_pieces(alt))
+        self.constrain_log.append((avg_logprob, alt_logprob, keep))
+        self.passes["constrained" if keep else "free"] += 1
+        return (alt, alt_logprob, _pieces(alt)) if keep else (text, avg_logprob, _pieces(text))
+
     def _generate(self, encoded: Any, prompt: list[int], max_length: int,
-                  suppress: list[int]) -> tuple[str, float, float]:
+                  suppress: list[int], beam_size: int | None = None
+                  ) -> tuple[str, float, float]:
         """Greedy/beam decode: (text, mean token log-probability, no-speech probability)."""
         result = self._model.model.generate(
-            encoded, [prompt], beam_size=self.beam_size, patience=1.0, max_length=max_length,
+            encoded, [prompt], beam_size=beam_size or self.beam_size, patience=1.0,
+            max_length=max_length,
             return_scores=True, return_no_speech_prob=True, suppress_blank=True,
             suppress_tokens=suppress,
         )[0]
@@ -239,6 +286,35 @@ class WhisperBackend:
         return _spread(texts, 0.1, max(duration - 0.1, 0.2))
 
 
+def _collapse(pieces: list[str], times: int = 3) -> list[str]:
+    """The pieces with every run of ``times`` or more copies of a group of 1-3 words cut to
+    one copy (two copies may be real: "pour... pour it")."""
+    out = list(pieces)
+    for n in (1, 2, 3):
+        i = 0
+        while i + n * times <= len(out):
+            words = [_norm(p) for p in out]
+            group = words[i:i + n]
+            k = 1
+            while words[i + k * n:i + (k + 1) * n] == group:
+                k += 1
+            if k >= times:
+                del out[i + n:i + k * n]
+            i += 1
+    return out
+
+
+def _loops(pieces: list[str], times: int = 3) -> bool:
+    """True when a group of 1-3 words comes ``times`` times in a row (a decoding loop)."""
+    words = [_norm(p) for p in pieces]
+    for n in (1, 2, 3):
+        for i in range(len(words) - n * times + 1):
+            group = words[i:i + n]
+            if all(words[i + k * n:i + (k + 1) * n] == group for k in range(1, times)):
+                return True
+    return False
+
+
 def _pieces(text: str) -> list[str]:
     return [t for t in re.split(r"\s+|\.{2,}|…|,(?=\S)", text) if any(c.isalnum() for c in t)]
 
@@ -249,11 +325,12 @@ def _known(context: SpeechContext, piece: str) -> bool:
 
 
 @cache
-def _constraint(tokenizer: Any, context: SpeechContext) -> list[int]:
+def _constraint(tokenizer: Any, context: SpeechContext, fillers: bool = True) -> list[int]:
     """Token ids to suppress so that Whisper can only write the context's words, digits and
-    punctuation (the scene's command words, numbers and fillers)."""
+    punctuation (the scene's command words, numbers and, if ``fillers``, fillers)."""
     allowed: set[int] = set()
-    for word in context.all_words:
+    words = context.all_words if fillers else tuple(sorted(context.command_words))
+    for word in words:
         for form in (word, word.capitalize()):
             for spaced in (form, " " + form):
                 allowed.update(tokenizer.encode(spaced))
@@ -410,22 +487,39 @@ class VoskBackend:
 # (15 s: 0.87, 20 s: 0.89). The full window costs ~4x the compute of the 10 s one. A 10 s
 # first pass kept when all-known and sure (mean log-prob >= -0.15) took 25 of 128 fragments
 # at the same 0.93 (-0.25: 44 of 128, 0.92).
+# Then (tune split, 80 items, 10 s window): a 5-beam constrained pass 0.867 -> 0.895 (greedy
+# free pass kept: beam 3 or 5 on it gained nothing and cost more); silence before the clip
+# 0.3 s 0.903, 0.5 s 0.895, 0.8 s 0.889, none 0.883; margin 1.0 = 0.5; a 6 s window 0.78.
+# Full window with both (lead 0.5 s): 0.923 -> 0.938 (20 dB 0.969 -> 0.977).
 CONSTRAIN_MARGIN = 0.5
+CONSTRAIN_BEAM = 5
+# A constrained reading must itself be this likely (kept ones on the tune split: 5th
+# percentile -0.77; floor -0.8 cost 1 of 496 keywords, -0.6 cost 8): German speech decoded
+# constrained got -0.65 to -1.26 and invented "home", "pass", "plate" without it.
+CONSTRAIN_MIN_LOGPROB = -0.8
 BACKENDS: dict[str, Callable[[], Backend]] = {
     "whisper-tiny": lambda: WhisperBackend("whisper-tiny", _tiny_model_dir(),
                                            constrain_margin=CONSTRAIN_MARGIN,
+                                           constrain_beam=CONSTRAIN_BEAM, lead_s=0.5,
+                                           constrain_min_logprob=CONSTRAIN_MIN_LOGPROB,
                                            first_pass_s=10.0, first_pass_min_logprob=-0.15),
     "whisper-base": lambda: WhisperBackend("whisper-base", _base_model_dir(),
                                            constrain_margin=CONSTRAIN_MARGIN),
     "whisper-tiny-fast": lambda: WhisperBackend("whisper-tiny-fast", _tiny_model_dir(),
-                                                encoder_s=10.0,
-                                                constrain_margin=CONSTRAIN_MARGIN),
+                                                encoder_s=10.0, lead_s=0.3,
+                                                constrain_margin=CONSTRAIN_MARGIN,
+                                                constrain_beam=CONSTRAIN_BEAM,
+                                                constrain_min_logprob=CONSTRAIN_MIN_LOGPROB,
+                                                constrain_lone_filler=True,
+                                                loop_min_logprob=-0.5),
     "sphinx": SphinxBackend,
     "vosk": VoskBackend,
 }
-# Chosen from the tune split on this 2-core machine: tiny with the constrained pass in the
-# full window was the most accurate for its compute (see bench speech; base costs 2x).
-DEFAULT_BACKEND = "whisper-tiny"
+# Chosen from the tune split on this 2-core machine by the goals: tiny in the 10 s window
+# is ~2-3 points less accurate than the full window (0.903 vs 0.938) but the only Whisper
+# configuration within finalisation <= 300 ms and real-time factor <= 0.3 (full window:
+# ~1 s p95, RTF ~0.4); no configuration reached 0.98 at 20 dB.
+DEFAULT_BACKEND = "whisper-tiny-fast"
 
 
 def backend_names() -> list[str]:

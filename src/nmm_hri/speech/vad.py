@@ -79,7 +79,9 @@ class VadConfig:
     offset: float = 0.3  # ... and speech ends after min_silence_s below this
     min_silence_s: float = 0.16
     min_speech_s: float = 0.1  # shorter bursts (clicks) are dropped
-    pad_s: float = 0.12  # audio kept after the last speech window
+    # audio kept after the last speech window; the early decode starts once it is in, so
+    # it bounds finalisation (tune split: 0.12 and 0.064 heard the same, median 265 -> 204 ms)
+    pad_s: float = 0.064
     pad_before_s: float = 0.3  # audio kept before the onset (Silero reacts late to plosives)
     max_segment_s: float = 15.0  # a longer segment is cut (bounded memory and latency)
 
