@@ -3,10 +3,13 @@
     system = InteractionSystem(world)
     system.begin()                      # a new command, with the scene as it is now
     system.hear(word); system.see(ray)  # streams, in time order (or tap(object_id))
-    outcome = system.close()            # fusion -> planning -> verification
+    outcome = system.poll(now)          # every POLL_TICK_S: the outcome once a pause ends it
+    outcome = system.close()            # or now: fusion -> planning -> verification
     result = system.execute(outcome)    # only if outcome.verdict is ok (and confirmed)
     system.stop()                       # from any thread, any state
 
+The speed cap, every check and the executor share one plan per program (a PlanCache): the
+arm runs the plans that were verified, planned and verified again only if the scene moved.
 Everything is journalled before it takes effect when a journal is given. The demo, the web
 UI and the nodes drive the same object. The verifier also keeps the arm away from the
 person (safety/limits.py): the latest skeleton given to see_skeleton(), else the simulated
