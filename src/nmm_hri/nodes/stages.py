@@ -417,7 +417,7 @@ class FusionNode(Node):
         # has heard silence (its clock) and pointing is in (the watermark)
         now = min(self.watermark, self.speech_clock)
         if (not self.pending and self.last_word_t is not None and
-                now - self.last_word_t >= fuser.config.pause_s + self.pause_margin_s
+                now - self.last_word_t >= fuser.pause_needed() + self.pause_margin_s
                 and now != float("inf") and fuser.poll(now) is not None):
             self._finish("pause")
 
