@@ -116,6 +116,9 @@ class WhisperBackend:
     much lower (None: never). constrain_beam: beam width of that constrained pass (a greedy
     pass under the constraint is forced down the first allowed token; a beam recovers).
 
+    fallback_below: with ``encoder_s`` set, a reading whose mean log-probability stays below
+    this (after the constrained pass) is decoded again in the full 30 s window.
+
     lead_s: silence put before the clip (Whisper hears a clip's first word better with a
     little silence before it, as in its training windows).
     """
@@ -128,7 +131,8 @@ class WhisperBackend:
                  constrain_beam: int | None = None,
                  constrain_min_logprob: float = -math.inf,
                  constrain_lone_filler: bool = False,
-                 loop_min_logprob: float = math.inf) -> None:
+                 loop_min_logprob: float = math.inf,
+                 fallback_below: float | None = None) -> None:
         try:
             from faster_whisper import WhisperModel
             from faster_whisper.tokenizer import Tokenizer
@@ -147,10 +151,11 @@ class WhisperBackend:
         self.constrain_min_logprob = constrain_min_logprob
         self.constrain_lone_filler = constrain_lone_filler
         self.loop_min_logprob = loop_min_logprob
+        self.fallback_below = fallback_below
         # the last constrained decisions (free, constrained log-prob, kept), for tuning
         self.constrain_log: deque[tuple[float, float, bool]] = deque(maxlen=1000)
         # diagnostics: which window decided; how often the constrained reading was kept
-        self.passes = {"first": 0, "second": 0, "constrained": 0, "free": 0}
+        self.passes = {"first": 0, "second": 0, "fallback": 0, "constrained": 0, "free": 0}
         try:
             self._model = WhisperModel(str(model_dir), device="cpu", compute_type="int8",
                                        cpu_threads=cpu_threads, local_files_only=True)
@@ -173,8 +178,14 @@ class WhisperBackend:
                     all(_known(context, p) for p, _ in first[0]):
                 self.passes["first"] += 1
                 return first[0]
-        self.passes["second"] += 1
         out = self._decode_window(samples, prompt_text, self.encoder_s, context)
+        if self.fallback_below is not None and self.encoder_s is not None and \
+                out is not None and out[1] < self.fallback_below:
+            # still unsure in the short window: the full 30 s window (rare, so p95 holds)
+            self.passes["fallback"] += 1
+            full = self._decode_window(samples, prompt_text, None, context)
+            return full[0] if full is not None else []
+        self.passes["second"] += 1
         return out[0] if out is not None else []
 
     def _decode_window(self, samples: npt.NDArray[np.float32], prompt_text: str,
@@ -491,6 +502,8 @@ class VoskBackend:
 # free pass kept: beam 3 or 5 on it gained nothing and cost more); silence before the clip
 # 0.3 s 0.903, 0.5 s 0.895, 0.8 s 0.889, none 0.883; margin 1.0 = 0.5; a 6 s window 0.78.
 # Full window with both (lead 0.5 s): 0.923 -> 0.938 (20 dB 0.969 -> 0.977).
+# The full window again for a 10 s reading below mean log-prob T: -0.8 took 7 of 254
+# fragments to 0.909 (p95 unchanged), -0.7 18 to 0.915 (p95 575 ms), -0.5 59 to 0.917.
 CONSTRAIN_MARGIN = 0.5
 CONSTRAIN_BEAM = 5
 # A constrained reading must itself be this likely (kept ones on the tune split: 5th
@@ -511,7 +524,8 @@ BACKENDS: dict[str, Callable[[], Backend]] = {
                                                 constrain_beam=CONSTRAIN_BEAM,
                                                 constrain_min_logprob=CONSTRAIN_MIN_LOGPROB,
                                                 constrain_lone_filler=True,
-                                                loop_min_logprob=-0.5),
+                                                loop_min_logprob=-0.5,
+                                                fallback_below=-0.8),
     "sphinx": SphinxBackend,
     "vosk": VoskBackend,
 }
