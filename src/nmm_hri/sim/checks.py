@@ -256,6 +256,13 @@ def make_clearance_check(world: SimWorld, cache: _PlanCache | None = None) -> Ch
                                 is_held = held_body is not None and mover == held_body
                                 if not (is_robot or is_held):
                                     continue
+                                if is_held and other in arm_bodies and c.dist < 0.0:
+                                    # the carried object swung into the arm's own links
+                                    # (a tilted bottle against the upper arm pivots in
+                                    # the grasp and does not pour)
+                                    hits.setdefault(f"{held}@arm", f"the {held} would hit "
+                                                    f"the arm during '{prim.label}'")
+                                    continue
                                 if other in robot_bodies or (held_body is not None
                                                              and other == held_body):
                                     continue
