@@ -26,8 +26,8 @@ def test_loops_are_found_and_cut_but_a_real_repeat_is_kept() -> None:
     assert not _loops(_pieces("That plate. That plate. Finish."))
 
 
-def test_the_default_decodes_in_a_short_window_with_a_constrained_beam() -> None:
-    backend = get_backend("default")
+def test_the_fast_backend_decodes_in_a_short_window_with_a_constrained_beam() -> None:
+    backend = get_backend("whisper-tiny-fast")
     assert isinstance(backend, WhisperBackend)
     # the goals' finalisation <= 300 ms rules out the 30 s window on 2 cores (see README)
     assert backend.encoder_s is not None and backend.encoder_s <= 10

@@ -515,6 +515,7 @@ BACKENDS: dict[str, Callable[[], Backend]] = {
                                            constrain_margin=CONSTRAIN_MARGIN,
                                            constrain_beam=CONSTRAIN_BEAM, lead_s=0.5,
                                            constrain_min_logprob=CONSTRAIN_MIN_LOGPROB,
+                                           constrain_lone_filler=True, loop_min_logprob=-0.5,
                                            first_pass_s=10.0, first_pass_min_logprob=-0.15),
     "whisper-base": lambda: WhisperBackend("whisper-base", _base_model_dir(),
                                            constrain_margin=CONSTRAIN_MARGIN),
@@ -529,11 +530,12 @@ BACKENDS: dict[str, Callable[[], Backend]] = {
     "sphinx": SphinxBackend,
     "vosk": VoskBackend,
 }
-# Chosen from the tune split on this 2-core machine by the goals: tiny in the 10 s window
-# is ~2-3 points less accurate than the full window (0.903 vs 0.938) but the only Whisper
-# configuration within finalisation <= 300 ms and real-time factor <= 0.3 (full window:
-# ~1 s p95, RTF ~0.4); no configuration reached 0.98 at 20 dB.
-DEFAULT_BACKEND = "whisper-tiny-fast"
+# The default is the most accurate configuration (held-out: 0.937, 0.957 at 20 dB, against
+# the 10 s window's 0.888 / 0.936; on the Piper voice 0.953 against 0.897): a misheard word
+# costs the user a repeat or a question, seconds, where the full window costs ~0.6-1 s more
+# finalisation. No configuration reached 0.98 at 20 dB; only the 10 s window (whisper-tiny-
+# fast) meets finalisation <= 300 ms and RTF <= 0.3 on 2 cores: the latency choice.
+DEFAULT_BACKEND = "whisper-tiny"
 
 
 def backend_names() -> list[str]:
