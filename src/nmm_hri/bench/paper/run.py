@@ -280,9 +280,16 @@ def _report(results: dict[str, Any], plots: list[str]) -> str:
         lines.append(f"| latency (goal p95 <= 500 ms, rules) | end of speech to first motion "
                      f"p50 {lat['end_of_speech_to_first_motion_p50']:.0f} ms, p95 "
                      f"{lat['end_of_speech_to_first_motion_p95']:.0f} ms (of which fusion, "
-                     f"planning and verification p50 {lat['processing_p50']:.0f} ms, p95 "
-                     f"{lat['processing_p95']:.0f} ms; the rest is the 1.5 s pause that ends a "
-                     f"command not closed by 'finish') |")
+                     f"planning, verification and the executor up to the first motion "
+                     f"command p50 {lat['processing_p50']:.0f} ms, p95 "
+                     f"{lat['processing_p95']:.0f} ms; the rest is the silence that ends a "
+                     f"command not closed by 'finish': 0.4 s after a step nothing can "
+                     f"follow, 1.5 s where more may) |")
+    if lat.get("per_stage_p50"):
+        lines += ["", "## Latency per stage (physical trials, end of speech to first motion)",
+                  "", "| stage | p50 (ms) | p95 (ms) |", "|---|---|---|"]
+        lines += [f"| {st} | {v:.0f} | {lat['per_stage_p95'].get(st, 0.0):.0f} |"
+                  for st, v in lat["per_stage_p50"].items()]
     lines += ["", "## Methods", "",
               "| objects | method | accuracy | interaction time mean (s) | effort (median) |",
               "|---|---|---|---|---|"]
