@@ -22,16 +22,20 @@ import numpy.typing as npt
 from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
 from nmm_hri.messages import Floats, SceneObject, SceneState, SkillCall, Vec3
 from nmm_hri.robot.kinematics import (
+    _DH_CONST,
+    CART_STEP_M,
+    CART_STEP_RAD,
     DH_A,
     DH_ALPHA,
     DH_D,
+    MAX_JOINT_JUMP_RAD,
     Q_HOME,
-    cartesian_waypoints,
+    axis_angle,
     fk_tool,
     ik_tool,
     pose,
     rot_y,
-    solve_waypoints,
+    rotation_angle,
     top_down_pose,
     top_down_rotation,
 )
@@ -437,11 +441,85 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
 def _line_path(T_poses: Sequence[Mat4], q: Floats) -> npt.NDArray[np.float64] | None:
     """The joints along straight tool moves through T_poses from joints q, as the robot and
     the verifier solve them (robot.kinematics.solve_waypoints), kept clear of the wrist
-    singularity with margin; None where that fails."""
-    qs, _ = solve_waypoints(cartesian_waypoints(fk_tool(q), T_poses), q)
-    if qs is None or float(np.min(np.abs(np.sin(qs[:, 4])))) < POUR_SINGULARITY_SIN:
+    singularity with margin; None where that fails.
+
+    The same waypoints (cartesian_waypoints) and the same IK nearest the previous joints as
+    solve_waypoints, made one at a time so that a path stops at its first failing
+    waypoint (out of reach, a joint jump, or near the singularity) instead of solving the
+    rest first: most candidate pours fail part way."""
+    qa = np.asarray(q, dtype=float)
+    qs = [qa]
+    # stop early well inside the margin; the exact test (as before) runs on the whole path
+    early_sin = POUR_SINGULARITY_SIN - 1e-6
+    if abs(math.sin(float(qa[4]))) < early_sin:
         return None
-    return qs
+    prev = np.asarray(fk_tool(q), dtype=float)
+    for T_pose in T_poses:
+        T = np.asarray(T_pose, dtype=float)
+        R1, R2 = prev[:3, :3], T[:3, :3]
+        dist = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
+        ang = rotation_angle(R1, R2)
+        n = max(1, math.ceil(max(dist / CART_STEP_M, ang / CART_STEP_RAD)))
+        # slerp_rotation's axis, computed once per segment (it depends on R1, R2 only)
+        axis: npt.NDArray[np.float64] | None = None
+        if ang >= 1e-6:
+            R = R1.T @ R2
+            if math.pi - ang < 1e-6:
+                w, v = np.linalg.eigh((R + R.T) / 2.0)
+                axis = v[:, int(np.argmax(w))]
+            else:
+                axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+                axis /= 2.0 * math.sin(ang)
+        for k in range(1, n + 1):
+            s = k / n
+            W = np.eye(4)
+            W[:3, 3] = (1 - s) * prev[:3, 3] + s * T[:3, 3]
+            W[:3, :3] = R1.copy() if axis is None else R1 @ axis_angle(axis, s * ang)
+            res = ik_tool(W, qs[-1])
+            if res.q is None:
+                return None
+            if float(np.max(np.abs(res.q - qs[-1]))) > MAX_JOINT_JUMP_RAD:
+                return None
+            if abs(math.sin(float(res.q[4]))) < early_sin:
+                return None
+            qs.append(res.q)
+        prev = T
+    out = np.array(qs, dtype=float)
+    if float(np.min(np.abs(np.sin(out[:, 4])))) < POUR_SINGULARITY_SIN:
+        return None
+    return out
+
+
+def _tool_down_batch(qs: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Tool z . world z (-1: pointing down) for every joint vector in qs (N, 6) at once,
+    the product fk_flange takes (up to rounding)."""
+    c, s = np.cos(qs), np.sin(qs)
+    A = np.broadcast_to(_DH_CONST, (len(qs), 6, 4, 4)).copy()
+    A[:, :, 0, :] = c[:, :, None] * _DH_CONST[None, :, 0, :] \
+        - s[:, :, None] * _DH_CONST[None, :, 1, :]
+    A[:, :, 1, :] = s[:, :, None] * _DH_CONST[None, :, 0, :] \
+        + c[:, :, None] * _DH_CONST[None, :, 1, :]
+    T = A[:, 0] @ A[:, 1] @ A[:, 2] @ A[:, 3] @ A[:, 4] @ A[:, 5]
+    down: npt.NDArray[np.float64] = T[:, 2, 2]
+    return down
+
+
+def _joint_move_tilt(qa: npt.NDArray[np.float64], qb: npt.NDArray[np.float64], n: int
+                     ) -> float:
+    """The largest tilt of the tool from top-down at n samples of the joint move qa -> qb
+    (radians). Taken for all samples at once; where that lands within a hair of
+    POUR_CARRY_TILT_RAD (the only use of it), one sample at a time as fk_tool takes it, so
+    the comparison is exactly as before."""
+    samples = np.linspace(0.0, 1.0, n)
+    down = _tool_down_batch(qa[None, :] + samples[:, None] * (qb - qa)[None, :])
+    tilt = float(np.max(np.arccos(np.clip(-down, -1.0, 1.0))))
+    if abs(tilt - POUR_CARRY_TILT_RAD) > 1e-7:
+        return tilt
+    tilt = 0.0
+    for s in samples:
+        d = fk_tool(qa + s * (qb - qa))[2, 2]  # tool z . world z (-1: down)
+        tilt = max(tilt, math.acos(max(-1.0, min(1.0, -float(d)))))
+    return tilt
 
 
 def _joints_after(prims: Sequence[Primitive], q: Floats
@@ -460,9 +538,7 @@ def _joints_after(prims: Sequence[Primitive], q: Floats
             if res.q is None:
                 return None, tilt
             n = max(2, math.ceil(float(np.max(np.abs(res.q - qa))) / 0.05) + 1)
-            for s in np.linspace(0.0, 1.0, n):
-                down = fk_tool(qa + s * (res.q - qa))[2, 2]  # tool z . world z (-1: down)
-                tilt = max(tilt, math.acos(max(-1.0, min(1.0, -float(down)))))
+            tilt = max(tilt, _joint_move_tilt(qa, res.q, n))
             qa = res.q
         else:
             path = _line_path(prim.poses, qa)
@@ -624,6 +700,12 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     candidates: list[tuple[float, float, float | None]] = [
         (0.0, lift, None) for lift in POUR_LIFTS_M]
     candidates += [(a, lift, 0.0) for a in POUR_APPROACHES_M for lift in POUR_LIFTS_M]
+    obstacles = state.obstacles()
+    min_arm = ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M
+    # the arrival at the upright start depends on that pose alone: with start_lift_m fixed
+    # it is the same for every lift of one (approach, beta), so it is solved once
+    arrivals: dict[tuple[float, float],
+                   tuple[list[Primitive], npt.NDArray[np.float64] | None, float]] = {}
     for approach, lift, start_lift in candidates:
         for beta_deg in POUR_BETAS_DEG:
             poses = pour_poses(held, target, angle, math.radians(beta_deg), lift_m=lift,
@@ -632,28 +714,50 @@ def plan_pour(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
             if room <= best_room + 0.01:
                 continue  # not roomier than the one already chosen: skip the IK
             T0 = poses[0]
-            # arrive no lower than the upright start: lower, the vessel would swing into
-            # the target from the side on its way up
-            transit, _ = _transit(state, T_now, (T0[0, 3], T0[1, 3]),
-                                  math.atan2(T0[1, 0], T0[0, 0]), speed, exclude=(target.id,),
-                                  arrive_z=float(T0[2, 3]))
-            # the joints the executor will have at the upright pose, solved as the robot
-            # and the verifier solve the transit (in the arm's configuration)
-            q_start, tilt = _joints_after([*transit, Move("line", (T0,), speed)], q_ref)
+            key = (approach, beta_deg)
+            cached = arrivals.get(key) if start_lift is not None else None
+            if cached is None:
+                # arrive no lower than the upright start: lower, the vessel would swing
+                # into the target from the side on its way up
+                transit, _ = _transit(state, T_now, (T0[0, 3], T0[1, 3]),
+                                      math.atan2(T0[1, 0], T0[0, 0]), speed,
+                                      exclude=(target.id,), arrive_z=float(T0[2, 3]))
+                # the joints the executor will have at the upright pose, solved as the
+                # robot and the verifier solve the transit (in the arm's configuration)
+                q_start, tilt = _joints_after([*transit, Move("line", (T0,), speed)], q_ref)
+                # the upright start is the first of the joints the clearances below are
+                # taken over: where it fails them already (with a hair of margin for
+                # rounding), no tilt need be solved from it
+                if q_start is not None and (
+                        arm_clearance([q_start], obstacles) < min_arm - 1e-9
+                        or held_clearance([q_start], held) < HELD_CLEARANCE_M - 1e-9):
+                    q_start = None
+                cached = (transit, q_start, tilt)
+                if start_lift is not None:
+                    arrivals[key] = cached
+            transit, q_start, tilt = cached
             if tilt > POUR_CARRY_TILT_RAD:
                 continue  # the transit would tip the vessel over before the pour
             tilt_qs = None if q_start is None else _line_path(poses[1:], q_start)
-            back_qs = None if tilt_qs is None else _line_path(poses[-2::-1], tilt_qs[-1])
-            if tilt_qs is None or back_qs is None:
+            if tilt_qs is None:
+                continue
+            # the clearances below are minima over tilt and back together: where the tilt
+            # alone already fails them (with a hair of margin for rounding), the way back
+            # need not be solved
+            if arm_clearance(list(tilt_qs[::2]), obstacles) < min_arm - 1e-9:
+                continue
+            if held_clearance(list(tilt_qs[::2]), held) < HELD_CLEARANCE_M - 1e-9:
+                continue
+            back_qs = _line_path(poses[-2::-1], tilt_qs[-1])
+            if back_qs is None:
                 continue
             qs = np.concatenate([tilt_qs, back_qs])
             # the verifier's rule: the arm links keep ARM_CLEARANCE_M from every object
-            if arm_clearance(qs[::2], state.obstacles()) \
-                    < ARM_CLEARANCE_M + ARM_CLEARANCE_MARGIN_M:
+            if arm_clearance(qs[::2], obstacles) < min_arm:
                 continue
             if held_clearance(qs[::2], held) < HELD_CLEARANCE_M:
                 continue  # the tilted vessel would hit the arm itself
-            chosen, best_room = (poses, transit), room
+            chosen, best_room = (list(poses), list(transit)), room
             if room >= 0.08:
                 break
         if chosen is not None:
