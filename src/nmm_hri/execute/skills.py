@@ -30,7 +30,6 @@ from nmm_hri.robot.kinematics import (
     DH_D,
     MAX_JOINT_JUMP_RAD,
     Q_HOME,
-    axis_angle,
     fk_tool,
     ik_tool,
     pose,
@@ -460,8 +459,10 @@ def _line_path(T_poses: Sequence[Mat4], q: Floats) -> npt.NDArray[np.float64] | 
         dist = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
         ang = rotation_angle(R1, R2)
         n = max(1, math.ceil(max(dist / CART_STEP_M, ang / CART_STEP_RAD)))
-        # slerp_rotation's axis, computed once per segment (it depends on R1, R2 only)
-        axis: npt.NDArray[np.float64] | None = None
+        # slerp_rotation's axis and axis_angle's cross-product matrices, computed once per
+        # segment (they depend on R1, R2 only): the same arithmetic, so the same bits
+        K: npt.NDArray[np.float64] | None = None
+        KK = K
         if ang >= 1e-6:
             R = R1.T @ R2
             if math.pi - ang < 1e-6:
@@ -470,11 +471,20 @@ def _line_path(T_poses: Sequence[Mat4], q: Floats) -> npt.NDArray[np.float64] | 
             else:
                 axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
                 axis /= 2.0 * math.sin(ang)
+            u = np.asarray(axis, dtype=float)
+            u = u / np.linalg.norm(u)
+            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+            KK = K @ K
+        eye3 = np.eye(3)
         for k in range(1, n + 1):
             s = k / n
             W = np.eye(4)
             W[:3, 3] = (1 - s) * prev[:3, 3] + s * T[:3, 3]
-            W[:3, :3] = R1.copy() if axis is None else R1 @ axis_angle(axis, s * ang)
+            if K is None or KK is None:
+                W[:3, :3] = R1
+            else:
+                a = s * ang  # R1 @ axis_angle(axis, a), as slerp_rotation takes it
+                W[:3, :3] = R1 @ (eye3 + math.sin(a) * K + (1.0 - math.cos(a)) * KK)
             res = ik_tool(W, qs[-1])
             if res.q is None:
                 return None
