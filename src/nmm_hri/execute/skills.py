@@ -23,8 +23,6 @@ from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
 from nmm_hri.messages import Floats, SceneObject, SceneState, SkillCall, Vec3
 from nmm_hri.robot.kinematics import (
     _DH_CONST,
-    CART_STEP_M,
-    CART_STEP_RAD,
     DH_A,
     DH_ALPHA,
     DH_D,
@@ -32,9 +30,9 @@ from nmm_hri.robot.kinematics import (
     Q_HOME,
     fk_tool,
     ik_tool,
+    iter_cartesian_waypoints,
     pose,
     rot_y,
-    rotation_angle,
     top_down_pose,
     top_down_rotation,
 )
@@ -442,8 +440,8 @@ def _line_path(T_poses: Sequence[Mat4], q: Floats) -> npt.NDArray[np.float64] | 
     the verifier solve them (robot.kinematics.solve_waypoints), kept clear of the wrist
     singularity with margin; None where that fails.
 
-    The same waypoints (cartesian_waypoints) and the same IK nearest the previous joints as
-    solve_waypoints, made one at a time so that a path stops at its first failing
+    The same waypoints (iter_cartesian_waypoints) and the same IK nearest the previous joints
+    as solve_waypoints, made one at a time so that a path stops at its first failing
     waypoint (out of reach, a joint jump, or near the singularity) instead of solving the
     rest first: most candidate pours fail part way."""
     qa = np.asarray(q, dtype=float)
@@ -452,48 +450,15 @@ def _line_path(T_poses: Sequence[Mat4], q: Floats) -> npt.NDArray[np.float64] | 
     early_sin = POUR_SINGULARITY_SIN - 1e-6
     if abs(math.sin(float(qa[4]))) < early_sin:
         return None
-    prev = np.asarray(fk_tool(q), dtype=float)
-    for T_pose in T_poses:
-        T = np.asarray(T_pose, dtype=float)
-        R1, R2 = prev[:3, :3], T[:3, :3]
-        dist = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
-        ang = rotation_angle(R1, R2)
-        n = max(1, math.ceil(max(dist / CART_STEP_M, ang / CART_STEP_RAD)))
-        # slerp_rotation's axis and axis_angle's cross-product matrices, computed once per
-        # segment (they depend on R1, R2 only): the same arithmetic, so the same bits
-        K: npt.NDArray[np.float64] | None = None
-        KK = K
-        if ang >= 1e-6:
-            R = R1.T @ R2
-            if math.pi - ang < 1e-6:
-                w, v = np.linalg.eigh((R + R.T) / 2.0)
-                axis = v[:, int(np.argmax(w))]
-            else:
-                axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-                axis /= 2.0 * math.sin(ang)
-            u = np.asarray(axis, dtype=float)
-            u = u / np.linalg.norm(u)
-            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
-            KK = K @ K
-        eye3 = np.eye(3)
-        for k in range(1, n + 1):
-            s = k / n
-            W = np.eye(4)
-            W[:3, 3] = (1 - s) * prev[:3, 3] + s * T[:3, 3]
-            if K is None or KK is None:
-                W[:3, :3] = R1
-            else:
-                a = s * ang  # R1 @ axis_angle(axis, a), as slerp_rotation takes it
-                W[:3, :3] = R1 @ (eye3 + math.sin(a) * K + (1.0 - math.cos(a)) * KK)
-            res = ik_tool(W, qs[-1])
-            if res.q is None:
-                return None
-            if float(np.max(np.abs(res.q - qs[-1]))) > MAX_JOINT_JUMP_RAD:
-                return None
-            if abs(math.sin(float(res.q[4]))) < early_sin:
-                return None
-            qs.append(res.q)
-        prev = T
+    for W in iter_cartesian_waypoints(fk_tool(q), T_poses):
+        res = ik_tool(W, qs[-1])
+        if res.q is None:
+            return None
+        if float(np.max(np.abs(res.q - qs[-1]))) > MAX_JOINT_JUMP_RAD:
+            return None
+        if abs(math.sin(float(res.q[4]))) < early_sin:
+            return None
+        qs.append(res.q)
     out = np.array(qs, dtype=float)
     if float(np.min(np.abs(np.sin(out[:, 4])))) < POUR_SINGULARITY_SIN:
         return None

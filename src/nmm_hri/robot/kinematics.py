@@ -14,7 +14,7 @@ oracle.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -341,23 +341,48 @@ CART_STEP_RAD = math.radians(1.5)
 MAX_JOINT_JUMP_RAD = 0.35  # between two 5 mm waypoints: more means a branch flip/singularity
 
 
-def cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> list[Mat4]:
-    """Dense poses along straight segments T_start -> poses[0] -> poses[1] ..."""
-    out = [np.asarray(T_start, dtype=float)]
-    prev = out[0]
-    for T in poses:
-        T = np.asarray(T, dtype=float)
+def iter_cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> Iterator[Mat4]:
+    """The dense poses after T_start along straight segments T_start -> poses[0] -> ...,
+    made one at a time (a caller can stop at its first failing waypoint). Each segment's
+    rotation axis is found once: the same arithmetic as slerp_rotation, so the same bits."""
+    prev = np.asarray(T_start, dtype=float)
+    eye3 = np.eye(3)
+    for T_pose in poses:
+        T = np.asarray(T_pose, dtype=float)
+        R1 = prev[:3, :3]
         dist = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
-        ang = rotation_angle(prev[:3, :3], T[:3, :3])
+        ang = rotation_angle(R1, T[:3, :3])
         n = max(1, math.ceil(max(dist / CART_STEP_M, ang / CART_STEP_RAD)))
+        K: npt.NDArray[np.float64] | None = None
+        KK: npt.NDArray[np.float64] | None = None
+        if ang >= 1e-6:  # below this slerp_rotation keeps R1 (the axis is noise)
+            R = R1.T @ T[:3, :3]
+            if math.pi - ang < 1e-6:
+                w, v = np.linalg.eigh((R + R.T) / 2.0)
+                axis = v[:, int(np.argmax(w))]
+            else:
+                axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+                axis /= 2.0 * math.sin(ang)
+            u = np.asarray(axis, dtype=float)
+            u = u / np.linalg.norm(u)
+            K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+            KK = K @ K
         for k in range(1, n + 1):
             s = k / n
             W = np.eye(4)
             W[:3, 3] = (1 - s) * prev[:3, 3] + s * T[:3, 3]
-            W[:3, :3] = slerp_rotation(prev[:3, :3], T[:3, :3], s)
-            out.append(W)
+            if K is None or KK is None:
+                W[:3, :3] = R1
+            else:
+                a = s * ang  # R1 @ axis_angle(axis, a), as slerp_rotation takes it
+                W[:3, :3] = R1 @ (eye3 + math.sin(a) * K + (1.0 - math.cos(a)) * KK)
+            yield W
         prev = T
-    return out
+
+
+def cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> list[Mat4]:
+    """Dense poses along straight segments T_start -> poses[0] -> poses[1] ..."""
+    return [np.asarray(T_start, dtype=float), *iter_cartesian_waypoints(T_start, poses)]
 
 
 def solve_waypoints(waypoints: Sequence[Mat4], q_start: Floats
