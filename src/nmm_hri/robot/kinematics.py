@@ -309,18 +309,23 @@ def rotation_angle(R1: npt.NDArray[np.float64], R2: npt.NDArray[np.float64]) -> 
 def slerp_rotation(R1: npt.NDArray[np.float64], R2: npt.NDArray[np.float64],
                    s: float) -> npt.NDArray[np.float64]:
     """Rotation a fraction s of the way from R1 to R2 (about the fixed relative axis)."""
-    R = R1.T @ R2
     angle = rotation_angle(R1, R2)
     if angle < 1e-6:  # acos is only good to ~1e-8 near 1: below this the axis is noise
         return R1.copy()
-    if math.pi - angle < 1e-6:
-        # axis from the symmetric part
+    return R1 @ axis_angle(_relative_axis(R1, R2, angle), s * angle)
+
+
+def _relative_axis(R1: npt.NDArray[np.float64], R2: npt.NDArray[np.float64],
+                   angle: float) -> npt.NDArray[np.float64]:
+    """The axis of R1^T R2, whose angle (> 0) is given."""
+    R = R1.T @ R2
+    if math.pi - angle < 1e-6:  # near a half turn: from the symmetric part
         w, v = np.linalg.eigh((R + R.T) / 2.0)
-        axis = v[:, int(np.argmax(w))]
-    else:
-        axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-        axis /= 2.0 * math.sin(angle)
-    return R1 @ axis_angle(axis, s * angle)
+        axis: npt.NDArray[np.float64] = v[:, int(np.argmax(w))]
+        return axis
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    axis /= 2.0 * math.sin(angle)
+    return axis
 
 
 def axis_angle(axis: npt.ArrayLike, angle: float) -> npt.NDArray[np.float64]:
@@ -356,14 +361,7 @@ def iter_cartesian_waypoints(T_start: Mat4, poses: Sequence[Mat4]) -> Iterator[M
         K: npt.NDArray[np.float64] | None = None
         KK: npt.NDArray[np.float64] | None = None
         if ang >= 1e-6:  # below this slerp_rotation keeps R1 (the axis is noise)
-            R = R1.T @ T[:3, :3]
-            if math.pi - ang < 1e-6:
-                w, v = np.linalg.eigh((R + R.T) / 2.0)
-                axis = v[:, int(np.argmax(w))]
-            else:
-                axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-                axis /= 2.0 * math.sin(ang)
-            u = np.asarray(axis, dtype=float)
+            u = _relative_axis(R1, T[:3, :3], ang)
             u = u / np.linalg.norm(u)
             K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
             KK = K @ K
