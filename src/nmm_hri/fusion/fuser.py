@@ -67,8 +67,8 @@ class FusionConfig:
     # pause 0.2-0.6 s between fragments, but inside a command that pause comes where more is
     # needed (before the object, the target, the angle), which keeps the long pause. 0.4 s
     # is their median pause and leaves ~100 ms of the 500 ms end-of-speech-to-motion budget
-    # for processing; a new step ("... then pick") after a longer pause is cut off (heard,
-    # kept as ignored).
+    # for processing; a new step ("... then pick") after a longer pause is not part of this
+    # command (this fuser keeps it as ignored; the runtime begins the next command with it).
     short_pause_s: float = 0.4
     arm: str = "right"  # which forearm points
 

@@ -96,7 +96,7 @@ def _joint_paths(plans: Sequence[SkillPlan], q_start: ArrayLike
 JointPaths = list[list[tuple[object, npt.NDArray[np.float64]]]]
 
 
-class _PlanCache:
+class _JointPathCache:
     """The plan (from a shared PlanCache) and joint paths of the last (program, scene,
     joints): the reachability and clearance checks of one verification share them."""
 
@@ -123,10 +123,10 @@ class _PlanCache:
 
 
 def make_reachability_check(joints: JointsSource | None = None,
-                            cache: _PlanCache | None = None) -> Check:
+                            cache: _JointPathCache | None = None) -> Check:
     """IK within limits for every pose of every step, from the arm's current joints
     (joints() gives them; home by default)."""
-    cache = cache or _PlanCache()
+    cache = cache or _JointPathCache()
 
     def check_reachability(program: ActionProgram, scene: SceneState) -> list[CheckResult]:
         q0 = np.asarray(joints() if joints else Q_HOME, dtype=float)
@@ -160,10 +160,10 @@ def kinematic_model(world: SimWorld) -> mujoco.MjModel:
     return m
 
 
-def make_clearance_check(world: SimWorld, cache: _PlanCache | None = None) -> Check:
+def make_clearance_check(world: SimWorld, cache: _JointPathCache | None = None) -> Check:
     """Dry run on a kinematic copy of `world`: the arm links keep clear of every object, the
     gripper and what it carries touch nothing but each step's targets."""
-    cache = cache or _PlanCache()
+    cache = cache or _JointPathCache()
     model = kinematic_model(world)
     scratch = mujoco.MjData(model)
     body_object = world.body_object
@@ -307,6 +307,6 @@ def sim_checks(world: SimWorld, plans: PlanCache | None = None) -> list[Check]:
     """Both simulator checks for Verifier(extra_checks=sim_checks(world)); they share one
     plan and joint path per verification. plans: a PlanCache shared with other checks and
     the verifier (Verifier(plans=...)), so the program is planned once for all of them."""
-    cache = _PlanCache(plans)
+    cache = _JointPathCache(plans)
     return [make_reachability_check(lambda: world.data.qpos[:6].tolist(), cache),
             make_clearance_check(world, cache)]
