@@ -122,7 +122,8 @@ def _bench_skills(args: argparse.Namespace) -> dict[str, Any]:
 def _bench_speech(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.speech import run_speech_bench
 
-    result: dict[str, Any] = run_speech_bench(limit=args.trials or 40)
+    # the whole held-out part (156 items); --trials N: N of them, evenly spread
+    result: dict[str, Any] = run_speech_bench(limit=args.trials or None)
     return result
 
 

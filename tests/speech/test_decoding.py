@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from nmm_hri.speech import StreamConfig, StreamingRecogniser, get_backend
-from nmm_hri.speech.audio import SimulatedUtterance
-from nmm_hri.speech.backends import WhisperBackend, _collapse, _copied, _loops, _pieces
+from nmm_hri.speech.audio import ArraySource, SimulatedUtterance
+from nmm_hri.speech.backends import (
+    HeardFragment,
+    WhisperBackend,
+    _collapse,
+    _copied,
+    _drop_repeats,
+    _loops,
+    _pieces,
+)
 from nmm_hri.speech.context import SpeechContext
 
 
@@ -64,3 +73,51 @@ def test_early_decode_gives_the_same_words_and_is_ready_before_the_decision() ->
         # never sooner than the VAD's own decision
         assert r.finalize_latency_s >= r.t_decided - r.t_speech_end - 1e-9
     assert all(r.t_ready is None for r in runs[False][1])
+
+
+def test_a_doubled_command_in_one_fragment_is_read_once() -> None:
+    def once(text: str) -> list[str]:
+        return [t for t, _ in _drop_repeats([(p, 0.9) for p in _pieces(text)])]
+
+    assert once("Throw it. Throw it.") == ["Throw", "it."]
+    assert once("Give it to me. Give it to me. Finish.") == ["Give", "it", "to", "me.", "Finish."]
+    real = "Pick that cup. Pour into this cup."
+    assert once(real) == _pieces(real)
+    # the reading begun again and cut short by the length cap
+    assert once("Grab this grey bottle. Grab this grey") == ["Grab", "this", "grey", "bottle."]
+
+
+def test_the_earlier_fragment_is_heard_again_but_not_written_again() -> None:
+    backend = get_backend("whisper-tiny-fast")
+    assert isinstance(backend, WhisperBackend) and backend.audio_context
+    ctx = SpeechContext.make(["cup", "bottle"], ["red"])
+    first, _ = SimulatedUtterance("take that bottle", voice="piper", lead_s=0.1,
+                                  tail_s=0.1).render()
+    second, _ = SimulatedUtterance("pour it", voice="piper", lead_s=0.1, tail_s=0.1).render()
+    before = (HeardFragment(first, "Take that bottle."),)
+    heard = [w.text.strip(".,!?").lower() for w in backend.recognise(second, ctx, "", before)]
+    assert heard == ["pour", "it"], heard
+
+
+def test_the_stream_keeps_an_utterance_s_fragments_as_context_and_forgets_them_after_a_pause(
+) -> None:
+    seen: list[tuple[str, ...]] = []
+    backend = get_backend("whisper-tiny-fast")
+    assert isinstance(backend, WhisperBackend)
+
+    class Spy:
+        name = backend.name
+        audio_context = True
+
+        def recognise_heard(self, samples, context, previous="", before=()):  # type: ignore[no-untyped-def]
+            seen.append(tuple(f.text for f in before))
+            return backend.recognise_heard(samples, context, previous, before)
+
+    one, _ = SimulatedUtterance("pick this cup... pour it", voice="piper", gap_s=0.6).render()
+    two, _ = SimulatedUtterance("pour it", voice="piper").render()
+    pause = np.zeros(int(4.0 * 16000), np.float32)  # longer than StreamConfig.context_reset_s
+    rec = StreamingRecogniser(Spy(), config=StreamConfig(early_decode=False))  # type: ignore[arg-type]
+    list(rec.run(ArraySource(np.concatenate([one, pause, two])).chunks()))
+    assert len(seen) == 3, seen
+    assert seen[0] == () and len(seen[1]) == 1 and "cup" in seen[1][0].lower()
+    assert seen[2] == ()  # a new utterance: no context

@@ -64,3 +64,19 @@ def test_four_before_a_number_is_the_word_for() -> None:
     assert out[1].raw == "four"
     assert [w.text for w in repair_words(_words("four hundred"))] == ["400"]
     assert [w.text for w in repair_words(_words("forty five degrees"))] == ["45", "degrees"]
+
+
+def test_homophones_that_only_their_neighbours_tell_apart() -> None:
+    def heard(text: str) -> list[str]:
+        words = [Word(t, i * 0.5, i * 0.5 + 0.4, 0.9, t) for i, t in enumerate(text.split())]
+        return [w.text for w in repair_words(words)]
+
+    # a lone "four" with no unit is the action; with a unit it stays a number
+    assert heard("Four. Into that black dish.") == ["pour", "into", "that", "black", "dish"]
+    assert heard("Four.") == ["pour"]
+    assert heard("pour it for four seconds") == ["pour", "it", "for", "4", "seconds"]
+    assert heard("four degrees") == ["4", "degrees"]
+    # "next two" is "next to"; "at" between an action and an object is "that"
+    assert heard("Push this cup next, two. That plate.")[3:5] == ["next", "to"]
+    assert heard("Grab, at red bottle.") == ["grab", "that", "red", "bottle"]
+    assert heard("look at it") == ["look", "at", "it"]

@@ -93,8 +93,8 @@ def _snr_key(snr: float | None) -> str:
 
 
 def bench_backend(name: str, items: Sequence[tuple[corpus.CorpusItem, Path]],
-                  context: SpeechContext, progress: Callable[[str], None] | None = None
-                  ) -> dict[str, Any]:
+                  context: SpeechContext, progress: Callable[[str], None] | None = None,
+                  errors_kept: int = 15) -> dict[str, Any]:
     backend = get_backend(name)
     repair = VocabularyRepair(context)
     overall = _Tally()
@@ -131,7 +131,7 @@ def bench_backend(name: str, items: Sequence[tuple[corpus.CorpusItem, Path]],
             tally.word_n += len(ref_raw)
             tally.pronoun_err_s.extend(pron)
             tally.exact += kw_err == 0
-        if kw_err and len(errors) < 15:
+        if kw_err and len(errors) < errors_kept:
             errors.append({"id": item.id, "ref": " ".join(w.text for w in ref_kw),
                            "hyp": " ".join(w.text for w in hyp_kw),
                            "raw": " ".join(_dedupe_raw(hyp))})

@@ -6,7 +6,7 @@ Public entry points::
     recognise_file(path, t_start=0.0, scene_classes=None, scene_colours=None, backend=...)
     StreamingRecogniser(backend, SpeechContext.make(classes, colours)).feed(chunk)
 
-Backends: whisper-tiny (the default), whisper-tiny-fast, whisper-base, sphinx, vosk
+Backends: whisper-tiny-fast (the default), whisper-tiny, whisper-base, sphinx, vosk
 ("default" is DEFAULT_BACKEND).
 """
 

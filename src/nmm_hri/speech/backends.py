@@ -60,6 +60,14 @@ class Backend(Protocol):
         ...
 
 
+@dataclass(frozen=True)
+class HeardFragment:
+    """An earlier fragment of the same utterance: its audio and what was read in it."""
+
+    samples: npt.NDArray[np.float32]
+    text: str
+
+
 # --------------------------------------------------------------------------- whisper
 
 
@@ -113,14 +121,23 @@ class WhisperBackend:
 
     constrain_margin: when the reading has out-of-vocabulary words, decode again with only
     the context's words allowed and keep that if its mean log-probability is at most this
-    much lower (None: never). constrain_beam: beam width of that constrained pass (a greedy
-    pass under the constraint is forced down the first allowed token; a beam recovers).
+    much lower (None: never); only for a reading below ``constrain_below`` (a sure one is
+    what was said: "Fail again." is not "Fill again."). constrain_beam: beam width of that
+    constrained pass (a greedy pass under the constraint is forced down the first allowed
+    token; a beam recovers).
 
     fallback_below: with ``encoder_s`` set, a reading whose mean log-probability stays below
     this (after the constrained pass) is decoded again in the full 30 s window.
 
     lead_s: silence put before the clip (Whisper hears a clip's first word better with a
     little silence before it, as in its training windows).
+
+    audio_context: put the utterance's latest earlier fragments (``before``, at most
+    ``context_words`` words) into the window ahead of the clip and force their reading as
+    the decoder's prefix, so that Whisper hears a short fragment ("Pour.") as the rest of a
+    sentence instead of alone ("Four."). Their audio fills what would be silence in the
+    short window; their words cost a decoder step each (CTranslate2 forces a prefix token
+    by token, ~3-6 ms), which is why there are few.
     """
 
     def __init__(self, name: str, model_dir: Path, cpu_threads: int = 2, beam_size: int = 1,
@@ -132,7 +149,9 @@ class WhisperBackend:
                  constrain_min_logprob: float = -math.inf,
                  constrain_lone_filler: bool = False,
                  loop_min_logprob: float = math.inf,
-                 fallback_below: float | None = None) -> None:
+                 fallback_below: float | None = None,
+                 audio_context: bool = False, context_words: int = 4,
+                 constrain_below: float = math.inf) -> None:
         try:
             from faster_whisper import WhisperModel
             from faster_whisper.tokenizer import Tokenizer
@@ -152,6 +171,9 @@ class WhisperBackend:
         self.constrain_lone_filler = constrain_lone_filler
         self.loop_min_logprob = loop_min_logprob
         self.fallback_below = fallback_below
+        self.audio_context = audio_context
+        self.context_words = context_words
+        self.constrain_below = constrain_below
         # the last constrained decisions (free, constrained log-prob, kept), for tuning
         self.constrain_log: deque[tuple[float, float, bool]] = deque(maxlen=1000)
         # diagnostics: which window decided; how often the constrained reading was kept
@@ -165,35 +187,50 @@ class WhisperBackend:
                                     task="transcribe", language="en")
         self._lock = threading.Lock()
 
+    def _context(self, samples: npt.NDArray[np.float32], before: tuple[HeardFragment, ...]
+                 ) -> tuple[HeardFragment, ...]:
+        """The earlier fragments to hear again: those that fit in the shortest window beside
+        the clip, at most ``context_words`` words (each prefix token costs a decoder step,
+        ~3-6 ms; the prompt before it is read in one pass)."""
+        window = self.first_pass_s or self.encoder_s or 30.0
+        room = window - self.pad_s - self.lead_s - len(samples) / SAMPLE_RATE_HZ
+        return _fitting(before, room, self.context_words)
+
     def _prompt_text(self, context: SpeechContext, previous: str) -> str:
         return (f"{context.whisper_prompt} {previous}".strip() if self.use_prompt
                 else previous)
 
     def _decode(self, samples: npt.NDArray[np.float32], prompt_text: str,
-                context: SpeechContext | None = None) -> list[tuple[str, float]]:
-        """(text, confidence) pieces of one clip; [] when Whisper thinks it is not speech."""
+                context: SpeechContext | None = None,
+                before: tuple[HeardFragment, ...] = ()) -> tuple[list[tuple[str, float]], str]:
+        """(text, confidence) pieces of one clip ([] when Whisper thinks it is not speech),
+        and Whisper's own free reading of it (what the audio sounds like, the context of the
+        next fragment: a constrained reading may not match it)."""
         if self.first_pass_s is not None and context is not None:
-            first = self._decode_window(samples, prompt_text, self.first_pass_s, None)
+            first = self._decode_window(samples, prompt_text, self.first_pass_s, None, before)
             if first is not None and first[1] >= self.first_pass_min_logprob and \
                     all(_known(context, p) for p, _ in first[0]):
                 self.passes["first"] += 1
-                return first[0]
-        out = self._decode_window(samples, prompt_text, self.encoder_s, context)
+                return first[0], first[2]
+        out = self._decode_window(samples, prompt_text, self.encoder_s, context, before)
         if self.fallback_below is not None and self.encoder_s is not None and \
                 out is not None and out[1] < self.fallback_below:
             # still unsure in the short window: the full 30 s window (rare, so p95 holds)
             self.passes["fallback"] += 1
-            full = self._decode_window(samples, prompt_text, None, context)
-            return full[0] if full is not None else []
-        self.passes["second"] += 1
-        return out[0] if out is not None else []
+            out = self._decode_window(samples, prompt_text, None, context, before)
+        else:
+            self.passes["second"] += 1
+        return (out[0], out[2]) if out is not None else ([], "")
 
     def _decode_window(self, samples: npt.NDArray[np.float32], prompt_text: str,
-                       window_s: float | None, context: SpeechContext | None
-                       ) -> tuple[list[tuple[str, float]], float] | None:
-        """(pieces, mean log-probability) in one encoder window; None: not speech.
+                       window_s: float | None, context: SpeechContext | None,
+                       heard: tuple[HeardFragment, ...] = ()
+                       ) -> tuple[list[tuple[str, float]], float, str] | None:
+        """(pieces, mean log-probability, free reading) in one encoder window; None: not
+        speech.
 
-        context: given, out-of-vocabulary readings get the constrained second pass."""
+        context: given, out-of-vocabulary readings get the constrained second pass.
+        heard: earlier fragments to put ahead of the clip, their reading as the prefix."""
         from faster_whisper.audio import pad_or_trim
         from faster_whisper.transcribe import get_compression_ratio
 
@@ -202,6 +239,8 @@ class WhisperBackend:
         full = fe.nb_max_frames
         frames_per_s = fe.sampling_rate // fe.hop_length
         x = np.asarray(samples, np.float32)
+        if heard:
+            x = np.concatenate([*(f.samples for f in heard), x])
         if self.lead_s > 0:
             x = np.concatenate([np.zeros(int(self.lead_s * fe.sampling_rate), np.float32), x])
         x = x[: fe.n_samples]
@@ -218,15 +257,22 @@ class WhisperBackend:
         encoded = m.encode(pad_or_trim(features, frames))
         tok = self._tokenizer
         previous = tok.encode(" " + prompt_text) if prompt_text else []
-        prompt = m.get_prompt(tok, previous, without_timestamps=True)
+        # the earlier fragments' reading is forced as the start of this window's transcript
+        prefix = " " + " ".join(f.text for f in heard) if heard else None
+        prompt = m.get_prompt(tok, previous, without_timestamps=True, prefix=prefix)
+        n_prefix = len(tok.encode(prefix)) if prefix else 0
         duration = len(samples) / SAMPLE_RATE_HZ
         # a command is ~3 words/s; a cap stops a repetition loop early
         max_new = int(12 + 8 * duration)
         max_length = min(m.max_length, len(prompt) + max_new)
+        # (suppress_blank: after the earlier fragments' reading Whisper may close the sentence
+        # at once, 5% of tune fragments, although the VAD heard speech; it must write one)
         text, avg_logprob, no_speech = self._generate(encoded, prompt, max_length,
-                                                      list(_suppressed(tok)))
-        # a clip Whisper itself thinks is not speech: drop (no invented words)
-        if no_speech > 0.6 and avg_logprob < -0.7:
+                                                      list(_suppressed(tok)), n_prefix)
+        # a clip Whisper itself thinks is not speech: drop (no invented words). With earlier
+        # fragments in the window the no-speech probability is theirs (speech), so it is not
+        # used; the VAD and the constrained pass's floor judge such a clip
+        if not heard and no_speech > 0.6 and avg_logprob < -0.7:
             return None
         pieces = _pieces(text)
         if text and get_compression_ratio(text) > 2.4:  # repetition loop
@@ -236,65 +282,161 @@ class WhisperBackend:
                 return None
             pieces = _collapse(pieces)
             text = " ".join(pieces)
+        free = text
         if self.constrain_margin is not None and context is not None and \
+                avg_logprob < self.constrain_below and \
                 not all(_known(context, p) for p in pieces):
             # Out-of-vocabulary words: decode again with only the scene's words allowed,
             # and keep that reading if Whisper finds it nearly as likely (an isolated "shove"
             # heard as "chop"); speech that is not a command stays far less likely so.
             text, avg_logprob, pieces = self._constrained(encoded, prompt, max_length, context,
-                                                          text, avg_logprob, fillers=True)
+                                                          text, avg_logprob, True, n_prefix)
         if self.constrain_lone_filler and self.constrain_margin is not None and \
                 context is not None and len(pieces) == 1 and \
                 all(t in FILLER_WORDS for t in split_tokens(pieces[0])):
             # one filler word alone ("Okay." for an isolated "pick"): again without fillers
             text, avg_logprob, pieces = self._constrained(encoded, prompt, max_length, context,
-                                                          text, avg_logprob, fillers=False)
+                                                          text, avg_logprob, False, n_prefix)
+        if heard and not pieces:
+            # nothing but punctuation after the earlier fragments' reading: hear the clip alone
+            self.passes["alone"] = self.passes.get("alone", 0) + 1
+            return self._decode_window(samples, prompt_text, window_s, context)
         conf = float(np.exp(min(avg_logprob, 0.0)))
-        return [(t, conf) for t in pieces], avg_logprob
+        # the context of the next fragment: the reading kept when it is word for word the
+        # free one's ("Pour." for "Or..."), else the free reading, which matches the audio
+        # ("No matter." where the constrained pass kept "No")
+        heard_text = " ".join(pieces) if len(pieces) == len(_pieces(free)) else free
+        return [(t, conf) for t in pieces], avg_logprob, heard_text
 
     def _constrained(self, encoded: Any, prompt: list[int], max_length: int,
-                     context: SpeechContext, text: str, avg_logprob: float, fillers: bool
-                     ) -> tuple[str, float, list[str]]:
+                     context: SpeechContext, text: str, avg_logprob: float, fillers: bool,
+                     n_prefix: int = 0) -> tuple[str, float, list[str]]:
         """The constrained reading if it is kept, else the free one: (text, log-prob, pieces)."""
         assert self.constrain_margin is not None
         alt, alt_logprob, _ = self._generate(encoded, prompt, max_length,
                                              _constraint(self._tokenizer, context, fillers),
-                                             beam_size=self.constrain_beam)
+                                             n_prefix, beam_size=self.constrain_beam)
         # ... but not a reading Whisper itself finds unlikely, or a loop ("a cup, a cup,
         # a cup"): foreign speech gets those, since anything beats its free reading
+        # ... nor an empty one when the free reading heard words (the beam can end at once)
         keep = alt_logprob >= max(avg_logprob - self.constrain_margin,
-                                  self.constrain_min_logprob) and not _loops(_pieces(alt))
+                                  self.constrain_min_logprob) and not _loops(_pieces(alt)) \
+            and bool(_pieces(alt) or not _pieces(text))
         self.constrain_log.append((avg_logprob, alt_logprob, keep))
         self.passes["constrained" if keep else "free"] += 1
         return (alt, alt_logprob, _pieces(alt)) if keep else (text, avg_logprob, _pieces(text))
 
     def _generate(self, encoded: Any, prompt: list[int], max_length: int,
-                  suppress: list[int], beam_size: int | None = None
+                  suppress: list[int], n_prefix: int = 0, beam_size: int | None = None
                   ) -> tuple[str, float, float]:
-        """Greedy/beam decode: (text, mean token log-probability, no-speech probability)."""
+        """Greedy/beam decode: (text, mean token log-probability, no-speech probability).
+
+        n_prefix: forced tokens at the start of the result (the earlier fragments), left out
+        of the text."""
         result = self._model.model.generate(
             encoded, [prompt], beam_size=beam_size or self.beam_size, patience=1.0,
             max_length=max_length,
             return_scores=True, return_no_speech_prob=True, suppress_blank=True,
             suppress_tokens=suppress,
         )[0]
-        tokens = result.sequences_ids[0]
+        tokens = result.sequences_ids[0][n_prefix:]
         avg_logprob = result.scores[0] * len(tokens) / (len(tokens) + 1)
         return (self._tokenizer.decode(tokens).strip(), float(avg_logprob),
                 float(result.no_speech_prob))
 
     def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
-                  previous: str = "") -> list[RawWord]:
+                  previous: str = "", before: tuple[HeardFragment, ...] = ()
+                  ) -> list[RawWord]:
+        return self.recognise_heard(samples, context, previous, before)[0]
+
+    def recognise_heard(self, samples: npt.NDArray[np.float32], context: SpeechContext,
+                        previous: str = "", before: tuple[HeardFragment, ...] = ()
+                        ) -> tuple[list[RawWord], str]:
+        """The words, and Whisper's free reading of the clip (for :class:`HeardFragment`)."""
         if len(samples) < SAMPLE_RATE_HZ * 0.1:
-            return []
+            return [], ""
         duration = len(samples) / SAMPLE_RATE_HZ
+        heard = self._context(samples, before) if self.audio_context else ()
+        if heard:
+            # the fragments heard again are the prefix; older ones stay in the prompt. Whisper
+            # may still write the prefix again ("Pick these. Grey cups." twice)
+            older = " ".join(f.text for f in before[:len(before) - len(heard)]).split()
+            previous, copied_of = " ".join(older[-12:]), " ".join(f.text for f in heard)
+        else:
+            copied_of = previous
         # No Whisper word timestamps: they cost a second alignment pass and are 100-300 ms
         # off anyway. The stream re-times words by forced alignment; here they are spread.
         with self._lock:
-            texts = self._decode(samples, self._prompt_text(context, previous),
-                                 context=context)
-        texts = texts[_copied(previous, [t for t, _ in texts]):]
-        return _spread(texts, 0.1, max(duration - 0.1, 0.2))
+            texts, free = self._decode(samples, self._prompt_text(context, previous),
+                                       context=context, before=heard)
+        texts = _uncopied(texts, copied_of, bool(heard))
+        free_pieces = [t for t, _ in _uncopied([(p, 1.0) for p in _pieces(free)], copied_of,
+                                               bool(heard))]
+        return _spread(texts, 0.1, max(duration - 0.1, 0.2)), " ".join(free_pieces)
+
+
+def _uncopied(texts: list[tuple[str, float]], copied_of: str, heard: bool
+              ) -> list[tuple[str, float]]:
+    """A reading without what Whisper wrote again of its prompt or prefix, or of itself."""
+    texts = texts[_copied(copied_of, [t for t, _ in texts]):]
+    if heard:
+        texts = texts[:_recopied(copied_of, [t for t, _ in texts])]
+    return _drop_repeats(texts)
+
+
+def _drop_repeats(texts: list[tuple[str, float]], longest: int = 5) -> list[tuple[str, float]]:
+    """The pieces of one fragment with every immediate repeat of a group of 1-``longest``
+    words cut to one copy. In a short clip Whisper often writes a command twice ("Throw it.
+    Throw it." for one "throw it"); a person who repeats a command pauses between, which
+    makes two fragments, and a doubled group adds nothing a robot command can use."""
+    out = list(texts)
+    changed = True
+    while changed:
+        changed = False
+        words = [_norm(t) for t, _ in out]
+        for n in range(1, longest + 1):
+            for i in range(len(words) - 2 * n + 1):
+                if words[i:i + n] == words[i + n:i + 2 * n] and all(words[i:i + n]):
+                    del out[i + n:i + 2 * n]
+                    changed = True
+                    break
+            if changed:
+                break
+    # the reading begun again and cut short by the length cap: "Grab this grey bottle.
+    # Grab this grey"
+    words = [_norm(t) for t, _ in out]
+    for n in range(len(words) // 2, 1, -1):
+        if words[-n:] == words[:n]:
+            return out[:-n]
+    return out
+
+
+def _recopied(before: str, pieces: list[str]) -> int:
+    """Where a reading starts to write the earlier fragments' reading (two or more words)
+    again after its new words ("Grey cups. Pick these. Grey cups." after "Pick these."):
+    the number of pieces to keep."""
+    seen = [_norm(w) for w in before.split()]
+    heard = [_norm(p) for p in pieces]
+    n = len(seen)
+    if n >= 2:
+        for i in range(1, len(heard) - n + 1):
+            if heard[i:i + n] == seen:
+                return i
+    return len(pieces)
+
+
+def _fitting(before: tuple[HeardFragment, ...], room_s: float, max_words: int
+             ) -> tuple[HeardFragment, ...]:
+    """The latest earlier fragments whose audio fits in ``room_s`` seconds and whose reading
+    has at most ``max_words`` words."""
+    kept: list[HeardFragment] = []
+    for f in reversed(before):
+        room_s -= len(f.samples) / SAMPLE_RATE_HZ
+        max_words -= len(f.text.split())
+        if room_s < 0 or max_words < 0 or not f.text.strip():
+            break
+        kept.insert(0, f)
+    return tuple(kept)
 
 
 def _collapse(pieces: list[str], times: int = 3) -> list[str]:
@@ -506,23 +648,34 @@ class VoskBackend:
 # fragments to 0.909 (p95 unchanged), -0.7 18 to 0.915 (p95 575 ms), -0.5 59 to 0.917.
 CONSTRAIN_MARGIN = 0.5
 CONSTRAIN_BEAM = 5
+# With the earlier fragments as context (tune, 244 items): beam 3 0.951, beam 5 0.951,
+# greedy 0.926; 3 is ~15 ms cheaper at p95.
+FAST_CONSTRAIN_BEAM = 3
 # A constrained reading must itself be this likely (kept ones on the tune split: 5th
 # percentile -0.77; floor -0.8 cost 1 of 496 keywords, -0.6 cost 8): German speech decoded
 # constrained got -0.65 to -1.26 and invented "home", "pass", "plate" without it.
 CONSTRAIN_MIN_LOGPROB = -0.8
+# With the earlier fragments as context readings are surer, and the constrained pass made a
+# command word of a sure English one (the human recording's "Fail again." as "Fill again.",
+# free reading -0.03); skipping it above -0.1 cost 1 of 1,550 tune keywords.
+CONSTRAIN_BELOW = -0.1
 BACKENDS: dict[str, Callable[[], Backend]] = {
     "whisper-tiny": lambda: WhisperBackend("whisper-tiny", _tiny_model_dir(),
                                            constrain_margin=CONSTRAIN_MARGIN,
                                            constrain_beam=CONSTRAIN_BEAM, lead_s=0.5,
                                            constrain_min_logprob=CONSTRAIN_MIN_LOGPROB,
                                            constrain_lone_filler=True, loop_min_logprob=-0.5,
-                                           first_pass_s=10.0, first_pass_min_logprob=-0.15),
+                                           first_pass_s=10.0, first_pass_min_logprob=-0.15,
+                                           audio_context=True,
+                                           constrain_below=CONSTRAIN_BELOW),
     "whisper-base": lambda: WhisperBackend("whisper-base", _base_model_dir(),
                                            constrain_margin=CONSTRAIN_MARGIN),
     "whisper-tiny-fast": lambda: WhisperBackend("whisper-tiny-fast", _tiny_model_dir(),
                                                 encoder_s=10.0, lead_s=0.3,
+                                                audio_context=True, context_words=4,
+                                                constrain_below=CONSTRAIN_BELOW,
                                                 constrain_margin=CONSTRAIN_MARGIN,
-                                                constrain_beam=CONSTRAIN_BEAM,
+                                                constrain_beam=FAST_CONSTRAIN_BEAM,
                                                 constrain_min_logprob=CONSTRAIN_MIN_LOGPROB,
                                                 constrain_lone_filler=True,
                                                 loop_min_logprob=-0.5,
@@ -530,12 +683,11 @@ BACKENDS: dict[str, Callable[[], Backend]] = {
     "sphinx": SphinxBackend,
     "vosk": VoskBackend,
 }
-# The default is the most accurate configuration (held-out: 0.937, 0.957 at 20 dB, against
-# the 10 s window's 0.888 / 0.936; on the Piper voice 0.953 against 0.897): a misheard word
-# costs the user a repeat or a question, seconds, where the full window costs ~0.6-1 s more
-# finalisation. No configuration reached 0.98 at 20 dB; only the 10 s window (whisper-tiny-
-# fast) meets finalisation <= 300 ms and RTF <= 0.3 on 2 cores: the latency choice.
-DEFAULT_BACKEND = "whisper-tiny"
+# The default: with the earlier fragments heard as context, the 10 s window hears as well as
+# the full one (tune split, 244 items: 0.951 both; 20 dB 0.954 / 0.966) at a third of the
+# compute, and it alone meets finalisation <= 300 ms p95 on 2 cores (full window: ~730 ms).
+# Before the context the full window was the default (tune 0.940 against 0.932).
+DEFAULT_BACKEND = "whisper-tiny-fast"
 
 
 def backend_names() -> list[str]:

@@ -187,7 +187,36 @@ class VocabularyRepair:
             trailing.insert(0, run.pop())
         flush_run()
         out.extend(Word(t, w.t_start, w.t_end, w.confidence, w.raw) for t, w in trailing)
+        return self._in_context(out)
+
+    def _in_context(self, words: list[Word]) -> list[Word]:
+        """Homophones that only the neighbouring words tell apart, within one fragment:
+        a lone "four" with no unit after it is the action "pour" ("Four. Into that bowl."),
+        "next two" is "next to", and "at" between an action and an object is "that"
+        ("grab at red bottle")."""
+        ctx = self.context
+        out = list(words)
+        for i, w in enumerate(out):
+            after = out[i + 1].text if i + 1 < len(out) else None
+            before = out[i - 1].text if i > 0 else None
+            if w.text == "4" and (w.raw or "").strip(".,!? ").lower() in ("four", "4") and \
+                    "pour" in ctx.action_words and not _measures(ctx, after) and \
+                    all(x.text != "pour" for x in out[:i]):
+                out[i] = Word("pour", w.t_start, w.t_end, w.confidence * 0.8, w.raw)
+            elif w.text == "2" and before in ("next", "closer") and \
+                    (w.raw or "").strip(".,!? ").lower() == "two" and not _measures(ctx, after):
+                out[i] = Word("to", w.t_start, w.t_end, w.confidence, w.raw)
+            elif w.text == "at" and before is not None and after is not None and \
+                    ctx.keyword_kind(before) == "action" and \
+                    (after == "the" or ctx.keyword_kind(after) in ("class", "colour")):
+                out[i] = Word("that", w.t_start, w.t_end, w.confidence * 0.8, w.raw)
         return out
+
+
+def _measures(context: SpeechContext, token: str | None) -> bool:
+    """True for a word that gives a number its meaning (a unit, or more of the number)."""
+    return token is not None and (token == "°" or token.isdigit() or token in NUMBER_WORDS
+                                  or context.keyword_kind(token) == "metric")
 
 
 @cache

@@ -25,10 +25,12 @@ import numpy.typing as npt
 from nmm_hri.messages import AudioChunk, Word
 from nmm_hri.speech.align import get_aligner, spoken_tokens
 from nmm_hri.speech.audio import SAMPLE_RATE_HZ, AudioError, resample, to_mono
-from nmm_hri.speech.backends import Backend, RawWord, get_backend
+from nmm_hri.speech.backends import Backend, HeardFragment, RawWord, get_backend
 from nmm_hri.speech.context import SpeechContext
 from nmm_hri.speech.repair import VocabularyRepair
 from nmm_hri.speech.vad import VadConfig, VadEvent, VoiceActivityDetector
+
+MAX_HEARD = 8  # earlier fragments kept as context (the backend uses those that fit)
 
 
 @dataclass(frozen=True)
@@ -91,11 +93,16 @@ class StreamingRecogniser:
         self._last_partial = 0.0
         self._streaming = self.config.incremental and hasattr(self.backend, "start_stream")
         self._history: list[Word] = []  # final words of the current utterance (context)
+        # the current utterance's fragments, for a backend that hears them again as context
+        self._heard: list[HeardFragment] = []
+        self._audio_context = bool(getattr(self.backend, "audio_context", False))
         self._stream_t0: float | None = None  # stream time the open backend stream began
         self._fed_until = 0.0
         self._prev_end = -1e9  # stream time where the last decoded segment's audio ended
-        # early decode of the open segment: (speech start, last speech, words, decode_s, t_ready)
-        self._early: tuple[float, float, list[Word], float, float] | None = None
+        # early decode of the open segment:
+        # (speech start, last speech, words, decode_s, t_ready, fragment heard)
+        self._early: tuple[float, float, list[Word], float, float,
+                           HeardFragment | None] | None = None
 
     # ----------------------------------------------------------------- input
     def feed(self, chunk: AudioChunk) -> list[WordEvent]:
@@ -148,26 +155,37 @@ class StreamingRecogniser:
         b = max(a, int(round((t_to - self._buffer_t) * SAMPLE_RATE_HZ)))
         return self._buffer[a:b], self._buffer_t + a / SAMPLE_RATE_HZ
 
-    def _decode(self, t_from: float, t_to: float, align: bool) -> list[Word]:
+    def _decode(self, t_from: float, t_to: float, align: bool
+                ) -> tuple[list[Word], HeardFragment | None]:
+        """Final words of the audio in [t_from, t_to], and the fragment as heard (audio and
+        reading, the context of the utterance's next fragments)."""
         audio, t_audio = self._slice(t_from, t_to)
         if len(audio) < SAMPLE_RATE_HZ * 0.1:
-            return []
+            return [], None
         peak = float(np.max(np.abs(audio)))
         if peak < 1e-4:  # digital silence: nothing to hear
-            return []
+            return [], None
         assert self._t0 is not None
         if self._history and t_from + self._t0 - self._history[-1].t_end > \
                 self.config.context_reset_s:
             self._history.clear()
+            self._heard.clear()
         previous = " ".join(w.raw or w.text for w in self._history[-12:])
-        raw = self.backend.recognise(audio, self.context, previous)
+        heard: HeardFragment | None = None
+        if self._audio_context:
+            raw, free = self.backend.recognise_heard(  # type: ignore[attr-defined]
+                audio, self.context, previous, tuple(self._heard))
+            heard = HeardFragment(audio.copy(), free) if raw and free else None
+        else:
+            raw = self.backend.recognise(audio, self.context, previous)
         if align and self.config.align and raw and not self.backend.name.startswith("sphinx"):
             raw = _retime(audio, raw)
         assert self._t0 is not None
         offset = self._t0 + t_audio
         words = [Word(r.text, offset + r.t_start, offset + max(r.t_end, r.t_start),
                       r.confidence, r.text) for r in raw]
-        return [w for w in self.repair.repair(words) if w.confidence >= self.config.min_confidence]
+        return ([w for w in self.repair.repair(words)
+                 if w.confidence >= self.config.min_confidence], heard)
 
     def _segment_start(self, t_onset: float) -> float:
         """Where a segment's audio starts: the pre-roll, but not into the previous segment."""
@@ -214,24 +232,25 @@ class StreamingRecogniser:
         if self._early is not None and self._early[:2] == key:
             return
         start = time.perf_counter()
-        words = self._decode(self._segment_start(vad.speech_start),
-                             vad.last_speech + self.config.vad.pad_s, align=True)
+        words, heard = self._decode(self._segment_start(vad.speech_start),
+                                    vad.last_speech + self.config.vad.pad_s, align=True)
         decode_s = time.perf_counter() - start
         now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
-        self._early = (*key, words, decode_s, now + decode_s)
+        self._early = (*key, words, decode_s, now + decode_s, heard)
 
     def _finalise(self, seg: VadEvent) -> list[WordEvent]:
         pad = self.config.vad.pad_s
         early, self._early = self._early, None
         t_ready: float | None = None
+        heard: HeardFragment | None = None
         start = time.perf_counter()
         if self._stream_t0 is not None:
             words = self._end_stream(seg)
         elif early is not None and early[:2] == (seg.t_start, seg.t_speech_end):
-            words, t_ready = early[2], early[4]
+            words, t_ready, heard = early[2], early[4], early[5]
         else:
-            words = self._decode(self._segment_start(seg.t_start), seg.t_speech_end + pad,
-                                 align=True)
+            words, heard = self._decode(self._segment_start(seg.t_start),
+                                        seg.t_speech_end + pad, align=True)
         self._prev_end = seg.t_speech_end + pad
         decode_s = early[3] if early is not None and t_ready is not None else \
             time.perf_counter() - start
@@ -242,13 +261,15 @@ class StreamingRecogniser:
             None if t_ready is None else self._t0 + t_ready))
         events = [WordEvent(w, True, self._segment) for w in words]
         self._history.extend(words)
+        if heard is not None and self._audio_context:
+            self._heard = [*self._heard[-(MAX_HEARD - 1):], heard]
         self._segment += 1
         # drop what is decoded (keep the pre-roll for the next onset)
         self._drop_before(seg.t_speech_end)
         return events
 
     def _partial(self, now: float) -> list[WordEvent]:
-        words = self._decode(self._segment_start(self.vad.speech_start), now, align=False)
+        words, _ = self._decode(self._segment_start(self.vad.speech_start), now, align=False)
         return [WordEvent(w, False, self._segment) for w in words]
 
     def _drop_before(self, t: float) -> None:
