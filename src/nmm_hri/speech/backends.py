@@ -177,7 +177,8 @@ class WhisperBackend:
         # the last constrained decisions (free, constrained log-prob, kept), for tuning
         self.constrain_log: deque[tuple[float, float, bool]] = deque(maxlen=1000)
         # diagnostics: which window decided; how often the constrained reading was kept
-        self.passes = {"first": 0, "second": 0, "fallback": 0, "constrained": 0, "free": 0}
+        self.passes = {"first": 0, "second": 0, "fallback": 0, "constrained": 0, "free": 0,
+                       "alone": 0}
         try:
             self._model = WhisperModel(str(model_dir), device="cpu", compute_type="int8",
                                        cpu_threads=cpu_threads, local_files_only=True)
@@ -299,7 +300,7 @@ class WhisperBackend:
                                                           text, avg_logprob, False, n_prefix)
         if heard and not pieces:
             # nothing but punctuation after the earlier fragments' reading: hear the clip alone
-            self.passes["alone"] = self.passes.get("alone", 0) + 1
+            self.passes["alone"] += 1
             return self._decode_window(samples, prompt_text, window_s, context)
         conf = float(np.exp(min(avg_logprob, 0.0)))
         # the context of the next fragment: the reading kept when it is word for word the
