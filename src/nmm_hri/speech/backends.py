@@ -442,7 +442,8 @@ def _fitting(before: tuple[HeardFragment, ...], room_s: float, max_words: int
 
 def _collapse(pieces: list[str], times: int = 3) -> list[str]:
     """The pieces with every run of ``times`` or more copies of a group of 1-3 words cut to
-    one copy (two copies may be real: "pour... pour it")."""
+    one copy: a loop, cut inside the decode before the constrained pass is decided. Within
+    one fragment :func:`_drop_repeats` later cuts two copies as well."""
     out = list(pieces)
     for n in (1, 2, 3):
         i = 0
