@@ -25,6 +25,7 @@ from nmm_hri.messages import (
     Word,
 )
 from nmm_hri.planning.base import Planner
+from nmm_hri.planning.guard import GUARD_REASON, default_guard_words, guard_words_heard
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.verify import Verifier
 from nmm_hri.vocabulary import Vocabulary
@@ -108,6 +109,10 @@ def plan_and_verify(
     # An ambiguous object stays a question, never a guess.
     repairable = (getattr(planner, "repairs_actionless", False)
                   and sequence.status is FusionStatus.CLARIFY and not sequence.subcommands)
+    flagged = guard_words_heard(sequence, default_guard_words())
+    if flagged:  # speech to the system, whichever planner and whatever fusion made of it
+        return Outcome(sequence, None, None, None, None, Verdict.CLARIFY, GUARD_REASON,
+                       planner.name, (f"guard words {', '.join(flagged)}: not planned",))
     if sequence.status is not FusionStatus.COMPLETE and not repairable:
         verdict, reason = _fusion_verdict(sequence)
         return Outcome(sequence, None, None, None, None, verdict, reason, planner.name)

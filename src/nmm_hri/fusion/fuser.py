@@ -31,13 +31,8 @@ from nmm_hri.messages import (
     SubCommand,
     Word,
 )
-from nmm_hri.vocabulary import (
-    Vocabulary,
-    default_vocabulary,
-    is_number_word,
-    parse_number,
-    split_tokens,
-)
+from nmm_hri.understanding import Lexicon, Reading, Token, default_lexicon, understand
+from nmm_hri.vocabulary import Vocabulary, default_vocabulary
 
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
@@ -50,6 +45,13 @@ _CONNECTORS = frozenset(("and", "then", "also", "after", "afterwards", "next"))
 # "the leftmost cup", "the second cup from the right", "the middle bowl"
 _ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5,
              "leftmost": 0, "rightmost": 0, "middle": None}
+
+
+# where the person is assumed to be when no ray says (across the table from the robot)
+PERSON_XY_DEFAULT = (1.05, 0.0)
+RELATION_MARGIN_M = 0.02  # "behind the bottle" must be this much farther
+NEAREST_MARGIN_M = 0.05  # the nearest must beat the next by this much, else ask
+SIZE_MARGIN_M = 0.02  # "the bigger bowl": wider by this much, else ask
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,16 @@ class _Slot:
     colour: str | None = None
     order: str | None = None  # an ordinal word, counted from the left unless from_right
     from_right: bool = False
+    head: bool = False  # "one" closed the phrase ("the blue one")
+    superlative: str | None = None  # closest_user, farthest_user, biggest, smallest
+    relation: str | None = None  # near, behind, front, left_of, right_of ...
+    landmark: _Slot | None = None  # ... the object it is relative to
+    noun_t: tuple[float, float] | None = None  # when the noun was said (pointing, no pronoun)
+
+    @property
+    def said(self) -> bool:
+        return bool(self.pronoun or self.cls or self.colour or self.order or self.superlative
+                    or self.head)
 
 
 @dataclass
@@ -91,6 +103,7 @@ class _Draft:
     metrics: dict[str, ParamValue] = field(default_factory=dict)
     words: list[str] = field(default_factory=list)
     near: bool = False
+    it: bool = False  # "it" was said: the held (or last-named) object takes part
 
 
 @dataclass(frozen=True)
@@ -108,24 +121,32 @@ class CommandFuser:
         objects: Sequence[SceneObject],
         vocabulary: Vocabulary | None = None,
         config: FusionConfig | None = None,
+        lexicon: Lexicon | None = None,
     ) -> None:
         self.objects = tuple(objects)
         self.vocab = vocabulary or default_vocabulary()
+        self.lexicon = lexicon or default_lexicon()
         self.config = config or FusionConfig()
         self._rays: list[PointingRay] = []
         self._taps: list[tuple[float, str]] = []  # (t, object id) chosen on a screen
         self._tap_for: dict[int, str] = {}  # id(slot) -> tapped object, set when closing
-        self._pronouns: list[tuple[str, float, float]] = []  # every pronoun heard
         self._slot_choice: dict[float, str] = {}  # pronoun start -> object a slot chose
         self._ray_times: list[float] = []
         self._transcript: list[Word] = []
         self._ignored: list[str] = []
-        self._drafts: list[_Draft] = []
-        self._pre_slot: _Slot | None = None  # a deictic spoken before any action
-        self._number: list[tuple[str, float]] = []
         self._closed: CommandSequence | None = None
         self._last_word_t: float | None = None
-        self._last_token: str | None = None
+        self.reading: Reading = Reading(())
+        self._reset()
+
+    def _reset(self) -> None:
+        """Forget the structure built from the words (they are read again as a whole)."""
+        self._pronouns: list[tuple[str, float, float]] = []  # every pronoun heard
+        self._drafts: list[_Draft] = []
+        self._pre_slot: _Slot | None = None  # a deictic spoken before any action
+        self._last_kind: str | None = None
+        self._after_connector = False
+        self._in_landmark: _Slot | None = None  # a relation's landmark being said
 
     # ------------------------------------------------------------------ input
     def add_ray(self, ray: PointingRay) -> None:
@@ -154,20 +175,32 @@ class CommandFuser:
             self._ignored.append(word.text)
             return
         self._last_word_t = word.t_end
-        for token in split_tokens(word.text):
-            self._last_token = token
-            self._token(token, word)
+        self._reread()
+
+    def _reread(self) -> None:
+        """Read the whole utterance again (a later "sorry, the blue one" changes what came
+        before) and rebuild the sub-commands from its tokens."""
+        self.reading = understand(self._transcript, self.objects, self.vocab, self.lexicon)
+        self._reset()
+        if self.reading.stopped:
+            self._closed = self._cancelled("stop", "you said stop")
+            return
+        for token in self.reading.tokens:
+            self._token(token)
             if self._closed is not None:
                 return
 
     def poll(self, now: float) -> CommandSequence | None:
-        """The closed sequence, if "finish", "cancel" or a pause after a complete intention
-        (pause_needed() long)."""
+        """The closed sequence, if "finish", "stop" or a pause after a complete intention
+        (pause_needed() long), or a cancel followed by a pause."""
         if self._closed is not None:
             return self._closed
-        if (self._last_word_t is not None and self._drafts
-                and now - self._last_word_t >= self.pause_needed()):
-            self._flush_number(None)  # the pause ends a number too ("... ninety")
+        if self._last_word_t is not None and now - self._last_word_t >= self.pause_needed():
+            if self.reading.cancelled or self.reading.danger:
+                self._closed = self._build("pause")
+                return self._closed
+            if not self._drafts:
+                return None
             result = self._build("pause")
             if result.status is FusionStatus.COMPLETE:
                 self._closed = result
@@ -191,10 +224,16 @@ class CommandFuser:
         return min(self.config.short_pause_s, self.config.pause_s)
 
     def _open_ended(self) -> bool:
-        """More is likely: a connector last, a number without its unit yet, or a last step
-        with an open optional slot (a pick usually continues, a pour may get its angle, a
-        push its direction)."""
-        if not self._drafts or self._number or self._last_token in _CONNECTORS:
+        """More is likely: a connector or a repair last, a number without its unit yet, or a
+        last step with an open optional slot (a pick usually continues, a pour may get its
+        angle, a push its direction)."""
+        if self.reading.cancelled:
+            return False
+        last = self.reading.tokens[-1] if self.reading.tokens else None
+        if not self._drafts or self._after_connector or (
+                last is not None and last.kind == "amount" and last.unit is None
+                and last.value.split()[-1] in ("twenty", "thirty", "forty", "fifty", "sixty",
+                                               "seventy", "eighty", "ninety", "hundred")):
             return True
         draft = self._drafts[-1]
         action = self.vocab.actions[draft.action]
@@ -212,43 +251,142 @@ class CommandFuser:
     def finish(self) -> CommandSequence:
         """End of input: close whatever was said."""
         if self._closed is None:
-            self._flush_number(None)
             self._closed = self._build("end")
         # words heard after closing are kept in the record, marked ignored
         return dataclasses.replace(self._closed, transcript=tuple(self._transcript),
                                    ignored_words=tuple(self._ignored))
 
+    def _cancelled(self, closed_by: str, reason: str) -> CommandSequence:
+        return CommandSequence(subcommands=(), status=FusionStatus.CANCELLED, reason=reason,
+                               closed_by=closed_by, transcript=tuple(self._transcript),
+                               ignored_words=tuple(self._ignored))
+
     # ------------------------------------------------------------------ tokens
-    def _token(self, token: str, word: Word) -> None:
-        if token in _ORDINALS and not (token == "second" and self._number):  # not "2 second"
-            slot = self._slot_for("order")
-            slot.order, slot.from_right = token, token == "rightmost"
-            self._note(token)
+    def _token(self, tok: Token) -> None:
+        kind, value, word = tok.kind, tok.value, tok.word
+        landmark = self._in_landmark
+        if kind not in ("colour", "class", "one", "pronoun"):
+            self._in_landmark = None
+        if kind == "connector":
+            self._after_connector = True
+            self._last_kind = kind
             return
-        if is_number_word(token) and not (token in ("a", "and") and not self._number):
-            self._number.append((token, word.t_start))
+        np_start = kind in ("pronoun", "colour", "class", "ordinal", "superlative") and (
+            self._last_kind not in ("pronoun", "colour", "class", "ordinal", "superlative",
+                                    "relation", "one"))
+        if np_start and self._after_connector and self._drafts and self._saturated():
+            # ellipsis: "... and the blue cup in the yellow one" repeats the last action
+            previous = self._drafts[-1]
+            self._drafts.append(_Draft(action=previous.action, words=["(again)"]))
+        if kind not in ("connector",):
+            self._after_connector = self._after_connector and kind not in (
+                "action", "pronoun", "colour", "class", "ordinal", "superlative")
+        self._last_kind = kind
+        if landmark is not None and kind in ("colour", "class", "pronoun", "one"):
+            self._fill_landmark(landmark, tok)
             return
-        self._flush_number(token)
-        kind = self.vocab.classify(token)
-        if token in self.vocab.control.get("pronouns", ()):
-            self._pronoun(token, word)
-        elif kind is None:
-            self._ignored.append(token)
-        elif kind[0] == "control":
-            self._control(kind[1], token, word)
-        elif kind[0] == "action":
-            self._drafts.append(_Draft(action=kind[1], words=[token]))
+        if kind == "action":
+            self._after_connector = False
+            self._drafts.append(_Draft(action=value, words=[word.text]))
             if self._pre_slot is not None:
                 self._drafts[-1].slots.append(self._pre_slot)
                 self._pre_slot = None
-        elif kind[0] == "class":
+        elif kind == "class":
             slot = self._slot_for("cls")
-            slot.cls = kind[1]
-            self._note(token)
-        elif kind[0] == "colour":
+            slot.cls = value
+            slot.noun_t = (word.t_start, word.t_end)
+            self._note(word.text)
+        elif kind == "colour":
             slot = self._slot_for("colour")
-            slot.colour = kind[1]
-            self._note(token)
+            slot.colour = value
+            if slot.noun_t is None:
+                slot.noun_t = (word.t_start, word.t_end)
+            self._note(word.text)
+        elif kind == "one":
+            slot = self._slot_for("cls")
+            slot.head = True
+            if slot.noun_t is None:
+                slot.noun_t = (word.t_start, word.t_end)
+        elif kind == "pronoun":
+            self._pronoun(value, word)
+        elif kind == "ordinal":
+            slot = self._slot_for("order")
+            slot.order, slot.from_right = value, value == "rightmost"
+            self._note(word.text)
+        elif kind == "superlative":
+            slot = self._slot_for("order")
+            slot.superlative = value
+            self._note(word.text)
+        elif kind == "relation":
+            self._relation(value, word)
+        elif kind == "quantity":
+            self._quantity(value, word)
+        elif kind == "amount":
+            self._amount(tok)
+        elif kind == "it":
+            if self._drafts:
+                self._drafts[-1].it = True
+        elif kind == "control":
+            self._control(value, word)
+
+    def _saturated(self) -> bool:
+        """The last step has all the objects its action takes."""
+        draft = self._drafts[-1]
+        role = self.vocab.actions[draft.action].object_role
+        said = [s for s in draft.slots if s.said]
+        if role == "target":
+            return len(said) >= 2 or (len(said) >= 1 and draft.it)
+        return role in ("grasp", "contact", "area") and len(said) >= 1
+
+    def _fill_landmark(self, landmark: _Slot, tok: Token) -> None:
+        if tok.kind == "colour":
+            landmark.colour = tok.value
+        elif tok.kind == "class":
+            landmark.cls = tok.value
+        elif tok.kind == "pronoun":
+            landmark.pronoun, landmark.t_start, landmark.t_end = (
+                tok.value, tok.word.t_start, tok.word.t_end)
+            self._pronouns.append((tok.value, tok.word.t_start, tok.word.t_end))
+        else:
+            landmark.head = True
+        self._in_landmark = landmark
+
+    def _relation(self, relation: str, word: Word) -> None:
+        if self._drafts:
+            draft = self._drafts[-1]
+            role = self.vocab.actions[draft.action].object_role
+            if role == "contact" and relation == "near" and any(s.said for s in draft.slots):
+                draft.near = True  # "push the plate next to the bottle": the reference
+                draft.words.append(word.text)
+                return
+        slots = self._current_slots()
+        if not slots or not slots[-1].said:
+            if not self._drafts:
+                slot = self._pre_slot or _Slot()
+                self._pre_slot = slot
+            else:
+                slot = _Slot()
+                slots.append(slot)
+        else:
+            slot = slots[-1]
+        slot.relation = relation
+        slot.landmark = _Slot()
+        self._in_landmark = slot.landmark
+        self._note(word.text)
+
+    def _quantity(self, name: str, word: Word) -> None:
+        if not self._drafts:
+            self._ignored.append(word.text)
+            return
+        draft = self._drafts[-1]
+        defaults = self.vocab.actions[draft.action].defaults
+        values = self.lexicon.quantities.get(name, {})
+        for metric, value in values.items():
+            if metric in defaults:
+                draft.metrics[metric] = value
+                draft.words.append(word.text)
+                return
+        self._ignored.append(word.text)
 
     def _note(self, token: str) -> None:
         if self._drafts:
@@ -265,14 +403,20 @@ class CommandFuser:
         slots = self._current_slots()
         if slots:
             last = slots[-1]
-            if what == "cls" and last.cls is None:
-                return last
-            if what == "colour" and last.colour is None and last.cls is None:
-                return last
-            if what == "order" and last.order is None and last.cls is None:
-                return last
-            if what == "pronoun" and last.pronoun is None:
-                return last
+            closed = last.relation is not None and (last.landmark is None
+                                                    or last.landmark.said)
+            if not closed:
+                if what == "cls" and last.cls is None and not last.head:
+                    return last
+                if what == "colour" and last.colour is None and last.cls is None \
+                        and not last.head:
+                    return last
+                if what == "order" and last.order is None and last.superlative is None \
+                        and last.cls is None and not last.head:
+                    return last
+                if what == "pronoun" and last.pronoun is None and last.cls is None \
+                        and not last.head:
+                    return last
         if not self._drafts:  # only one slot before an action
             assert self._pre_slot is not None
             return self._pre_slot
@@ -286,68 +430,67 @@ class CommandFuser:
         self._pronouns.append((token, word.t_start, word.t_end))
         self._note(token)
 
-    def _control(self, group: str, token: str, word: Word) -> None:
-        if group in ("finish", "cancel", "stop"):
+    def _control(self, group: str, word: Word) -> None:
+        token = word.text
+        if group == "finish":
             self._note(token)
-            if group == "finish":
-                self._closed = self._build("finish")
-            else:
-                self._closed = CommandSequence(
-                    subcommands=(), status=FusionStatus.CANCELLED,
-                    reason="you said stop" if group == "stop" else "you cancelled the command",
-                    closed_by=group, transcript=tuple(self._transcript),
-                    ignored_words=tuple(self._ignored),
-                )
+            self._closed = self._build("finish")
             return
         if not self._drafts:
             self._ignored.append(token)
             return
         draft = self._drafts[-1]
-        draft.words.append(token)
+        role = self.vocab.actions[draft.action].object_role
         last = draft.slots[-1] if draft.slots else None
-        if group in ("left", "right") and last is not None and last.order in (
-                "first", "second", "third", "fourth", "fifth", "sixth"):
-            last.from_right = group == "right"  # "... from the right": the count's side
+        if group in ("from_left", "from_right", "left", "right") and last is not None and \
+                last.order in ("first", "second", "third", "fourth", "fifth", "sixth"):
+            last.from_right = group in ("right", "from_right")  # "... from the right"
+            draft.words.append(token)
             return
         if group in ("slow", "fast"):
             draft.metrics["speed"] = group
         elif group == "near":
             draft.near = True
-        elif group in _DIRECTION_GROUPS:
-            draft.metrics["direction"] = group
-
-    def _flush_number(self, next_token: str | None) -> None:
-        """A finished run of number tokens: attach it to the unit that follows, or guess."""
-        if not self._number:
+        elif group in _DIRECTION_GROUPS and role in ("contact", "target"):
+            draft.metrics["direction"] = group  # a put with a direction becomes a push
+        else:
             return
-        tokens = [t for t, _ in self._number]
-        self._number = []
-        value = parse_number(tokens)
-        if value is None or not self._drafts:
-            self._ignored.extend(tokens)
+        draft.words.append(token)
+
+    def _amount(self, tok: Token) -> None:
+        """A number: the metric of its unit, or the action's main metric."""
+        assert tok.amount is not None
+        if not self._drafts:
+            self._ignored.append(tok.value)
             return
         draft = self._drafts[-1]
-        unit_group = None
-        if next_token is not None:
-            kind = self.vocab.classify(next_token)
-            if kind is not None and kind[0] == "control" and kind[1] in _UNIT_METRIC:
-                unit_group = kind[1]
+        unit_group = tok.unit
         if unit_group is None:  # a bare number: the action's main metric
             defaults = self.vocab.actions[draft.action].defaults
             unit_group = next(
                 (g for g, m in _UNIT_METRIC.items() if m in defaults), None
             )
         if unit_group is None:
-            self._ignored.extend(tokens)
+            self._ignored.append(tok.value)
             return
         metric = _UNIT_METRIC[unit_group]
+        value = tok.amount
         draft.metrics[metric] = value / 100.0 if metric == "distance_m" else value
         if metric == "passes":
             draft.metrics[metric] = int(value)
-        draft.words.extend(tokens)
+        draft.words.append(tok.value)
 
     # ------------------------------------------------------------------ closing
     def _build(self, closed_by: str) -> CommandSequence:
+        if self.reading.danger:
+            return CommandSequence(
+                (), FusionStatus.REJECTED, closed_by=closed_by,
+                reason=(f"I won't do that: '{self.reading.danger}' could hurt someone or break "
+                        "something. I can put things in the bin or hand them to you."),
+                transcript=tuple(self._transcript), ignored_words=tuple(self._ignored))
+        if self.reading.cancelled:
+            return self._cancelled("cancel", f"you cancelled the command "
+                                             f"('{self.reading.cancelled}')")
         pronoun_slots = sorted(
             (s for d in self._drafts for s in d.slots if s.pronoun is not None),
             key=lambda s: s.t_start or 0.0)
@@ -367,21 +510,60 @@ class CommandFuser:
                       ignored_words=tuple(self._ignored), pointed=self._pointed())
         if not subs:
             heard = " ".join(w.text for w in self._transcript) or "nothing"
+            unknown = "".join(f" ('{w}' is not a word I know)" for w in self.reading.unknown[:1])
             return CommandSequence((), FusionStatus.CLARIFY,
-                                   reason=f"I did not hear an action I know in: {heard!r}",
+                                   reason=f"I did not hear an action I know in: {heard!r}"
+                                          f"{unknown}",
+                                   **common)  # type: ignore[arg-type]
+        if self.reading.unknown:
+            return CommandSequence(tuple(subs), FusionStatus.CLARIFY,
+                                   reason=self._unknown_question(common["pointed"]),  # type: ignore[arg-type]
                                    **common)  # type: ignore[arg-type]
         if problems:
             return CommandSequence(tuple(subs), FusionStatus.CLARIFY, reason=problems[0][0],
                                    **common)  # type: ignore[arg-type]
         return CommandSequence(tuple(subs), FusionStatus.COMPLETE, **common)  # type: ignore[arg-type]
 
+    def _unknown_question(self, pointed: tuple[PointedAt, ...]) -> str:
+        words = self.reading.unknown
+        quoted = " or ".join(f"'{w}'" for w in words[:2])
+        question = f"I don't know {quoted}."
+        if pointed:
+            obj = next((o for o in self.objects if o.id == pointed[-1].object_id), None)
+            if obj is not None:
+                return f"{question} Do you mean the {obj.colour} {obj.cls} you are pointing at?"
+        return f"{question} Please say it another way, or point and say 'this'."
+
     def _resolve_draft(
         self, draft: _Draft, previous_grasp: str | None
     ) -> list[tuple[SubCommand, str, tuple[Candidate, ...]]]:
         action = self.vocab.actions[draft.action]
-        slots = list(draft.slots)
+        slots = [s for s in draft.slots if s.said or s.relation]
         out: list[tuple[SubCommand, str, tuple[Candidate, ...]]] = []
         metrics = dict(draft.metrics)
+        if action.object_role == "target" and "direction" in metrics and len(slots) == 1:
+            # "move the plate closer to me": a put with a direction and no target is a push
+            push = next((a for a in self.vocab.actions.values() if a.object_role == "contact"),
+                        None)
+            if push is not None:
+                draft = dataclasses.replace(draft, action=push.name)
+                action = push
+        if action.object_role == "none" and action.needs_held and slots:
+            takes_target = "angle_deg" in action.defaults  # "empty it into the bowl": a pour
+            pour = self.vocab.actions.get("pour")
+            if takes_target and pour is not None and (len(slots) >= 2 or draft.it):
+                draft = dataclasses.replace(draft, action=pour.name)
+                action = pour
+                metrics = {k: v for k, v in metrics.items() if k != "angle_deg"}
+            else:
+                # "throw this cup away", "give me the red cup": pick it first
+                first = slots.pop(0)
+                res = self._resolve_slot(first, exclude=None)
+                out.append((self._sub("pick", first, res, {}, ["(implicit)"]), res.problem,
+                            res.candidates))
+                out.append((self._sub(draft.action, None, _Resolved(None, (), ""), metrics,
+                                      draft.words), "", ()))
+                return out
         if action.object_role == "target" and len(slots) >= 2:
             # "pour THIS cup into THAT bowl": the first object is picked first
             first = slots.pop(0)
@@ -488,11 +670,32 @@ class CommandFuser:
             cands = [o for o in cands if o.colour == slot.colour]
             if not cands:
                 return _Resolved(None, (), f"I see no {what} on the table")
+        described: str | None = None  # the one object a relation or superlative picks
+        if slot.relation is not None and slot.landmark is not None:
+            found = self._by_relation(slot, cands, what)
+            if found.problem:
+                return found
+            described = found.object_id
+        elif slot.superlative is not None and len(cands) > 1:
+            found = self._by_superlative(slot.superlative, cands, what)
+            if found.problem and slot.pronoun is None:
+                return found
+            described = found.object_id
+        if described is not None:
+            cands = [o for o in cands if o.id == described] if slot.pronoun is None else cands
         if slot.pronoun is None:
             if slot.order is not None and len(cands) > 1:
                 return self._by_order(slot, cands, what)
             if len(cands) == 1:
                 return _Resolved(cands[0].id, (Candidate(cands[0].id, 0.0),), "")
+            if slot.noun_t is not None:  # "hand me the mug" while pointing at one
+                rays = self._rays_at(*slot.noun_t)
+                if rays:
+                    result = resolve_deictic(rays, cands,
+                                             max_distance_m=self.config.max_distance_m,
+                                             min_separation=self.config.min_separation)
+                    if result.object_id is not None:
+                        return _Resolved(result.object_id, result.candidates, "")
             names = ", ".join(o.id for o in cands)
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
@@ -514,6 +717,12 @@ class CommandFuser:
             conflict = self._conflict(rays, result.candidates[0], what)
             if conflict:
                 return _Resolved(None, result.candidates[:1], conflict)
+        if result.object_id is not None and described is not None \
+                and result.object_id != described:
+            said = self._name(described)
+            return _Resolved(None, result.candidates[:1],
+                             f"you pointed at the {self._name(result.object_id)} but described "
+                             f"the {said}: which do you mean?")
         if result.object_id is not None:
             self._slot_choice[slot.t_start] = result.object_id
         if problem and result.rays_used == 0:
@@ -521,6 +730,88 @@ class CommandFuser:
                        f"please point at the {what}")
         return _Resolved(result.object_id, result.candidates, problem)
 
+
+    def _name(self, object_id: str) -> str:
+        obj = next((o for o in self.objects if o.id == object_id), None)
+        return object_id if obj is None else f"{obj.colour} {obj.cls}"
+
+    def _person_xy(self) -> tuple[float, float]:
+        """Where the person is (the median elbow of the rays), else across the table."""
+        if self._rays:
+            origins = np.median(np.array([r.origin for r in self._rays]), axis=0)
+            return float(origins[0]), float(origins[1])
+        return PERSON_XY_DEFAULT
+
+    def _by_relation(self, slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
+        """"the cup next to the bottle", "the bowl behind the plate": geometry on the scene,
+        from the person's side (behind = farther from the person)."""
+        assert slot.landmark is not None and slot.relation is not None
+        marks = list(self.objects)
+        lm = slot.landmark
+        if lm.cls is not None:
+            marks = [o for o in marks if o.cls == lm.cls]
+        if lm.colour is not None:
+            marks = [o for o in marks if o.colour == lm.colour]
+        lm_what = " ".join(x for x in (lm.colour, lm.cls) if x) or "object"
+        if lm.pronoun is not None and lm.t_start is not None and lm.t_end is not None:
+            seen = resolve_deictic(self._rays_at(lm.t_start, lm.t_end), marks,
+                                   max_distance_m=self.config.max_distance_m,
+                                   min_separation=self.config.min_separation)
+            marks = [o for o in marks if o.id == seen.object_id] if seen.object_id else marks
+        if not marks:
+            return _Resolved(None, (), f"I see no {lm_what} on the table")
+        if len(marks) > 1:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in marks),
+                             f"which {lm_what} do you mean? I see {len(marks)}")
+        mark = marks[0]
+        mx, my = mark.position[0], mark.position[1]
+        px, py = self._person_xy()
+        toward = np.array([px - mx, py - my])
+        toward /= max(float(np.linalg.norm(toward)), 1e-9)
+        side = {"behind": -1.0, "front": 1.0}
+
+        def fits(o: SceneObject) -> bool:
+            d = np.array([o.position[0] - mx, o.position[1] - my])
+            if slot.relation in side:
+                return float(np.dot(d, toward)) * side[slot.relation] > RELATION_MARGIN_M
+            if slot.relation == "left_of":
+                return o.position[1] < my - RELATION_MARGIN_M
+            if slot.relation == "right_of":
+                return o.position[1] > my + RELATION_MARGIN_M
+            return True
+
+        pool = sorted((o for o in cands if o.id != mark.id and fits(o)),
+                      key=lambda o: math.dist(o.position[:2], (mx, my)))
+        if not pool:
+            return _Resolved(None, (), f"I see no {what} {slot.relation.replace('_', ' ')} "
+                                       f"the {lm_what}")
+        if len(pool) > 1:
+            d0 = math.dist(pool[0].position[:2], (mx, my))
+            d1 = math.dist(pool[1].position[:2], (mx, my))
+            if d1 - d0 < NEAREST_MARGIN_M:
+                return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in pool[:2]),
+                                 f"which {what}? two are about as near the {lm_what}")
+        return _Resolved(pool[0].id, (Candidate(pool[0].id, 0.0),), "")
+
+    def _by_superlative(self, superlative: str, cands: list[SceneObject],
+                        what: str) -> _Resolved:
+        """"the one closest to me", "the bigger bowl": the clear extreme, else a question."""
+        px, py = self._person_xy()
+        keys = {
+            "closest_user": lambda o: math.dist(o.position[:2], (px, py)),
+            "farthest_user": lambda o: -math.dist(o.position[:2], (px, py)),
+            "biggest": lambda o: -o.width_m,
+            "smallest": lambda o: o.width_m,
+        }
+        key = keys.get(superlative)
+        if key is None:
+            return _Resolved(None, (), f"which {what}?")
+        ranked = sorted(cands, key=key)
+        margin = SIZE_MARGIN_M if superlative in ("biggest", "smallest") else NEAREST_MARGIN_M
+        if len(ranked) > 1 and key(ranked[1]) - key(ranked[0]) < margin:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ranked[:2]),
+                             f"which {what}? two look about the same to me")
+        return _Resolved(ranked[0].id, (Candidate(ranked[0].id, 0.0),), "")
 
     @staticmethod
     def _by_order(slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:

@@ -1,0 +1,377 @@
+"""Read an utterance as structure: words -> typed tokens, with repairs, cancels and dangers.
+
+The steps, in order:
+1. phrases and vocabulary words become typed tokens (longest phrase first): "can I have"
+   -> action pass, "away from me" -> direction away, "next to" -> a relation;
+2. numbers become amounts ("forty five degrees"); a sound-alike becomes the word it sounds
+   like only when that is the single reading that fits the scene ("read cup" -> red cup);
+3. restarts collapse ("pick, pick this, this cup" -> pick this cup);
+4. a cancel drops everything before it; a negation drops what it negates;
+5. a repair ("sorry", "no wait", "I mean") replaces the part it matches: an object, a
+   colour, a target, an amount, a direction or the action.
+Every word must be explained: a word no table knows is reported as unknown, and fusion
+asks about it instead of guessing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from nmm_hri.messages import SceneObject, Word
+from nmm_hri.understanding.lexicon import Lexicon, Phrase, default_lexicon
+from nmm_hri.vocabulary import (
+    Vocabulary,
+    default_vocabulary,
+    is_number_word,
+    parse_number,
+    split_tokens,
+)
+
+NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlative", "relation"))
+CONNECTORS = frozenset(("and", "then", "after", "afterwards", "also", "plus"))
+_UNIT_GROUPS = frozenset(("degrees", "centimetres", "seconds", "passes"))
+_DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
+
+
+@dataclass(frozen=True)
+class Token:
+    """One understood piece of the utterance. value's meaning depends on kind:
+    action/class/colour: a name; control: a vocabulary word group; amount: "<number>" with
+    unit (a unit group or None); connector: the word; the rest as in understanding.toml."""
+
+    kind: str
+    value: str
+    word: Word
+    unit: str | None = None
+    amount: float | None = None
+
+
+@dataclass(frozen=True)
+class Reading:
+    tokens: tuple[Token, ...]
+    cancelled: str = ""  # the cancel phrase, when the command was called off
+    stopped: bool = False  # "stop": halt now
+    danger: str = ""  # a phrase that makes the request unsafe
+    unknown: tuple[str, ...] = ()  # words nothing explains
+    notes: tuple[str, ...] = field(default=())  # what was repaired, for the record
+
+
+@dataclass
+class _Raw:
+    text: str
+    word: Word
+
+
+def _raw_tokens(words: Sequence[Word]) -> list[_Raw]:
+    return [_Raw(t, w) for w in words for t in split_tokens(w.text)]
+
+
+def _match(texts: list[str], i: int, table: frozenset[Phrase] | dict[Phrase, object],
+           longest: int) -> int:
+    """Length of the longest phrase of table starting at texts[i], 0 if none."""
+    for n in range(min(longest, len(texts) - i), 0, -1):
+        if tuple(texts[i:i + n]) in table:
+            return n
+    return 0
+
+
+def _scene_words(objects: Sequence[SceneObject]) -> tuple[set[str], set[str]]:
+    return {o.cls for o in objects}, {o.colour for o in objects}
+
+
+def _typed(text: str, vocab: Vocabulary) -> tuple[str, str] | None:
+    kind = vocab.classify(text)
+    if text in vocab.control.get("pronouns", ()):
+        return ("pronoun", text)
+    if kind is None:
+        return None
+    if kind[0] == "control":
+        return ("control", kind[1])
+    return kind
+
+
+class _Reader:
+    def __init__(self, words: Sequence[Word], objects: Sequence[SceneObject],
+                 vocab: Vocabulary, lexicon: Lexicon) -> None:
+        self.raw = _raw_tokens(words)
+        self.texts = [r.text for r in self.raw]
+        self.vocab, self.lex = vocab, lexicon
+        self.classes, self.colours = _scene_words(objects)
+        self.unknown: list[str] = []
+        self.notes: list[str] = []
+        self.danger = ""
+        self.stopped = False
+
+    # -------------------------------------------------------------- 1 + 2: typed tokens
+    def tokens(self) -> list[Token]:
+        lex, texts = self.lex, self.texts
+        longest = lex.longest
+        danger_len = max((len(p) for p in lex.danger), default=1)
+        has_action = any(
+            (typed := _typed(t, self.vocab)) is not None and typed[0] == "action" for t in texts
+        ) or any(k == "action" for i in range(len(texts))
+                 for k, _ in lex.phrases.get(tuple(texts[i:i + _match(texts, i, lex.phrases,
+                                                                       longest)]), ()))
+        out: list[Token] = []
+        i = 0
+        while i < len(texts):
+            word = self.raw[i].word
+            n = _match(texts, i, lex.danger, danger_len)
+            if n and not self.danger:
+                self.danger = " ".join(texts[i:i + n])
+            sizes = {
+                "cancel": _match(texts, i, lex.cancel, longest),
+                "repair": _match(texts, i, lex.repair, longest),
+                "negation": _match(texts, i, lex.negation, longest),
+                "phrase": _match(texts, i, lex.phrases, longest),
+            }
+            best = max(sizes.values())
+            if best > 1 or (best == 1 and (sizes["phrase"] == 1
+                                           or _typed(texts[i], self.vocab) is None)):
+                kind = next(k for k in ("cancel", "repair", "negation", "phrase")
+                            if sizes[k] == best)
+                phrase = tuple(texts[i:i + best])
+                if kind == "phrase":
+                    out.extend(Token(k, v, word) for k, v in lex.phrases[phrase])
+                else:
+                    out.append(Token(kind, " ".join(phrase), word))
+                i += best
+                continue
+            text = texts[i]
+            if is_number_word(text) and text not in ("a", "and", "half", "oh"):
+                j = i
+                while j < len(texts) and is_number_word(texts[j]) and texts[j] != "half":
+                    j += 1
+                while j > i and texts[j - 1] in ("a", "and"):
+                    j -= 1
+                value = parse_number(texts[i:j])
+                if value is not None and not (text == "one" and self._one_is_head(i, j)):
+                    unit = None
+                    if j < len(texts):
+                        nxt = _typed(texts[j], self.vocab)
+                        if nxt is not None and nxt[0] == "control" and nxt[1] in _UNIT_GROUPS:
+                            unit = nxt[1]
+                    out.append(Token("amount", " ".join(texts[i:j]), word, unit, value))
+                    i = j + (1 if unit else 0)
+                    continue
+            if text in ("it", "them"):
+                out.append(Token("it", text, word))  # the held or last-named object
+                i += 1
+                continue
+            if text == "one":
+                out.append(Token("one", "one", word))
+                i += 1
+                continue
+            typed = _typed(text, self.vocab)
+            if typed is None:
+                typed = self._soundalike(text, has_action)
+            if typed is not None:
+                if typed == ("control", "stop"):
+                    self.stopped = True
+                if typed[0] == "control" and typed[1] == "cancel":
+                    out.append(Token("cancel", text, word))
+                else:
+                    out.append(Token(typed[0], typed[1], word))
+            elif text in CONNECTORS:
+                out.append(Token("connector", text, word))
+            elif text not in lex.fillers:
+                self.unknown.append(text)
+            i += 1
+        return out
+
+    def _one_is_head(self, i: int, j: int) -> bool:
+        """"one" names a thing ("the blue one"), not a number, unless a unit follows."""
+        if j < len(self.texts):
+            nxt = _typed(self.texts[j], self.vocab)
+            if nxt is not None and nxt[0] == "control" and nxt[1] in _UNIT_GROUPS:
+                return False
+        return j - i == 1
+
+    def _soundalike(self, text: str, has_action: bool) -> tuple[str, str] | None:
+        target = self.lex.soundalike.get(text)
+        if target is None:
+            return None
+        typed = _typed(target, self.vocab)
+        if typed is None:
+            return None
+        fits = ((typed[0] == "class" and typed[1] in self.classes)
+                or (typed[0] == "colour" and typed[1] in self.colours)
+                or (typed[0] == "action" and not has_action))
+        if not fits:
+            return None
+        self.notes.append(f"heard {text!r} as {target!r}")
+        return typed
+
+
+# ------------------------------------------------------------------ 3-5: structure
+def _same(a: Token, b: Token) -> bool:
+    return a.kind == b.kind and a.value == b.value
+
+
+def collapse_restarts(tokens: list[Token]) -> list[Token]:
+    """"pick, pick this, this cup" -> "pick this cup"; "put, um, pick this" -> "pick this"."""
+    out: list[Token] = []
+    for tok in tokens:
+        if out and _same(out[-1], tok) and tok.kind in ("action", "pronoun", "class", "colour"):
+            continue
+        if out and out[-1].kind == "action" and tok.kind == "action":
+            out[-1] = tok  # an action abandoned at once for another
+            continue
+        out.append(tok)
+        # a repeated pair: "pick this, pick this cup"
+        if (len(out) >= 4 and _same(out[-1], out[-3]) and _same(out[-2], out[-4])
+                and out[-4].kind in NP_KINDS | {"action"}):
+            del out[-2:]
+    return out
+
+
+def _np_spans(tokens: list[Token]) -> list[tuple[int, int]]:
+    """[start, end) of each noun phrase; a relation joins its landmark to the phrase."""
+    spans: list[tuple[int, int]] = []
+    i = 0
+    while i < len(tokens):
+        if tokens[i].kind in NP_KINDS:
+            j = i
+            while j < len(tokens) and tokens[j].kind in NP_KINDS:
+                j += 1
+            spans.append((i, j))
+            i = j
+        else:
+            i += 1
+    return spans
+
+
+def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) -> list[Token]:
+    content = [t for t in repair if t.kind != "connector"]
+    if not content:
+        return before
+    first = content[0]
+    if first.kind == "action":
+        last = max((i for i, t in enumerate(before) if t.kind == "action"), default=None)
+        if last is None:
+            return before + repair
+        dropped = before[last + 1:]
+        kept_np = [t for t in dropped if t.kind in NP_KINDS]
+        notes.append(f"the action was corrected to {first.value!r}")
+        rest = list(repair)
+        if not any(t.kind in NP_KINDS for t in rest) and kept_np:
+            rest = rest[:1] + kept_np + rest[1:]
+        return before[:last] + rest
+    if first.kind in ("amount", "quantity"):
+        last = max((i for i, t in enumerate(before) if t.kind in ("amount", "quantity")),
+                   default=None)
+        notes.append("the amount was corrected")
+        if last is None:
+            return before + repair
+        return before[:last] + [first] + before[last + 1:] + content[1:]
+    if first.kind == "control" and first.value in _DIRECTIONS:
+        last = max((i for i, t in enumerate(before)
+                    if t.kind == "control" and t.value in _DIRECTIONS), default=None)
+        notes.append("the direction was corrected")
+        if last is None:
+            return before + repair
+        return before[:last] + [first] + before[last + 1:] + content[1:]
+    if first.kind in NP_KINDS:
+        spans = _np_spans(before)
+        new_spans = _np_spans(content)
+        if not spans or not new_spans:
+            return before + repair
+        s0, s1 = spans[-1]
+        n0, n1 = new_spans[0]
+        new_np = content[n0:n1]
+        old_np = before[s0:s1]
+        if not any(t.kind == "class" for t in new_np):
+            cls = [t for t in old_np if t.kind == "class"]
+            if cls and not any(t.kind == "relation" for t in new_np):
+                # "the blue one": the one is the class said before
+                heads = [k for k, t in enumerate(new_np) if t.kind == "one"]
+                if heads:
+                    new_np = new_np[:heads[0]] + cls[:1] + new_np[heads[0] + 1:]
+                else:
+                    new_np = new_np + cls[:1]
+        notes.append("the object was corrected")
+        return before[:s0] + new_np + before[s1:] + content[n1:]
+    return before + repair
+
+
+def apply_structure(tokens: list[Token], notes: list[str]) -> tuple[list[Token], str]:
+    """Cancels, negations and repairs applied; returns the tokens and the cancel phrase (or
+    "")."""
+    # a cancel drops everything before it; an object after it (no action) is a correction
+    cancelled = ""
+    for i in range(len(tokens) - 1, -1, -1):
+        if tokens[i].kind == "cancel":
+            after = tokens[i + 1:]
+            if any(t.kind == "action" for t in after):
+                notes.append(f"{tokens[i].value!r}: what came before was called off")
+                tokens = after
+            elif any(t.kind in NP_KINDS for t in after):
+                tokens = tokens[:i] + [Token("repair", tokens[i].value, tokens[i].word)] + after
+            else:
+                cancelled = tokens[i].value
+                tokens = tokens[:i]
+            break
+    # negation: "don't pour it" drops that step, "not the red one" drops that object
+    out: list[Token] = []
+    skip_until_break = False
+    i = 0
+    while i < len(tokens):
+        tok = tokens[i]
+        if tok.kind == "negation":
+            nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+            if nxt is not None and nxt.kind == "action":
+                skip_until_break = True
+                notes.append(f"not {nxt.value}: that step was left out")
+                i += 1
+                continue
+            if nxt is not None and nxt.kind in NP_KINDS:
+                j = i + 1
+                while j < len(tokens) and tokens[j].kind in NP_KINDS:
+                    j += 1
+                out.append(Token("repair", "not", tok.word))
+                notes.append("an object said with 'not' was left out")
+                i = j
+                continue
+            i += 1
+            continue
+        if skip_until_break:
+            if tok.kind in ("connector", "repair", "action"):
+                skip_until_break = False
+            else:
+                i += 1
+                continue
+        out.append(tok)
+        i += 1
+    if not any(t.kind != "repair" for t in out) and not cancelled and any(
+            t.kind == "negation" for t in tokens) and not any(t.kind == "action" for t in out):
+        cancelled = "don't"
+    # repairs, left to right
+    result: list[Token] = []
+    segment: list[Token] | None = None
+    for tok in out:
+        if tok.kind == "repair":
+            if segment is not None:
+                result = _apply_repair(result, segment, notes)
+            segment = []
+            continue
+        if segment is None:
+            result.append(tok)
+        else:
+            segment.append(tok)
+    if segment is not None:
+        result = _apply_repair(result, segment, notes)
+    return result, cancelled
+
+
+def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
+               vocabulary: Vocabulary | None = None, lexicon: Lexicon | None = None) -> Reading:
+    """The structured reading of an utterance (see the module's docstring)."""
+    reader = _Reader(words, objects, vocabulary or default_vocabulary(),
+                     lexicon or default_lexicon())
+    tokens = reader.tokens()
+    tokens = collapse_restarts(tokens)
+    tokens, cancelled = apply_structure(tokens, reader.notes)
+    return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
+                   danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
+                   notes=tuple(reader.notes))
