@@ -11,6 +11,10 @@ scores each against `expect`:
 - asked:   a question where an action was meant;
 - refused: nothing moves, no question, but an action was meant;
 - wrong:   a program that does something other than meant, or moves where it should not.
+
+"infeasible" (counted within correct, and reported apart) is the right reading refused by
+the verifier for a reason of the arm it states ("the bowl is 15 cm wide; the gripper opens
+to 8.5 cm"): that is what a careful helper would do.
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ ELBOW = (1.05, -0.2, 0.4)  # the person's right elbow, across the table (scenes.
 RAY_HZ = 30.0
 RAY_NOISE_DEG = 1.5
 PAUSE_COMMA_S = 0.25
-PAUSE_HESITATION_S = 0.38  # below the fuser's 0.4 s end-of-command pause
+PAUSE_HESITATION_S = 0.38  # + the 0.08 s gap: about the fuser's 0.4 s end-of-command pause
 NO_MOTION = ("clarify", "cancel", "refuse")
 _STEP = re.compile(r"^(\w+)(?:\s+(\w+))?((?:\s+\w+=[\w.]+)*)$")
 
@@ -215,6 +219,26 @@ def _expected_norm(steps: list[dict[str, Any]], holding: str | None) -> list[dic
     return out
 
 
+def _held_picks_dropped(steps: list[dict[str, Any]], holding: str | None) -> list[dict[str, Any]]:
+    """What the compiler does anyway: a pick of what is held is skipped, and the put_down
+    before a pick of something else is implied."""
+    out: list[dict[str, Any]] = []
+    held = holding
+    for k, step in enumerate(steps):
+        if step["action"] == "pick" and step["object"] == held:
+            continue
+        nxt = steps[k + 1] if k + 1 < len(steps) else None
+        if step["action"] == "put_down" and nxt is not None and nxt["action"] == "pick":
+            held = None
+            continue
+        if step["action"] == "pick":
+            held = step["object"]
+        elif step["action"] in ("put", "throw", "pass", "put_down"):
+            held = None
+        out.append(step)
+    return out
+
+
 def same_steps(got: list[dict[str, Any]], want: list[dict[str, Any]]) -> bool:
     if len(got) != len(want):
         return False
@@ -237,10 +261,14 @@ def score(expected: Any, holding: str | None, verdict: Verdict,
         return "wrong" if verdict is Verdict.OK else "correct"
     if verdict is Verdict.CLARIFY:
         return "asked"
-    if verdict is Verdict.REJECTED or intention is None:
+    if intention is None:
         return "refused"
-    got = _norm_steps(intention.steps, holding)
-    return "correct" if same_steps(got, _expected_norm(steps, holding)) else "wrong"
+    right = same_steps(_held_picks_dropped(_norm_steps(intention.steps, holding), holding),
+                       _held_picks_dropped(_expected_norm(steps, holding), holding))
+    if verdict is Verdict.REJECTED:
+        # understood, and refused for a reason of the arm (too wide, out of reach), said
+        return "infeasible" if right else "refused"
+    return "correct" if right else "wrong"
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -277,9 +305,12 @@ def run_language_bench(corpus: Path, planner_name: str = "rules",
         total_ms.append((time.perf_counter() - t0) * 1e3)
         result = score(meta["expect"], session.scene.holding, outcome.verdict,
                        outcome.intention)
+        if result == "infeasible":
+            totals["infeasible"] += 1
+            result = "correct"
         per_cat[meta["category"]][result] += 1
         totals[result] += 1
-        if result in ("wrong", "refused"):
+        if result != "correct":
             wrong.append({"id": meta["id"], "result": result, "say": meta["say"],
                           "expect": meta["expect"], "verdict": outcome.verdict.value,
                           "did": None if outcome.intention is None else outcome.intention.summary,
@@ -293,6 +324,7 @@ def run_language_bench(corpus: Path, planner_name: str = "rules",
         "corpus": str(corpus), "planner": planner_name, "items": n,
         **shares(totals, n),
         "counts": dict(totals),
+        "correct_but_infeasible": totals["infeasible"],
         "understanding_ms_p50": round(_percentile(stage_ms, 50), 3),
         "understanding_ms_p95": round(_percentile(stage_ms, 95), 3),
         "latency_ms_p50": round(_percentile(total_ms, 50), 2),
@@ -300,5 +332,5 @@ def run_language_bench(corpus: Path, planner_name: str = "rules",
         "latency_ms_mean": round(statistics.fmean(total_ms), 2),
         "per_category": {cat: {"n": sum(c.values()), **shares(c, sum(c.values()))}
                          for cat, c in sorted(per_cat.items())},
-        "wrong_or_refused": wrong,
+        "not_correct": wrong,
     }

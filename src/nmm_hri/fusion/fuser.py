@@ -32,7 +32,7 @@ from nmm_hri.messages import (
     Word,
 )
 from nmm_hri.understanding import Lexicon, Reading, Token, default_lexicon, understand
-from nmm_hri.vocabulary import Vocabulary, default_vocabulary
+from nmm_hri.vocabulary import Vocabulary, default_vocabulary, split_tokens
 
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
@@ -40,7 +40,10 @@ _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
 # how often a driver should poll(now) while listening: a pause's end is found this much late
 # at worst, and a poll that does not close costs microseconds
 POLL_TICK_S = 0.02
-_CONNECTORS = frozenset(("and", "then", "also", "after", "afterwards", "next"))
+# a last word that cannot end a command: the speaker is still going ("pass me the...")
+_CONTINUING = frozenset(("the", "a", "an", "into", "in", "on", "onto", "to", "of", "my", "and",
+                         "then", "er", "erm", "um", "umm", "uh", "uhm", "that's", "is", "with",
+                         "from", "next", "by", "sorry", "no", "wait", "actually", "mean"))
 # words that pick one of several alike objects by its place from the user's left (-y):
 # "the leftmost cup", "the second cup from the right", "the middle bowl"
 _ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5,
@@ -52,6 +55,7 @@ PERSON_XY_DEFAULT = (1.05, 0.0)
 RELATION_MARGIN_M = 0.02  # "behind the bottle" must be this much farther
 NEAREST_MARGIN_M = 0.05  # the nearest must beat the next by this much, else ask
 SIZE_MARGIN_M = 0.02  # "the bigger bowl": wider by this much, else ask
+ORDER_MARGIN_M = 0.04  # "the leftmost cup": this much further left than the next, else ask
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,8 @@ class _Slot:
     relation: str | None = None  # near, behind, front, left_of, right_of ...
     landmark: _Slot | None = None  # ... the object it is relative to
     noun_t: tuple[float, float] | None = None  # when the noun was said (pointing, no pronoun)
+    one_cls: str | None = None  # "the blue one": the class said last before it
+    after_prep: bool = False  # "into the bowl": said after a preposition (a target)
 
     @property
     def said(self) -> bool:
@@ -104,6 +110,10 @@ class _Draft:
     words: list[str] = field(default_factory=list)
     near: bool = False
     it: bool = False  # "it" was said: the held (or last-named) object takes part
+    back: bool = False  # "put the bottle back": where it came from
+    quantities: list[str] = field(default_factory=list)  # size words, read by the action
+    again_of: _Draft | None = None  # ellipsis: "... and the blue one": the step it repeats
+    after_connector: bool = False  # opened after "and" / "then"
 
 
 @dataclass(frozen=True)
@@ -147,6 +157,11 @@ class CommandFuser:
         self._last_kind: str | None = None
         self._after_connector = False
         self._in_landmark: _Slot | None = None  # a relation's landmark being said
+        self._prev_kind: str | None = None  # the kind of the token before this one
+        self._after_prep = False  # "this on the plate": the next noun is another object
+        self._last_cls: str | None = None
+        self._chosen: list[str] = []  # objects earlier steps chose ("the other bowl")
+        self._index = 0  # the token being read
 
     # ------------------------------------------------------------------ input
     def add_ray(self, ray: PointingRay) -> None:
@@ -185,7 +200,8 @@ class CommandFuser:
         if self.reading.stopped:
             self._closed = self._cancelled("stop", "you said stop")
             return
-        for token in self.reading.tokens:
+        for k, token in enumerate(self.reading.tokens):
+            self._index = k
             self._token(token)
             if self._closed is not None:
                 return
@@ -229,6 +245,9 @@ class CommandFuser:
         angle, a push its direction)."""
         if self.reading.cancelled:
             return False
+        said = split_tokens(self._transcript[-1].text) if self._transcript else []
+        if said and said[-1] in _CONTINUING:
+            return True  # "I need the..." trails off: more is coming
         last = self.reading.tokens[-1] if self.reading.tokens else None
         if not self._drafts or self._after_connector or (
                 last is not None and last.kind == "amount" and last.unit is None
@@ -264,6 +283,13 @@ class CommandFuser:
     # ------------------------------------------------------------------ tokens
     def _token(self, tok: Token) -> None:
         kind, value, word = tok.kind, tok.value, tok.word
+        self._prev_kind = self._last_kind
+        if kind == "it" and self._it_is_pointed(word):
+            kind, value = "pronoun", "it"  # "slide it towards me" while pointing at it
+        if kind == "prep":
+            self._after_prep = True
+            self._last_kind = kind
+            return
         landmark = self._in_landmark
         if kind not in ("colour", "class", "one", "pronoun"):
             self._in_landmark = None
@@ -274,20 +300,26 @@ class CommandFuser:
         np_start = kind in ("pronoun", "colour", "class", "ordinal", "superlative") and (
             self._last_kind not in ("pronoun", "colour", "class", "ordinal", "superlative",
                                     "relation", "one"))
-        if np_start and self._after_connector and self._drafts and self._saturated():
+        if (np_start or kind in ("quantity", "amount")) and self._after_connector \
+                and self._drafts and self._saturated():
             # ellipsis: "... and the blue cup in the yellow one" repeats the last action
             previous = self._drafts[-1]
-            self._drafts.append(_Draft(action=previous.action, words=["(again)"]))
+            self._drafts.append(_Draft(action=previous.action, words=["(again)"],
+                                       again_of=previous, after_connector=True))
+            self._after_connector = False
         if kind not in ("connector",):
             self._after_connector = self._after_connector and kind not in (
                 "action", "pronoun", "colour", "class", "ordinal", "superlative")
         self._last_kind = kind
         if landmark is not None and kind in ("colour", "class", "pronoun", "one"):
             self._fill_landmark(landmark, tok)
+            if kind == "class":
+                self._last_cls = value
             return
         if kind == "action":
+            self._drafts.append(_Draft(action=value, words=[word.text],
+                                       after_connector=self._after_connector))
             self._after_connector = False
-            self._drafts.append(_Draft(action=value, words=[word.text]))
             if self._pre_slot is not None:
                 self._drafts[-1].slots.append(self._pre_slot)
                 self._pre_slot = None
@@ -295,6 +327,7 @@ class CommandFuser:
             slot = self._slot_for("cls")
             slot.cls = value
             slot.noun_t = (word.t_start, word.t_end)
+            self._last_cls = value
             self._note(word.text)
         elif kind == "colour":
             slot = self._slot_for("colour")
@@ -305,6 +338,7 @@ class CommandFuser:
         elif kind == "one":
             slot = self._slot_for("cls")
             slot.head = True
+            slot.one_cls = self._last_cls
             if slot.noun_t is None:
                 slot.noun_t = (word.t_start, word.t_end)
         elif kind == "pronoun":
@@ -329,14 +363,27 @@ class CommandFuser:
         elif kind == "control":
             self._control(value, word)
 
+    def _it_is_pointed(self, word: Word) -> bool:
+        """"it" said while pointing, with no other word for an object after it in its step
+        ("slide it towards me"; not "put it in that bowl", where "that" has the pointing)."""
+        if not self._rays_at(word.t_start, word.t_end):
+            return False
+        for tok in self.reading.tokens[self._index + 1:]:
+            if tok.kind in ("action", "connector"):
+                break
+            if tok.kind in ("pronoun", "class", "colour", "one", "ordinal", "superlative"):
+                return False
+        return True
+
     def _saturated(self) -> bool:
         """The last step has all the objects its action takes."""
         draft = self._drafts[-1]
         role = self.vocab.actions[draft.action].object_role
         said = [s for s in draft.slots if s.said]
         if role == "target":
-            return len(said) >= 2 or (len(said) >= 1 and draft.it)
-        return role in ("grasp", "contact", "area") and len(said) >= 1
+            return len(said) >= 2 or (len(said) >= 1 and (draft.it or said[-1].after_prep))
+        return len(said) >= 1 and (role in ("grasp", "contact", "area")
+                                   or self.vocab.actions[draft.action].needs_held)
 
     def _fill_landmark(self, landmark: _Slot, tok: Token) -> None:
         if tok.kind == "colour":
@@ -349,6 +396,7 @@ class CommandFuser:
             self._pronouns.append((tok.value, tok.word.t_start, tok.word.t_end))
         else:
             landmark.head = True
+            landmark.one_cls = self._last_cls
         self._in_landmark = landmark
 
     def _relation(self, relation: str, word: Word) -> None:
@@ -379,14 +427,8 @@ class CommandFuser:
             self._ignored.append(word.text)
             return
         draft = self._drafts[-1]
-        defaults = self.vocab.actions[draft.action].defaults
-        values = self.lexicon.quantities.get(name, {})
-        for metric, value in values.items():
-            if metric in defaults:
-                draft.metrics[metric] = value
-                draft.words.append(word.text)
-                return
-        self._ignored.append(word.text)
+        draft.quantities.append(name)  # its metric depends on the action, known at the end
+        draft.words.append(word.text)
 
     def _note(self, token: str) -> None:
         if self._drafts:
@@ -401,6 +443,16 @@ class CommandFuser:
 
     def _slot_for(self, what: str) -> _Slot:
         slots = self._current_slots()
+        after_prep, self._after_prep = self._after_prep, False
+        if slots and after_prep and slots[-1].said and self._drafts:
+            slot = _Slot(after_prep=True)
+            slots.append(slot)
+            return slot
+        if slots and after_prep and not slots[-1].said:
+            slots[-1].after_prep = True
+        if slots and what == "order" and self._prev_kind in ("class", "one") and \
+                slots[-1].order is None and slots[-1].superlative is None:
+            return slots[-1]  # "the cup on the left", "the bowl, the big one"
         if slots:
             last = slots[-1]
             closed = last.relation is not None and (last.landmark is None
@@ -420,7 +472,7 @@ class CommandFuser:
         if not self._drafts:  # only one slot before an action
             assert self._pre_slot is not None
             return self._pre_slot
-        slot = _Slot()
+        slot = _Slot(after_prep=after_prep)
         slots.append(slot)
         return slot
 
@@ -451,8 +503,11 @@ class CommandFuser:
             draft.metrics["speed"] = group
         elif group == "near":
             draft.near = True
-        elif group in _DIRECTION_GROUPS and role in ("contact", "target"):
+        elif group in _DIRECTION_GROUPS and (role == "contact" or (role == "target" and
+                                             "angle_deg" not in self.vocab.actions[
+                                                 draft.action].defaults)):
             draft.metrics["direction"] = group  # a put with a direction becomes a push
+            draft.back = draft.back or word.text.lower().strip(",.!?") == "back"
         else:
             return
         draft.words.append(token)
@@ -499,8 +554,16 @@ class CommandFuser:
         subs: list[SubCommand] = []
         problems: list[tuple[str, tuple[Candidate, ...]]] = []
         previous_grasp: str | None = None
+        last_step: list[tuple[str, str | None, tuple[tuple[str, ParamValue], ...]]] = []
+        self._chosen = []
         for draft in self._drafts:
-            for sub, problem, cands in self._resolve_draft(draft, previous_grasp):
+            resolved = self._resolve_draft(draft, previous_grasp)
+            self._chosen.extend(sub.object_id for sub, _, _ in resolved if sub.object_id)
+            step = [(sub.action, sub.object_id, sub.metrics) for sub, _, _ in resolved]
+            if step == last_step and not draft.after_connector and not draft.again_of:
+                continue  # said twice ("throw the rubbish, throw the rubbish away")
+            last_step = step
+            for sub, problem, cands in resolved:
                 subs.append(sub)
                 if problem:
                     problems.append((problem, cands))
@@ -541,13 +604,46 @@ class CommandFuser:
         slots = [s for s in draft.slots if s.said or s.relation]
         out: list[tuple[SubCommand, str, tuple[Candidate, ...]]] = []
         metrics = dict(draft.metrics)
-        if action.object_role == "target" and "direction" in metrics and len(slots) == 1:
-            # "move the plate closer to me": a put with a direction and no target is a push
-            push = next((a for a in self.vocab.actions.values() if a.object_role == "contact"),
-                        None)
-            if push is not None:
-                draft = dataclasses.replace(draft, action=push.name)
-                action = push
+        unpointed = [s for s in slots if s.pronoun and not (s.cls or s.colour) and s.t_start
+                     is not None and s.t_end is not None and not self._rays_at(s.t_start, s.t_end)
+                     and self._tap_for.get(id(s)) is None]
+        if unpointed and unpointed[0] is slots[0] and action.needs_held and (
+                action.object_role == "none" or len(slots) >= 2):
+            # "pour that into the bowl", "throw that away", not pointing: what is held
+            slots = slots[1:]
+            draft = dataclasses.replace(draft, it=True)
+        if draft.back and not slots and action.object_role == "target" and \
+                self.vocab.actions.get("put_down") is not None:
+            draft = dataclasses.replace(draft, action="put_down")  # "stick it back"
+            action = self.vocab.actions["put_down"]
+            metrics.pop("direction", None)
+        if draft.again_of is not None and action.object_role == "target" and len(slots) == 1:
+            # "put the pink cup in the bowl, and the green one too": the same target
+            before = [s for s in draft.again_of.slots if s.said or s.relation]
+            if len(before) >= 2:
+                slots = [slots[0], before[-1]]
+        if draft.again_of is not None:  # "... and the blue one in the yellow one"
+            before = [s for s in draft.again_of.slots if s.said or s.relation]
+            for k, slot in enumerate(slots):
+                if slot.cls is None and k < len(before) and before[k].cls is not None:
+                    slot.one_cls = before[k].cls
+        if (action.object_role == "target" and "direction" in metrics and len(slots) == 1
+                and "angle_deg" not in action.defaults):
+            # "move the plate closer to me": a put with a direction and no target is a push;
+            # "put the bottle back": back where it came from
+            other = (self.vocab.actions.get("put_down") if draft.back else
+                     next((a for a in self.vocab.actions.values()
+                           if a.object_role == "contact"), None))
+            if other is not None:
+                draft = dataclasses.replace(draft, action=other.name)
+                action = other
+                if draft.back:
+                    metrics.pop("direction", None)
+        for name in draft.quantities:  # "a little": 30 degrees for a pour, 5 cm for a push
+            for metric, value in self.lexicon.quantities.get(name, {}).items():
+                if metric in action.defaults:
+                    metrics[metric] = value
+                    break
         if action.object_role == "none" and action.needs_held and slots:
             takes_target = "angle_deg" in action.defaults  # "empty it into the bowl": a pour
             pour = self.vocab.actions.get("pour")
@@ -658,6 +754,11 @@ class CommandFuser:
         return [r for r in self._rays[wlo:whi] if float(np.dot(r.direction, axis)) >= cos_cone]
 
     def _resolve_slot(self, slot: _Slot, exclude: str | None) -> _Resolved:
+        if slot.cls is None and slot.one_cls is not None and slot.pronoun is None:
+            inherited = dataclasses.replace(slot, cls=slot.one_cls, one_cls=None)
+            found = self._resolve_slot(inherited, exclude)
+            if found.object_id is not None or found.candidates:
+                return found
         cands = [o for o in self.objects if o.id != exclude]
         what = " ".join(x for x in (slot.colour, slot.cls) if x) or "object"
         if slot.cls == "table":
@@ -686,16 +787,27 @@ class CommandFuser:
         if slot.pronoun is None:
             if slot.order is not None and len(cands) > 1:
                 return self._by_order(slot, cands, what)
+            rays = self._rays_at(*slot.noun_t) if slot.noun_t is not None else []
             if len(cands) == 1:
-                return _Resolved(cands[0].id, (Candidate(cands[0].id, 0.0),), "")
-            if slot.noun_t is not None:  # "hand me the mug" while pointing at one
-                rays = self._rays_at(*slot.noun_t)
-                if rays:
-                    result = resolve_deictic(rays, cands,
-                                             max_distance_m=self.config.max_distance_m,
-                                             min_separation=self.config.min_separation)
-                    if result.object_id is not None:
-                        return _Resolved(result.object_id, result.candidates, "")
+                only = Candidate(cands[0].id, 0.0)
+                conflict = ""
+                if rays and described is None:
+                    near = resolve_deictic(rays, cands, max_distance_m=math.inf,
+                                           min_separation=0.0)
+                    if near.candidates:
+                        conflict = self._conflict(rays, near.candidates[0], what)
+                if conflict:  # "the red cup" while pointing at the blue one
+                    return _Resolved(None, (only,), conflict)
+                return _Resolved(cands[0].id, (only,), "")
+            if rays:  # "hand me the mug" while pointing at one
+                result = resolve_deictic(rays, cands,
+                                         max_distance_m=self.config.max_distance_m,
+                                         min_separation=self.config.min_separation)
+                if result.object_id is not None:
+                    conflict = self._conflict(rays, result.candidates[0], what)
+                    if conflict:
+                        return _Resolved(None, result.candidates[:1], conflict)
+                    return _Resolved(result.object_id, result.candidates, "")
             names = ", ".join(o.id for o in cands)
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
@@ -780,14 +892,22 @@ class CommandFuser:
                 return o.position[1] > my + RELATION_MARGIN_M
             return True
 
-        pool = sorted((o for o in cands if o.id != mark.id and fits(o)),
-                      key=lambda o: math.dist(o.position[:2], (mx, my)))
+        axis = {"behind": -toward, "front": toward, "left_of": np.array([0.0, -1.0]),
+                "right_of": np.array([0.0, 1.0])}.get(slot.relation)
+
+        def cost(o: SceneObject) -> float:
+            d = np.array([o.position[0] - mx, o.position[1] - my])
+            if axis is None:
+                return float(np.linalg.norm(d))
+            along = float(np.dot(d, axis))
+            return abs(float(d[0] * axis[1] - d[1] * axis[0])) + 0.5 * along  # in line first
+
+        pool = sorted((o for o in cands if o.id != mark.id and fits(o)), key=cost)
         if not pool:
             return _Resolved(None, (), f"I see no {what} {slot.relation.replace('_', ' ')} "
                                        f"the {lm_what}")
         if len(pool) > 1:
-            d0 = math.dist(pool[0].position[:2], (mx, my))
-            d1 = math.dist(pool[1].position[:2], (mx, my))
+            d0, d1 = cost(pool[0]), cost(pool[1])
             if d1 - d0 < NEAREST_MARGIN_M:
                 return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in pool[:2]),
                                  f"which {what}? two are about as near the {lm_what}")
@@ -802,12 +922,22 @@ class CommandFuser:
             "farthest_user": lambda o: -math.dist(o.position[:2], (px, py)),
             "biggest": lambda o: -o.width_m,
             "smallest": lambda o: o.width_m,
+            "tallest": lambda o: -o.height_m,
+            "shortest": lambda o: o.height_m,
         }
+        if superlative == "other":  # "the other bowl": not the one already chosen
+            chosen = set(self._slot_choice.values()) | set(self._chosen)
+            rest = [o for o in cands if o.id not in chosen]
+            if len(rest) == 1 and len(rest) < len(cands):
+                return _Resolved(rest[0].id, (Candidate(rest[0].id, 0.0),), "")
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
+                             f"which {what}? I am not sure which one is the other")
         key = keys.get(superlative)
         if key is None:
             return _Resolved(None, (), f"which {what}?")
         ranked = sorted(cands, key=key)
-        margin = SIZE_MARGIN_M if superlative in ("biggest", "smallest") else NEAREST_MARGIN_M
+        margin = (SIZE_MARGIN_M if superlative in ("biggest", "smallest", "tallest", "shortest")
+                  else NEAREST_MARGIN_M)
         if len(ranked) > 1 and key(ranked[1]) - key(ranked[0]) < margin:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ranked[:2]),
                              f"which {what}? two look about the same to me")
@@ -828,6 +958,11 @@ class CommandFuser:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
                              f"there is no {slot.order} {what}: I see only {n}")
         chosen = ordered[index].id
+        y = [o.position[1] for o in ordered]
+        gaps = [abs(y[index] - y[k]) for k in (index - 1, index + 1) if 0 <= k < n]
+        if gaps and min(gaps) < ORDER_MARGIN_M:  # two side by side, seen from the person
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
+                             f"which {what}? two are about as far {'right' if slot.from_right else 'left'}")
         return _Resolved(chosen, (Candidate(chosen, 0.0),), "")
 
 

@@ -30,6 +30,9 @@ from nmm_hri.vocabulary import (
 
 NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlative", "relation"))
 CONNECTORS = frozenset(("and", "then", "after", "afterwards", "also", "plus"))
+PREPOSITIONS = frozenset(("in", "into", "onto", "on", "inside", "over", "to", "onto"))
+# "give the table a wipe": an action said as a noun after one of these makes "give" light
+_NOMINAL = frozenset(("a", "an", "another", "quick", "good", "little", "proper", "wee"))
 _UNIT_GROUPS = frozenset(("degrees", "centimetres", "seconds", "passes"))
 _DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
 
@@ -163,9 +166,19 @@ class _Reader:
                 out.append(Token("one", "one", word))
                 i += 1
                 continue
+            if (text not in lex.fillers and _typed(text, self.vocab) is None and len(text) <= 3
+                    and i + 1 < len(texts) and texts[i + 1].startswith(text)
+                    and texts[i + 1] != text):
+                i += 1  # a false start: "th- throw"
+                continue
             typed = _typed(text, self.vocab)
-            if typed is None:
-                typed = self._soundalike(text, has_action)
+            if typed is None and text not in lex.fillers and text not in CONNECTORS \
+                    and text not in PREPOSITIONS:
+                found = self._stem(text) or self._soundalike(text, has_action)
+                if found is not None:
+                    out.extend(Token(k, v, word) for k, v in found)
+                    i += 1
+                    continue
             if typed is not None:
                 if typed == ("control", "stop"):
                     self.stopped = True
@@ -175,10 +188,38 @@ class _Reader:
                     out.append(Token(typed[0], typed[1], word))
             elif text in CONNECTORS:
                 out.append(Token("connector", text, word))
+            elif text in PREPOSITIONS:
+                out.append(Token("prep", text, word))  # ends a noun phrase: "cup in the bowl"
             elif text not in lex.fillers:
                 self.unknown.append(text)
             i += 1
-        return out
+        return self._bin_verb(self._light_verbs(out))
+
+    @staticmethod
+    def _bin_verb(tokens: list[Token]) -> list[Token]:
+        """"bin that", "bin the red cup": the class word said first, as a verb, is a throw."""
+        if (len(tokens) >= 2 and tokens[0].kind == "class" and tokens[0].value == "bin"
+                and not any(t.kind == "action" for t in tokens)
+                and tokens[1].kind in ("pronoun", "colour", "class", "one", "it")):
+            return [Token("action", "throw", tokens[0].word), *tokens[1:]]
+        return tokens
+
+    def _light_verbs(self, tokens: list[Token]) -> list[Token]:
+        """"give the table a wipe" is a wipe: the action said as a noun replaces "give"."""
+        for k, tok in enumerate(tokens):
+            if tok.kind != "action" or k == 0:
+                continue
+            pos = next((n for n, r in enumerate(self.raw) if r.word is tok.word), None)
+            if pos is None or pos == 0 or self.raw[pos - 1].text not in _NOMINAL:
+                continue
+            light = next((m for m in range(k - 1, -1, -1) if tokens[m].kind == "action"), None)
+            if light is not None and tokens[light].value != tok.value:
+                self.notes.append(f"'{tokens[light].word.text} ... a {tok.word.text}' is "
+                                  f"a {tok.value}")
+                moved = tokens[k]
+                return self._light_verbs(tokens[:light] + [moved] + tokens[light + 1:k]
+                                         + tokens[k + 1:])
+        return tokens
 
     def _one_is_head(self, i: int, j: int) -> bool:
         """"one" names a thing ("the blue one"), not a number, unless a unit follows."""
@@ -188,16 +229,46 @@ class _Reader:
                 return False
         return j - i == 1
 
-    def _soundalike(self, text: str, has_action: bool) -> tuple[str, str] | None:
+    def _known(self, text: str) -> tuple[tuple[str, str], ...] | None:
+        """The typed tokens a single known word stands for (vocabulary or phrase table)."""
+        phrase = self.lex.phrases.get((text,))
+        if phrase is not None:
+            return phrase
+        typed = _typed(text, self.vocab)
+        return None if typed is None else (typed,)
+
+    def _stem(self, text: str) -> tuple[tuple[str, str], ...] | None:
+        """"putting" -> put, "pours" -> pour, "wiped" -> wipe, "bowl's" -> bowl."""
+        options: list[str] = []
+        if text.endswith("'s"):
+            options.append(text[:-2])
+        if text.endswith("ing") and len(text) > 5:
+            base = text[:-3]
+            options += [base, base + "e"]
+            if len(base) > 2 and base[-1] == base[-2]:
+                options.append(base[:-1])  # putting -> put
+        if text.endswith("ed") and len(text) > 4:
+            options += [text[:-2], text[:-1]]
+        if text.endswith("s") and len(text) > 3:
+            options.append(text[:-1])
+        for option in options:
+            found = self._known(option)
+            if found and all(k != "pronoun" for k, _ in found):
+                return found
+        return None
+
+    def _soundalike(self, text: str, has_action: bool) -> tuple[tuple[str, str], ...] | None:
         target = self.lex.soundalike.get(text)
         if target is None:
             return None
-        typed = _typed(target, self.vocab)
-        if typed is None:
+        typed = self._known(target)
+        if not typed:
             return None
-        fits = ((typed[0] == "class" and typed[1] in self.classes)
-                or (typed[0] == "colour" and typed[1] in self.colours)
-                or (typed[0] == "action" and not has_action))
+        kind, value = typed[0]
+        fits = ((kind == "class" and value in self.classes)
+                or (kind == "colour" and value in self.colours)
+                or (kind == "action" and not has_action)
+                or kind in ("control", "superlative"))
         if not fits:
             return None
         self.notes.append(f"heard {text!r} as {target!r}")
@@ -226,15 +297,32 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
     return out
 
 
+def np_end(tokens: Sequence[Token], i: int) -> int:
+    """End (exclusive) of the noun phrase starting at tokens[i]: it runs over NP tokens until
+    a second head ("the cup the bowl") or a new determiner-like word after its head ("the cup
+    that bowl"); a relation carries its landmark with it."""
+    j, head, in_landmark = i, False, False
+    while j < len(tokens) and tokens[j].kind in NP_KINDS:
+        kind = tokens[j].kind
+        if kind == "relation":
+            in_landmark, head = True, False
+        elif head and not in_landmark:
+            break  # a new phrase starts after this one's noun
+        elif head and in_landmark:
+            break
+        elif kind in ("class", "one"):
+            head = True
+        j += 1
+    return max(j, i + 1)
+
+
 def _np_spans(tokens: list[Token]) -> list[tuple[int, int]]:
     """[start, end) of each noun phrase; a relation joins its landmark to the phrase."""
     spans: list[tuple[int, int]] = []
     i = 0
     while i < len(tokens):
         if tokens[i].kind in NP_KINDS:
-            j = i
-            while j < len(tokens) and tokens[j].kind in NP_KINDS:
-                j += 1
+            j = np_end(tokens, i)
             spans.append((i, j))
             i = j
         else:
@@ -243,7 +331,7 @@ def _np_spans(tokens: list[Token]) -> list[tuple[int, int]]:
 
 
 def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) -> list[Token]:
-    content = [t for t in repair if t.kind != "connector"]
+    content = [t for t in repair if t.kind not in ("connector", "prep")]
     if not content:
         return before
     first = content[0]
@@ -277,9 +365,12 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
         new_spans = _np_spans(content)
         if not spans or not new_spans:
             return before + repair
-        s0, s1 = spans[-1]
         n0, n1 = new_spans[0]
         new_np = content[n0:n1]
+        new_cls = {t.value for t in new_np if t.kind == "class"}
+        same = [sp for sp in spans
+                if new_cls & {t.value for t in before[sp[0]:sp[1]] if t.kind == "class"}]
+        s0, s1 = same[-1] if same else spans[-1]
         old_np = before[s0:s1]
         if not any(t.kind == "class" for t in new_np):
             cls = [t for t in old_np if t.kind == "class"]
@@ -326,13 +417,20 @@ def apply_structure(tokens: list[Token], notes: list[str]) -> tuple[list[Token],
                 i += 1
                 continue
             if nxt is not None and nxt.kind in NP_KINDS:
-                j = i + 1
-                while j < len(tokens) and tokens[j].kind in NP_KINDS:
-                    j += 1
+                j = np_end(tokens, i + 1)
                 out.append(Token("repair", "not", tok.word))
                 notes.append("an object said with 'not' was left out")
                 i = j
                 continue
+            if nxt is not None and nxt.kind in ("quantity", "amount"):
+                out.append(Token("repair", "not", tok.word))  # "not all of it, just a bit"
+                i += 2
+                continue
+            if tok.value != "not" and not any(t.kind in NP_KINDS or t.kind == "action"
+                                              for t in tokens[i + 1:]):
+                cancelled = tok.value  # "wipe the table, actually, don't"
+                out = []
+                break
             i += 1
             continue
         if skip_until_break:
