@@ -126,7 +126,8 @@ def compile_item(item: dict[str, Any], scenes: dict[str, list[dict[str, Any]]],
         raise CorpusError(f"{where}: scene must be one of {sorted(scenes)}")
     by_id = {o["id"]: o for o in scene}
     rng = np.random.default_rng(seed)
-    words, rays = [], []
+    words: list[dict[str, Any]] = []
+    rays: list[dict[str, Any]] = []
     t = 0.3
     for text, target, pause in _say(str(item.get("say", ""))):
         t += pause

@@ -13,7 +13,7 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -917,7 +917,7 @@ class CommandFuser:
                         what: str) -> _Resolved:
         """"the one closest to me", "the bigger bowl": the clear extreme, else a question."""
         px, py = self._person_xy()
-        keys = {
+        keys: dict[str, Callable[[SceneObject], float]] = {
             "closest_user": lambda o: math.dist(o.position[:2], (px, py)),
             "farthest_user": lambda o: -math.dist(o.position[:2], (px, py)),
             "biggest": lambda o: -o.width_m,
@@ -961,8 +961,9 @@ class CommandFuser:
         y = [o.position[1] for o in ordered]
         gaps = [abs(y[index] - y[k]) for k in (index - 1, index + 1) if 0 <= k < n]
         if gaps and min(gaps) < ORDER_MARGIN_M:  # two side by side, seen from the person
+            side = "right" if slot.from_right else "left"
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
-                             f"which {what}? two are about as far {'right' if slot.from_right else 'left'}")
+                             f"which {what}? two are about as far {side}")
         return _Resolved(chosen, (Candidate(chosen, 0.0),), "")
 
 

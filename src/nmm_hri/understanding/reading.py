@@ -15,7 +15,7 @@ asks about it instead of guessing.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
 from nmm_hri.messages import SceneObject, Word
@@ -70,8 +70,7 @@ def _raw_tokens(words: Sequence[Word]) -> list[_Raw]:
     return [_Raw(t, w) for w in words for t in split_tokens(w.text)]
 
 
-def _match(texts: list[str], i: int, table: frozenset[Phrase] | dict[Phrase, object],
-           longest: int) -> int:
+def _match(texts: list[str], i: int, table: Collection[Phrase], longest: int) -> int:
     """Length of the longest phrase of table starting at texts[i], 0 if none."""
     for n in range(min(longest, len(texts) - i), 0, -1):
         if tuple(texts[i:i + n]) in table:
