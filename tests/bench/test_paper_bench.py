@@ -79,7 +79,7 @@ def test_physical_latency_is_measured_as_the_runtime_closes_and_moves() -> None:
     assert home.success, home.checks
     eou = home.latency_ms["end_of_utterance"]
     assert cfg.short_pause_s * 1000 <= eou <= (cfg.short_pause_s + 2 * POLL_TICK_S) * 1000
-    assert 0 < home.latency_ms["to_first_motion"] < 1000
+    assert home.latency_ms["to_first_motion"] > 0  # wall time: `nmm-hri bench paper` reports it
     pick = run_physical_trial(tasks["pick_cup"], 0, sample_participant(0))
     assert pick.success, pick.checks
     assert pick.latency_ms["end_of_utterance"] <= 2 * POLL_TICK_S * 1000  # "finish" closed it

@@ -118,10 +118,10 @@ def test_lost_connection_mid_move_aborts_and_reports() -> None:
     robot, c, _ = make(FakeURController(time_scale=1.0))
     with robot:
         c.inject("drop", after_s=0.05)
-        t0 = time.monotonic()
         with pytest.raises(RobotDisconnected, match="lost the connection"):
             robot.move_pose(fk_tool(FAR), speed=0.05)
-        assert time.monotonic() - t0 < 0.5
+        # it gave up mid-move (the fake froze the arm when the link dropped), not at the end
+        assert c.motion is None and float(np.max(np.abs(c.q - FAR))) > 0.5
 
 
 def test_reduced_safety_mode_still_moves_but_safeguard_stop_does_not() -> None:
