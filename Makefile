@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 EXTRAS ?= sim,speech,vision,llm,ui,hardware,distributed,dev
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench install clean
+.PHONY: demo test lint bench screenshots install clean
 
 $(STAMP): pyproject.toml scripts/system-deps.sh scripts/install.sh
 	bash scripts/system-deps.sh
@@ -28,6 +28,11 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	MUJOCO_GL=egl $(VENV)/bin/nmm-hri bench all --out out/bench
+
+# the documentation's screenshots (docs/screenshots/*.png), taken by the browser tests; a
+# plain `make test` writes its screenshots into a temporary folder instead
+screenshots: $(STAMP)
+	NMM_HRI_SCREENSHOTS=$(CURDIR)/docs/screenshots MUJOCO_GL=egl $(PY) -m pytest tests/ui/test_page_e2e.py
 
 clean:
 	rm -rf $(VENV) out

@@ -27,7 +27,9 @@ CHROMIUM = os.environ.get("NMM_HRI_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                   "--no-first-run", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync"]
-SCREENSHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
+# screenshots go to a temporary folder; `make screenshots` sets NMM_HRI_SCREENSHOTS to
+# docs/screenshots to regenerate the documentation's (a plain test run writes no tracked file)
+SCREENSHOTS_ENV = "NMM_HRI_SCREENSHOTS"
 BENCH_JSON = Path(__file__).resolve().parents[2] / "out" / "ui" / "bench.json"
 # what the fake microphone says (a real synthesised voice, fed through the browser's
 # capture path); lead and tail silence leave room for the capture to open and close
@@ -163,6 +165,13 @@ def browser_context(playwright: Any, spoken_wav: SpokenWav) -> Iterator[Any]:
 
 
 @pytest.fixture(scope="session")
+def screenshots(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Where PageWatch.screenshot writes: $NMM_HRI_SCREENSHOTS, else a temporary folder."""
+    chosen = os.environ.get(SCREENSHOTS_ENV)
+    return Path(chosen) if chosen else tmp_path_factory.mktemp("screenshots")
+
+
+@pytest.fixture(scope="session")
 def bench() -> Iterator[dict[str, Any]]:
     """Figures the browser tests measure, written to out/ui/bench.json at the end."""
     figures: dict[str, Any] = {"machine": f"{os.cpu_count()} CPU cores",
@@ -175,9 +184,10 @@ def bench() -> Iterator[dict[str, Any]]:
 class PageWatch:
     """A page with every console error, page error and request recorded."""
 
-    def __init__(self, page: Any, origin: str) -> None:
+    def __init__(self, page: Any, origin: str, screenshots: Path) -> None:
         self.page = page
         self.origin = origin
+        self.screenshots = screenshots
         self.errors: list[str] = []
         self.requests: list[str] = []
         page.on("console", lambda m: self.errors.append(f"console.{m.type}: {m.text}")
@@ -218,9 +228,9 @@ class PageWatch:
             f"nmm.events.filter(e => e.kind === {k} && !e.replay).slice(-1)[0].payload")
 
     def screenshot(self, name: str) -> Path:
-        """A small PNG (256-colour palette) under docs/screenshots/."""
-        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-        path = SCREENSHOTS / f"{name}.png"
+        """A small PNG (256-colour palette) in the screenshots folder (see SCREENSHOTS_ENV)."""
+        self.screenshots.mkdir(parents=True, exist_ok=True)
+        path = self.screenshots / f"{name}.png"
         raw = self.page.screenshot()
         try:
             import io
@@ -234,23 +244,23 @@ class PageWatch:
         return path
 
 
-def open_page(context: Any, served: Served) -> PageWatch:
+def open_page(context: Any, served: Served, screenshots: Path) -> PageWatch:
     page = context.new_page()
-    watch = PageWatch(page, served.url)
+    watch = PageWatch(page, served.url, screenshots)
     page.goto(served.url + "/")
     page.wait_for_function("window.nmm && nmm.frames > 2 && nmm.state !== ''", timeout=30000)
     return watch
 
 
 @pytest.fixture()
-def ui(served: Served, browser_context: Any) -> Iterator[PageWatch]:
-    watch = open_page(browser_context, served)
+def ui(served: Served, browser_context: Any, screenshots: Path) -> Iterator[PageWatch]:
+    watch = open_page(browser_context, served, screenshots)
     yield watch
     watch.page.close()
 
 
 @pytest.fixture()
-def page_hearing(playwright: Any, served: Served, tmp_path: Path
+def page_hearing(playwright: Any, served: Served, tmp_path: Path, screenshots: Path
                  ) -> Iterator[Callable[[str], tuple[PageWatch, SpokenWav]]]:
     """make(text): a page in a new Chromium whose microphone says `text` (a real voice)."""
     with contextlib.ExitStack() as stack:
@@ -259,6 +269,6 @@ def page_hearing(playwright: Any, served: Served, tmp_path: Path
             if wav.path is None:
                 pytest.skip(f"no voice to feed the fake microphone: {wav.reason}")
             ctx = stack.enter_context(launch(playwright, wav))
-            return open_page(ctx, served), wav
+            return open_page(ctx, served, screenshots), wav
 
         yield make
