@@ -8,7 +8,6 @@ scored on seeded random layouts of the standard objects against the simulator's 
 
 from __future__ import annotations
 
-import os
 import time
 from typing import Any
 
@@ -20,8 +19,9 @@ from nmm_hri.perception.geometry import angle_between_deg
 from nmm_hri.perception.lowlight import LUX_LEVELS, simulate_low_light
 from nmm_hri.perception.pipeline import Perception, PerceptionConfig
 from nmm_hri.perception.self_filter import robot_mask_from_segmentation
+from nmm_hri.sim.gl_backend import configure_gl_backend
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+configure_gl_backend()  # EGL, else OSMesa, when headless and MUJOCO_GL unset
 
 
 def _segmentation(world: Any, hide_robot: bool) -> np.ndarray[Any, Any]:

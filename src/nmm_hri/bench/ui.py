@@ -57,7 +57,7 @@ def _server(time_scale: float, fps: float, log_dir: Path,
             start_timeout_s: float = 120.0) -> Iterator[str]:
     port = _free_port()
     log = log_dir / "server.log"
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = dict(os.environ)  # python -m nmm_hri.ui picks the GL backend when MUJOCO_GL is unset
     with open(log, "wb") as out:
         proc = subprocess.Popen(
             [sys.executable, "-m", "nmm_hri.ui", "--port", str(port), "--time-scale",

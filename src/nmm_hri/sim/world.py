@@ -7,7 +7,6 @@ simulator's truth as a SceneState, and renders the RGB-D camera and a side view.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -23,14 +22,15 @@ from nmm_hri.messages import (
     Skeleton,
     vec3,
 )
+from nmm_hri.sim.gl_backend import configure_gl_backend
 from nmm_hri.sim.human import SimHuman
 from nmm_hri.sim.layouts import make_layout
 from nmm_hri.sim.scene import SceneSpec, build_mjcf, look_at_xyaxes
 from nmm_hri.vocabulary import default_vocabulary
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+configure_gl_backend()  # EGL, else OSMesa, when headless and MUJOCO_GL unset
 
-import mujoco
+import mujoco  # noqa: E402  (after the GL backend is chosen)
 
 StepHook = Callable[["SimWorld"], None]
 

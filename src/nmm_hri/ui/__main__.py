@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from nmm_hri.ui.server import add_serve_arguments, serve
+from nmm_hri.sim.gl_backend import configure_gl_backend
+
+configure_gl_backend()  # before the server's modules can import mujoco
+
+from nmm_hri.ui.server import add_serve_arguments, serve  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
