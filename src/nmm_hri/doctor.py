@@ -215,7 +215,9 @@ def run_checks(args: argparse.Namespace) -> list[Check]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", metavar="HOST", help="check a UR controller's ports")
-    parser.add_argument("--timeout", type=float, default=0.5, help="seconds per port")
+    from nmm_hri.cli_args import positive_float
+
+    parser.add_argument("--timeout", type=positive_float, default=0.5, help="seconds per port")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--strict", action="store_true",
                         help="exit 1 if anything checked is missing")

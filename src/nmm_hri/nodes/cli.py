@@ -13,20 +13,23 @@ from nmm_hri.nodes.keys import STAGES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("stage", choices=[*STAGES, "router"])
+    from nmm_hri.cli_args import non_negative_float
+
+    p.add_argument("stage", choices=[*STAGES, "router"],
+                   help="the stage this process runs, or the Zenoh router")
     p.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
                    help=f"Zenoh endpoint to connect to (default {DEFAULT_ENDPOINT})")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
                    help="Zenoh endpoint to listen on (the router: tcp/0.0.0.0:7447)")
     p.add_argument("--rig", default="default", help="key prefix nmm/<rig>/...")
     p.add_argument("--session", help="sensors: a recorded session to replay")
-    p.add_argument("--rate", type=float, default=1.0,
+    p.add_argument("--rate", type=non_negative_float, default=1.0,
                    help="sensors: replay speed (1 = real time, 0 = as fast as possible)")
     p.add_argument("--robot", default="sim",
                    help="execution: sim | none | ur:HOST (real UR3e, twin-checked)")
     p.add_argument("--require", default="ui,speech",
                    help="execution: stages whose loss stops the robot (comma-separated)")
-    p.add_argument("--pace", type=float, default=1.0,
+    p.add_argument("--pace", type=non_negative_float, default=1.0,
                    help="execution (sim): simulated seconds per wall second (0 = flat out)")
     p.add_argument("--jsonl", action="store_true", help="ui: one JSON object per line")
     p.add_argument("--live", action="store_true",

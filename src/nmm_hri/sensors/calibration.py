@@ -183,19 +183,26 @@ def load_calibration(path: str | Path = DEFAULT_PATH) -> Mat4:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--method", choices=["table", "gripper"], default="table")
+    from nmm_hri.cli_args import positive_float, positive_int
+
+    p.add_argument("--method", choices=["table", "gripper"], default="table",
+                   help="table: the board lies at a known pose on the table; gripper: the arm "
+                        "holds it (hand-eye calibration)")
     p.add_argument("--camera", default="realsense", help="realsense | sim")
     p.add_argument("--serial", help="RealSense serial number")
     p.add_argument("--board", default="5x7", help="squares, e.g. 5x7")
-    p.add_argument("--square-m", type=float, default=0.04)
-    p.add_argument("--marker-m", type=float, default=0.03)
-    p.add_argument("--dictionary", default="DICT_5X5_100")
+    p.add_argument("--square-m", type=positive_float, default=0.04,
+                   help="side of one chessboard square (m)")
+    p.add_argument("--marker-m", type=positive_float, default=0.03,
+                   help="side of one ArUco marker (m)")
+    p.add_argument("--dictionary", default="DICT_5X5_100", help="the ArUco dictionary")
     p.add_argument("--board-pose", default="0.3,0.0,0.0,0.0",
                    help="table: x,y,z,yaw_deg of the board origin in the base frame")
     p.add_argument("--robot", metavar="HOST", help="gripper: the UR controller")
-    p.add_argument("--samples", type=int, default=8, help="gripper: board poses to record")
+    p.add_argument("--samples", type=positive_int, default=8,
+                   help="gripper: board poses to record")
     p.add_argument("--print-board", metavar="PNG", help="write the board image and exit")
-    p.add_argument("--out", default=str(DEFAULT_PATH))
+    p.add_argument("--out", default=str(DEFAULT_PATH), help="the calibration file to write")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -14,9 +14,11 @@ import asyncio
 import contextlib
 import json
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
+from nmm_hri.cli_args import UsageError, check_port_free, port, positive_float, positive_int
 from nmm_hri.errors import NmmHriError
 from nmm_hri.ui.hub import FRAME, Hub
 from nmm_hri.ui.speech_service import SpeechService, detect
@@ -263,21 +265,23 @@ def _scene_words(config: UiConfig) -> tuple[list[str] | None, list[str] | None]:
 
 
 def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--port", type=int, default=8765, help="port (default 8765)")
+    parser.add_argument("--port", type=port, default=8765, help="TCP port of the web page")
     parser.add_argument("--host", default="127.0.0.1",
-                        help="address to bind (default 127.0.0.1: this computer only)")
+                        help="address to bind (127.0.0.1: this computer only)")
     parser.add_argument("--layout", default="default", help="simulated scene layout")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--fps", type=float, default=15.0, help="camera frames per second")
-    parser.add_argument("--width", type=int, default=480, help="camera image width (px)")
-    parser.add_argument("--time-scale", type=float, default=1.0,
-                        help="simulated seconds per wall second (default 1: real time)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the simulated layout")
+    parser.add_argument("--fps", type=positive_float, default=15.0,
+                        help="camera frames per second")
+    parser.add_argument("--width", type=positive_int, default=480,
+                        help="camera image width (px)")
+    parser.add_argument("--time-scale", type=positive_float, default=1.0,
+                        help="simulated seconds per wall second (1: real time)")
     parser.add_argument("--no-confirm", action="store_true",
                         help="run verified programs without asking for confirmation")
     parser.add_argument("--journal", type=Path, default=None, help="session journal file")
     parser.add_argument("--voice", default="auto", choices=["auto", "piper", "espeak", "off"],
                         help="offline voice for spoken feedback, switched on per page "
-                             "(default auto: Piper if installed, else espeak-ng)")
+                             "(auto: Piper if installed, else espeak-ng)")
 
 
 def serve(args: argparse.Namespace) -> int:
@@ -286,7 +290,8 @@ def serve(args: argparse.Namespace) -> int:
                       image_width=args.width, time_scale=args.time_scale,
                       confirm=not args.no_confirm, journal=args.journal)
     try:
+        check_port_free(args.host, args.port)  # before the world, the models, the URL
         return run_server(args.port, args.host, config, voice=getattr(args, "voice", "auto"))
-    except UiError as exc:
-        print(f"nmm-hri: error: {exc}", flush=True)
+    except (UiError, UsageError) as exc:
+        print(f"nmm-hri: error: {exc}", file=sys.stderr, flush=True)
         return 2
