@@ -21,6 +21,7 @@ from nmm_hri.errors import NmmHriError
 
 APPLICATION_ID = 0x4E4D4D48  # "NMMH": marks the file as ours
 SCHEMA_VERSION = 1
+SQLITE_MAGIC = b"SQLite format 3\x00"  # the first 16 bytes of every SQLite 3 database
 
 
 class JournalError(NmmHriError):
@@ -39,10 +40,19 @@ class JournalRecord:
 class Journal:
     """Append-only journal. Thread-safe; one writer connection per instance."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, create: bool = True) -> None:
+        """create=False: open only an existing journal (`journal list` / `export`); a
+        missing, empty or foreign file is a JournalError and is never opened by SQLite, so
+        never written to."""
         self.path = Path(path)
         self._lock = threading.Lock()
         try:
+            if not create:
+                self._check_header()
+                self._db = sqlite3.connect(self.path, check_same_thread=False,
+                                           isolation_level=None)
+                self._check()
+                return
             self.path.parent.mkdir(parents=True, exist_ok=True)
             fresh = not self.path.exists() or self.path.stat().st_size == 0
             self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
@@ -55,6 +65,19 @@ class Journal:
             raise JournalError(f"{self.path} is not a readable NMM-HRI journal: {exc}") from None
         except OSError as exc:
             raise JournalError(f"cannot open the journal {self.path}: {exc.strerror}") from None
+
+    def _check_header(self) -> None:
+        """The file's first 100 bytes (the SQLite header) say whether it is a journal."""
+        if not self.path.is_file():
+            raise JournalError(f"no journal at {self.path}")
+        with self.path.open("rb") as fh:
+            header = fh.read(100)
+        if not header:
+            raise JournalError(f"{self.path} is empty: not an NMM-HRI journal")
+        if not header.startswith(SQLITE_MAGIC) or len(header) < 100:
+            raise JournalError(f"{self.path} is not an NMM-HRI journal (not an SQLite file)")
+        if int.from_bytes(header[68:72], "big") != APPLICATION_ID:  # PRAGMA application_id
+            raise JournalError(f"{self.path} is an SQLite file but not an NMM-HRI journal")
 
     def _create(self) -> None:
         self._db.execute(f"PRAGMA application_id={APPLICATION_ID}")
@@ -119,11 +142,14 @@ class Journal:
 
 
 def export_jsonl(journal: Journal, out: Path) -> int:
-    n = 0
+    """Write every record as one JSON line; nothing is written if a record is damaged, and
+    never over the journal itself."""
+    if out.exists() and out.resolve() == journal.path.resolve():
+        raise JournalError(f"the export would overwrite the journal {journal.path}; "
+                           "give another --out")
+    lines = [json.dumps({"id": rec.id, "wall_time": rec.wall_time,
+                         "session_t": rec.session_t, "kind": rec.kind,
+                         "payload": rec.payload}) + "\n" for rec in journal.records()]
     with out.open("w", encoding="utf-8") as fh:
-        for rec in journal.records():
-            fh.write(json.dumps({"id": rec.id, "wall_time": rec.wall_time,
-                                 "session_t": rec.session_t, "kind": rec.kind,
-                                 "payload": rec.payload}) + "\n")
-            n += 1
-    return n
+        fh.writelines(lines)
+    return len(lines)

@@ -74,3 +74,58 @@ def test_journal_cli_lists_and_exports(tmp_path: Path) -> None:
     exp = subprocess.run([sys.executable, "-m", "nmm_hri.cli", "journal", "export", str(path),
                           "--out", str(tmp_path / "j.jsonl")], capture_output=True, text=True)
     assert exp.returncode == 0 and (tmp_path / "j.jsonl").read_text().count("\n") == 1
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "nmm_hri.cli", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def _foreign_sqlite(path: Path) -> None:
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE t (x)")
+    db.commit()
+    db.close()
+
+
+@pytest.mark.parametrize("kind", ["empty", "text", "foreign_sqlite"])
+@pytest.mark.parametrize("action", ["export", "list"])
+def test_a_file_that_is_not_a_journal_is_refused_and_left_as_it_was(
+        tmp_path: Path, kind: str, action: str) -> None:
+    path = tmp_path / "notes.txt"
+    if kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "text":
+        path.write_text("shopping: milk, cups\n")
+    else:
+        _foreign_sqlite(path)
+    before, mtime = path.read_bytes(), path.stat().st_mtime_ns
+    proc = _cli("journal", action, str(path), "--out", str(tmp_path / "out.jsonl"))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "not an NMM-HRI journal" in proc.stderr, proc.stderr
+    assert path.read_bytes() == before and path.stat().st_mtime_ns == mtime
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]  # nothing beside it
+
+
+def test_opening_without_create_never_creates_a_journal(tmp_path: Path) -> None:
+    with pytest.raises(JournalError, match="no journal at"):
+        Journal(tmp_path / "missing.db", create=False)
+    assert not (tmp_path / "missing.db").exists()
+    empty = tmp_path / "empty.db"
+    empty.touch()
+    with pytest.raises(JournalError, match="is empty"):
+        Journal(empty, create=False)
+    assert empty.stat().st_size == 0
+
+
+def test_export_refuses_to_overwrite_the_journal_itself(tmp_path: Path) -> None:
+    path = tmp_path / "j.jsonl"  # a journal whose name ends like its export
+    with Journal(path) as j:
+        j.append("utterance", {"text": "home"}, 0.5)
+    before = path.read_bytes()
+    proc = _cli("journal", "export", str(path))  # the default --out is the same file
+    assert proc.returncode == 2 and "would overwrite the journal" in proc.stderr, proc.stderr
+    assert path.read_bytes() == before
+    with Journal(path, create=False) as j:
+        assert [r.payload for r in j.records()] == [{"text": "home"}]
