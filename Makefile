@@ -2,7 +2,7 @@
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
-EXTRAS ?= sim,speech,vision,llm,ui,hardware,distributed,dev
+EXTRAS ?= sim,speech,tts-gpl,vision,llm,ui,hardware,distributed,dev
 STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench screenshots install clean

@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON=${PYTHON:-python3.11}
-EXTRAS=${EXTRAS:-sim,speech,vision,llm,ui,hardware,distributed,dev}
+EXTRAS=${EXTRAS:-sim,speech,tts-gpl,vision,llm,ui,hardware,distributed,dev}
 VENV=.venv
 PY=$VENV/bin/python
 
