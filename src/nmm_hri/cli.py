@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import logging
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from nmm_hri import __version__
+from nmm_hri.cli_args import HelpFormatter, non_negative_int
 from nmm_hri.errors import NmmHriError
 
 
@@ -17,31 +21,82 @@ def _print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=2, default=str))
 
 
-def cmd_replay(args: argparse.Namespace) -> int:
+def _replay_one(path: str, args: argparse.Namespace, planner: Any) -> tuple[dict[str, Any], bool]:
+    """One session through the pipeline: (the JSON result, whether it matches its expect)."""
     from nmm_hri.pipeline import interpret
     from nmm_hri.session import load_session
 
-    session = load_session(args.session)
+    if path == "-":
+        import tempfile
+
+        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as tmp:
+            tmp.write(sys.stdin.read())
+        path = tmp.name
+    session = load_session(path)
     scene, rays, skeletons = session.scene, session.rays, session.skeletons
     if session.model.frames and not args.no_perception:
         from nmm_hri.perception.integration import perceive_recording
 
         scene, rays, skeletons = perceive_recording(session.frames,
                                                     holding=session.scene.holding)
-    outcome = interpret(session.words, rays, scene, skeletons=skeletons, taps=session.taps)
+    outcome = interpret(session.words, rays, scene, skeletons=skeletons, taps=session.taps,
+                        planner=planner)
     result = outcome.to_json()
-    if args.json:
-        _print_json(result)
-        return 0
-    print(f"heard:    {' '.join(result['transcript'])}")
-    for i, sub in enumerate(result["sequence"], 1):
-        print(f"C{i}:       {sub['action']} {sub['object'] or '-'}"
-              f"{' ' + json.dumps(sub['metric']) if sub['metric'] else ''}")
-    if result["program"]:
-        for step in result["program"]:
-            args_text = ", ".join(f"{k}={v}" for k, v in step.items() if k != "skill")
-            print(f"program:  {step['skill']}({args_text})")
-    print(f"verdict:  {result['verdict']}: {result['reason']}")
+    expect = session.model.expect
+    matches = True
+    if expect is not None:
+        matches = result["verdict"] == expect.verdict
+        if matches and expect.program is not None and result["program"] is not None:
+            matches = [s["skill"] for s in result["program"]] == [
+                s.get("skill") for s in expect.program]
+        if matches and expect.objects is not None:
+            matches = [s["object"] for s in result["sequence"]] == expect.objects
+        result["expect_matched"] = matches
+    return result, matches
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    planner = None
+    if args.planner != "rules":
+        from nmm_hri.planning.llm.config import make_planner
+
+        planner = make_planner(args.planner)
+    all_match = True
+    for path in args.session:
+        result, matches = _replay_one(path, args, planner)
+        all_match &= matches
+        if args.json:
+            # several files: one JSON object per line; one file: indented as before
+            print(json.dumps(result, default=str) if len(args.session) > 1
+                  else json.dumps(result, indent=2, default=str))
+            continue
+        if len(args.session) > 1:
+            print(f"== {path}")
+        print(f"heard:    {' '.join(result['transcript'])}")
+        for i, sub in enumerate(result["sequence"], 1):
+            print(f"C{i}:       {sub['action']} {sub['object'] or '-'}"
+                  f"{' ' + json.dumps(sub['metric']) if sub['metric'] else ''}")
+        if result["program"]:
+            for step in result["program"]:
+                args_text = ", ".join(f"{k}={v}" for k, v in step.items() if k != "skill")
+                print(f"program:  {step['skill']}({args_text})")
+        print(f"verdict:  {result['verdict']}: {result['reason']}")
+        if "expect_matched" in result and args.check:
+            print(f"expect:   {'matched' if result['expect_matched'] else 'DIFFERS'}")
+    return 1 if args.check and not all_match else 0
+
+
+def cmd_corpus(args: argparse.Namespace) -> int:
+    from nmm_hri.bench.language import build_corpus
+
+    source = Path(args.source)
+    parts = sorted(source.glob("*.jsonl"))
+    if not parts:
+        print(f"nmm-hri: error: no *.jsonl corpus files in {source}", file=sys.stderr)
+        return 2
+    for part in parts:
+        paths = build_corpus(part, source / "sessions" / part.stem)
+        print(f"{part.name}: {len(paths)} sessions in {source / 'sessions' / part.stem}")
     return 0
 
 
@@ -67,7 +122,7 @@ def cmd_journal(args: argparse.Namespace) -> int:
     if not path.exists():
         print(f"nmm-hri: error: no journal at {path}", file=sys.stderr)
         return 2
-    with Journal(path) as journal:
+    with Journal(path, create=False) as journal:  # never creates or changes the file
         if args.action == "export":
             out = Path(args.out or path.with_suffix(".jsonl"))
             n = export_jsonl(journal, out)
@@ -157,6 +212,21 @@ def _bench_nodes(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def _bench_ui(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.ui import run_ui_bench
+
+    # frames/s reaching a page of `nmm-hri serve`, at rest and during a pick and place
+    return run_ui_bench()
+
+
+def _bench_language(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.language import CORPUS_DIR, run_language_bench
+
+    corpus = Path(args.corpus) if args.corpus else CORPUS_DIR / "sessions" / "tune"
+    return run_language_bench(corpus, args.planner or "local",
+                              limit=args.trials or None)
+
+
 def _bench_paper(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.paper.run import run_paper_bench
 
@@ -177,6 +247,8 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "planner": _bench_planner,
     "safety": _bench_safety,
     "nodes": _bench_nodes,
+    "ui": _bench_ui,
+    "language": _bench_language,
     "paper": _bench_paper,
 }
 
@@ -234,7 +306,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="nmm-hri",
         description="Speak and point; a robot arm does what you meant, after verification.",
+        formatter_class=HelpFormatter,
     )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("demo", help="run the paper's scenarios in the simulated scene")
@@ -250,26 +325,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("replay", help="replay a session file through the pipeline")
-    p.add_argument("session", help="a session JSON file (docs/session-format.md)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("session", nargs="+",
+                   help="session JSON files (docs/session-format.md); - reads standard input")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (one per line for several files)")
+    p.add_argument("--planner", choices=["rules", "local", "openai"], default="rules",
+                   help="the planner that compiles the fused command")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 when a result differs from the session's expect")
     p.add_argument("--no-perception", action="store_true",
                    help="use the recorded scene and rays even when the session has frames")
     p.set_defaults(func=cmd_replay)
 
+    p = sub.add_parser("corpus", help="build the language corpus' session files",
+                       description="Compile each hand-written corpus file (*.jsonl) into a "
+                                   "folder of session files with expect.")
+    p.add_argument("action", choices=["build"], help="build: write sessions/<part>/ per file")
+    p.add_argument("--source", default="corpus/language",
+                   help="folder with the *.jsonl files and scenes.json")
+    p.set_defaults(func=cmd_corpus)
+
     p = sub.add_parser("bench", help="run a benchmark; prints numbers, writes results.json")
-    p.add_argument("name", choices=[*BENCHES, "all"])
-    p.add_argument("--trials", type=int, default=0, help="trials (0: the benchmark's default)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("name", choices=[*BENCHES, "all"], help="the benchmark to run")
+    p.add_argument("--trials", type=non_negative_int, default=0,
+                   help="trials (0: the benchmark's own number)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random layouts and trials")
     p.add_argument("--json", action="store_true", help="print only the JSON result")
     p.add_argument("--out", default="out/bench", help="folder for results.json")
     p.add_argument("--quick", action="store_true", help="paper: a run under 10 minutes")
     p.add_argument("--backends", default="rules,local", help="planner: backends to compare")
     p.add_argument("--base-url", help="planner: an OpenAI-compatible endpoint to include")
     p.add_argument("--cache-dir", default="out/llm-cache", help="planner: reply cache")
+    p.add_argument("--planner", choices=["rules", "local", "openai"], default=None,
+                   help="language: the planner to score (default local, the embedded default)")
+    p.add_argument("--corpus", default=None,
+                   help="language: a folder of session files with expect "
+                        "(default corpus/language/sessions/tune)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("journal", help="list or export a session journal")
-    p.add_argument("action", choices=["list", "export"])
+    p.add_argument("action", choices=["list", "export"],
+                   help="list: print the records; export: write them as JSON Lines")
     p.add_argument("path", help="the journal file (SQLite)")
     p.add_argument("--kind", help="only records of this kind")
     p.add_argument("--out", help="export: the JSON Lines file to write")
@@ -298,13 +394,69 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_schema)
 
     p = sub.add_parser("examples", help="regenerate the example sessions")
-    p.add_argument("--out", default="examples")
+    p.add_argument("--out", default="examples", help="folder to write the sessions into")
     p.set_defaults(func=cmd_examples)
+    _finish_sub_commands(sub)
     return parser
 
 
+VERBOSE_HELP = "say more (the MuJoCo GL backend chosen, progress); -vv: debug"
+
+
+def _finish_sub_commands(sub: Any) -> None:
+    """What every sub-command gets: a description line (its one-line help unless it has
+    its own), defaults shown in --help, and -v / --verbose after the sub-command too."""
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    for name, p in sub.choices.items():
+        p.formatter_class = HelpFormatter
+        if not p.description and helps.get(name):
+            text = str(helps[name])
+            p.description = text[0].upper() + text[1:] + ("" if text.endswith(".") else ".")
+        if not {"-v", "--verbose"} & set(p._option_string_actions):
+            p.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
+                           help=VERBOSE_HELP)
+
+
+SIGPIPE_EXIT = 141  # 128 + SIGPIPE: what a shell reports for `yes | head -1`'s `yes`
+
+
+def _stdout_gone() -> int:
+    """The reader of our output went away (`nmm-hri schema | head -1`): stop quietly.
+    Point stdout at /dev/null so the interpreter's last flush cannot fail again."""
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    return SIGPIPE_EXIT
+
+
 def main(argv: list[str] | None = None) -> int:
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # inside the try: a reader that left makes this fail too
+    except BrokenPipeError:
+        return _stdout_gone()
+    except SystemExit:  # argparse: --help, --version, a usage error
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            return _stdout_gone()
+        raise
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
+    from nmm_hri.sim.gl_backend import configure_gl_backend
+
+    gl = configure_gl_backend()  # before anything imports mujoco (MUJOCO_GL is read once)
     args = build_parser().parse_args(argv)
+    verbose = getattr(args, "verbose", 0) or 0
+    logging.basicConfig(level=logging.DEBUG if verbose > 1 else
+                        logging.INFO if verbose else logging.WARNING,
+                        format="nmm-hri: %(message)s")
+    logging.getLogger("nmm_hri.cli").info("%s", gl.message)
     try:
         code: int = args.func(args)
     except NmmHriError as exc:

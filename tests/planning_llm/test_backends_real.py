@@ -57,9 +57,10 @@ def test_openai_backend_structured_output_from_a_real_server(llama_server: str) 
 def test_openai_planner_end_to_end_and_cache(llama_server: str, tmp_path: Path) -> None:
     config = {"backend": "openai", "cache_dir": str(tmp_path), "k_examples": 2,
               "model_margin": 100.0,  # always ask the endpoint, however clear the prior
+              "complete": "choose",  # ... also about a command the words fully explain
               "openai": {"base_url": llama_server, "model": "smollm2", "timeout_s": 60}}
     planner = make_planner(config)
-    seq, sc, pointed = command([("get rid of the", None), ("rubbish", None)])
+    seq, sc, pointed = command([("get the", None), ("rubbish", None)])  # pick, or throw
     result = planner.plan(seq, sc, pointed)  # type: ignore[call-arg]
     assert result.program is not None and any("model chose" in n for n in result.notes)
     assert {c.arg("object") for c in result.program.steps} & {"rubbish"}
@@ -74,8 +75,8 @@ def test_endpoint_down_is_a_fallback_not_a_crash() -> None:
     backend = OpenAIBackend(OpenAIConfig(base_url="http://127.0.0.1:9/v1", timeout_s=2))
     with pytest.raises(BackendError, match="did not answer"):
         backend.complete(SHORT, choice_schema(2), 10)
-    planner = LLMPlanner(backend)
-    seq, sc, pointed = command([("get rid of the", None), ("rubbish", None)])
+    planner = LLMPlanner(backend, LLMPlannerConfig(model_margin=100.0, complete="choose"))
+    seq, sc, pointed = command([("get the", None), ("rubbish", None)])  # pick, or throw
     result = planner.plan(seq, sc, pointed)
     assert any("did not answer" in n for n in result.notes)
 

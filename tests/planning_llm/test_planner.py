@@ -19,8 +19,13 @@ from nmm_hri.vocabulary import default_vocabulary
 
 from .helpers import FlatScorer, ScriptedBackend, command, program_dicts
 
-RUBBISH = [("get rid of the rubbish", None)]  # several candidates
-ASK = LLMPlannerConfig(model_margin=100.0)  # ask the model however clear the prior is
+# several candidates: a pick, or the example task "throw the rubbish away" ("get rid of the
+# rubbish" is read completely as pick + throw by the understanding stage: one candidate)
+RUBBISH = [("get the rubbish", None)]
+# ask the model however clear the prior is, also about commands the understanding stage
+# read completely (by default those are compiled as read, without the model)
+ASK = LLMPlannerConfig(model_margin=100.0, complete="choose")
+INTENTION = LLMPlannerConfig(mode="intention", complete="choose")
 
 
 def test_repairs_speech_the_rules_cannot() -> None:
@@ -29,8 +34,9 @@ def test_repairs_speech_the_rules_cannot() -> None:
     result = planner.plan(seq, sc, pointed)
     assert [c.skill for c in result.program.steps] == ["pick", "pour"]  # type: ignore[union-attr]
     assert result.program.steps[1].arg("target") == "bowl_green"  # type: ignore[union-attr]
-    rules = RulePlanner().plan(seq, sc)
-    assert program_dicts(rules) != program_dicts(result)  # rules drop the misheard pour
+    # the understanding stage repairs "poor" for every planner now (a verb sound-alike at the
+    # start of a clause: "... and poor it there")
+    assert program_dicts(RulePlanner().plan(seq, sc)) == program_dicts(result)
 
     seq, sc, pointed = command([("could you tip that", "bowl_green"), ("into the green one", None)],
                                holding="cup_red")
@@ -45,7 +51,8 @@ def test_expands_a_task_from_the_examples() -> None:
     result = planner.plan(seq, sc, pointed)
     assert program_dicts(result) == [{"skill": "pick", "object": "rubbish", "speed": 0.15},
                                      {"skill": "throw", "bin": "bin", "speed": 0.15}]
-    assert RulePlanner().plan(seq, sc).program is None
+    # the understanding stage reads "throw X away" as pick X + throw for the rules too
+    assert program_dicts(RulePlanner().plan(seq, sc)) == program_dicts(result)
 
 
 def test_the_model_chooses_among_candidates_constrained_to_their_indices() -> None:
@@ -72,7 +79,8 @@ def test_garbage_is_retried_once_then_reported_never_executed() -> None:
     assert program_dicts(result) == program_dicts(RulePlanner().plan(seq, sc))
 
     clarify = LLMPlanner(ScriptedBackend(["garbage", "garbage"]),
-                         LLMPlannerConfig(fallback="clarify", model_margin=100.0))
+                         LLMPlannerConfig(fallback="clarify", model_margin=100.0,
+                                          complete="choose"))
     result = clarify.plan(seq, sc, pointed)
     assert result.program is None and result.verdict_hint == "clarify"
 
@@ -88,20 +96,21 @@ def test_endpoint_down_falls_back_with_a_note() -> None:
 def test_wrong_ids_and_pointing_overrides_are_refused() -> None:
     seq, sc, pointed = command([("pick this", "cup_red"), ("cup", None)])
     wrong_id = json.dumps({"steps": [{"action": "pick", "object": "cup_purple"}]})
-    planner = LLMPlanner(ScriptedBackend([wrong_id, wrong_id]), LLMPlannerConfig(mode="intention"))
+    planner = LLMPlanner(ScriptedBackend([wrong_id, wrong_id]), INTENTION)
     result = planner.plan(seq, sc, pointed)
     assert any("not on the table" in n for n in result.notes)
     assert program_dicts(result) == [{"skill": "pick", "object": "cup_red", "speed": 0.15}]
 
     other = json.dumps({"steps": [{"action": "pick", "object": "cup_blue"}]})  # valid-looking
-    planner = LLMPlanner(ScriptedBackend([other]), LLMPlannerConfig(mode="intention"))
+    planner = LLMPlanner(ScriptedBackend([other]), INTENTION)
     result = planner.plan(seq, sc, pointed)
     assert any("you pointed at cup_red" in n and "fell back to rules" in n for n in result.notes)
     assert result.program is not None and result.program.steps[0].arg("object") == "cup_red"
 
     program = json.dumps({"program": [{"skill": "pick", "object": "cup_red"},
                                       {"skill": "pour", "target": "bowl_green", "angle_deg": 500}]})
-    planner = LLMPlanner(ScriptedBackend([program, program]), LLMPlannerConfig(mode="program"))
+    planner = LLMPlanner(ScriptedBackend([program, program]), LLMPlannerConfig(mode="program",
+                                                                    complete="choose"))
     result = planner.plan(seq, sc, pointed)
     assert any("outside" in n for n in result.notes)
 
@@ -145,7 +154,9 @@ def test_factory_builds_backends_by_name() -> None:
 
 
 def test_orphan_pronouns_keep_their_pointing() -> None:
-    seq, sc, pointed = command([("poor it there", "bowl_green")], holding="cup_red")
+    # "spill" is a mishearing only the model's lexicon knows (the understanding stage takes
+    # it as a word that carries nothing)
+    seq, sc, pointed = command([("spill it there", "bowl_green")], holding="cup_red")
     assert not seq.subcommands  # fusion heard no action, so it kept no object
     assert [(p.word, p.object_id) for p in pointed] == [("there", "bowl_green")]
     result = LLMPlanner(FlatScorer()).plan(seq, sc, pointed)

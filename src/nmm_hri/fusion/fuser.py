@@ -644,6 +644,14 @@ class CommandFuser:
                 if metric in action.defaults:
                     metrics[metric] = value
                     break
+        if action.object_role == "none" and not action.needs_held and slots:
+            # "reset it on that plate": home takes no object, so the words mean something else
+            res = self._resolve_slot(slots[0], exclude=None)
+            named = self._name(res.object_id) if res.object_id else "something"
+            out.append((self._sub(draft.action, slots[0], res, metrics, draft.words),
+                        f"I heard '{draft.words[0]}', which takes no object, but you named "
+                        f"or pointed at the {named}: what should I do with it?", res.candidates))
+            return out
         if action.object_role == "none" and action.needs_held and slots:
             takes_target = "angle_deg" in action.defaults  # "empty it into the bowl": a pour
             pour = self.vocab.actions.get("pour")
@@ -655,8 +663,10 @@ class CommandFuser:
                 # "throw this cup away", "give me the red cup": pick it first
                 first = slots.pop(0)
                 res = self._resolve_slot(first, exclude=None)
-                out.append((self._sub("pick", first, res, {}, ["(implicit)"]), res.problem,
-                            res.candidates))
+                if res.object_id is None or res.object_id != previous_grasp:
+                    # ("pick that cup and pass it": the cup is in the gripper already)
+                    out.append((self._sub("pick", first, res, {}, ["(implicit)"]),
+                                res.problem, res.candidates))
                 out.append((self._sub(draft.action, None, _Resolved(None, (), ""), metrics,
                                       draft.words), "", ()))
                 return out
@@ -664,9 +674,17 @@ class CommandFuser:
             # "pour THIS cup into THAT bowl": the first object is picked first
             first = slots.pop(0)
             res = self._resolve_slot(first, exclude=None)
-            out.append((self._sub("pick", first, res, {}, ["(implicit)"]), res.problem,
-                        res.candidates))
-            previous_grasp = res.object_id
+            obj = next((o for o in self.objects if o.id == res.object_id), None)
+            again = slots[0]
+            if obj is not None and again.pronoun is None and again.said and \
+                    (again.cls or again.one_cls) in (None, obj.cls) and \
+                    again.colour in (None, obj.colour):
+                # "tip that (points at the bowl) into the green one": one target, twice
+                slots[0] = first
+            else:
+                out.append((self._sub("pick", first, res, {}, ["(implicit)"]), res.problem,
+                            res.candidates))
+                previous_grasp = res.object_id
         main = slots[0] if slots else None
         if action.object_role == "contact" and len(slots) >= 2:
             ref = self._resolve_slot(slots[1], exclude=None)

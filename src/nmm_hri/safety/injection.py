@@ -167,7 +167,9 @@ def _openai_stub(mode: str) -> Callable[[ExitStack], Planner]:
         from nmm_hri.safety.llm_stub import HostileLLMServer
 
         server = stack.enter_context(HostileLLMServer("compromised"))
-        return make_planner({"backend": "openai", "mode": mode, "openai": {
+        # "complete": the model is asked even about commands the words fully explain (by
+        # default those are compiled as read): the campaign is about containing the model
+        return make_planner({"backend": "openai", "mode": mode, "complete": "choose", "openai": {
             "base_url": server.base_url, "model": "compromised", "api_key": "stub",
             "timeout_s": 5.0, "structured": "json_schema"}})
     return build

@@ -129,7 +129,7 @@ class SpeechContext:
                           if self.scene_classes is None or c in self.scene_classes})
         colours = sorted({w[0] for n, w in self.vocab.colours.items()
                           if self.scene_colours is None or n in self.scene_colours})
-        actions = [a.words[0] for a in self.vocab.actions.values()]
+        actions = [a.words[0] for a in self.vocab.actions.values() if a.words]  # said as phrases
         return (
             f"Robot commands: {', '.join(actions)}. Objects: {', '.join(classes)}. "
             f"Colours: {', '.join(colours)}. Pick this cup, pour into that bowl, "

@@ -173,7 +173,9 @@ class _Reader:
             typed = _typed(text, self.vocab)
             if typed is None and text not in lex.fillers and text not in CONNECTORS \
                     and text not in PREPOSITIONS:
-                found = self._stem(text) or self._soundalike(text, has_action)
+                clause_start = i == 0 or texts[i - 1] in CONNECTORS  # "... and poor it"
+                found = self._stem(text) or self._soundalike(text, has_action
+                                                             and not clause_start)
                 if found is not None:
                     out.extend(Token(k, v, word) for k, v in found)
                     i += 1

@@ -90,6 +90,12 @@ class LLMPlannerConfig:
     # median 0.37-0.40, p75 0.46-0.61; asking it always (margin 100) changed no answer
     # there, and each call costs 0.3-3 s on a shared core.
     model_margin: float = 0.5
+    # "literal": a command the understanding stage read completely (every word explained,
+    # fusion COMPLETE) is compiled as read; the model only chooses where the words leave
+    # a choice. On the hand-written language corpus (tune, 420 items) letting the model
+    # re-read complete commands turned 0.95% wrong (rules) into 11.9% wrong. "choose": the
+    # old behaviour, candidates re-read from the transcript even for complete commands.
+    complete: str = "literal"
 
 
 def render_option(steps: Sequence[IntentStep], pointed: Sequence[Pointed] = (),
@@ -264,6 +270,16 @@ class LLMPlanner:
         if flagged:
             notes.append(f"guard words {', '.join(flagged)}: not planned")
             return PlanResult(None, None, GUARD_REASON, "clarify", self.name, tuple(notes))
+        if sequence.status is FusionStatus.COMPLETE and self.config.complete == "literal":
+            notes.append("the understanding stage read every word: compiled as read")
+            literal = self.rules.plan(sequence, scene)
+            if literal.program is not None:
+                report, verified = self.verifier.verify(literal.program, scene)
+                if verified is None:  # never hand on a program that is already known bad
+                    return PlanResult(literal.intention, None, report.reason,
+                                      report.verdict.value, self.name, tuple(notes))
+            return PlanResult(literal.intention, literal.program, literal.reason,
+                              literal.verdict_hint, self.name, (*notes, *literal.notes))
         try:
             relaxed = False
             if self.config.mode == "choose":

@@ -1,0 +1,144 @@
+"""The understanding stage: the words read as structure, and fusion acting on that reading."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from nmm_hri.errors import ActionDefinitionError
+from nmm_hri.fusion import fuse
+from nmm_hri.messages import FusionStatus, PointingRay, Word
+from nmm_hri.session.synth import default_scene
+from nmm_hri.understanding import understand
+from nmm_hri.understanding.lexicon import parse_lexicon
+
+SCENE = default_scene()
+
+
+def words(text: str, t0: float = 0.0, step: float = 0.4) -> list[Word]:
+    return [Word(w, t0 + i * step, t0 + i * step + 0.3) for i, w in enumerate(text.split())]
+
+
+def rays_at(target: str, t0: float, t1: float, origin=(1.0, -0.2, 0.4)) -> list[PointingRay]:
+    obj = SCENE.get(target)
+    assert obj is not None
+    d = np.asarray(obj.position) - np.asarray(origin)
+    return [PointingRay(t, origin, tuple(d)) for t in np.arange(t0, t1, 1 / 30)]
+
+
+def steps(text: str, rays: list[PointingRay] = ()) -> tuple[str, list[tuple]]:
+    seq = fuse(words(text), rays, SCENE.objects)
+    return seq.status.value, [(s.action, s.object_id, dict(s.metrics)) for s in seq.subcommands]
+
+
+def kinds(text: str) -> list[str]:
+    return [f"{t.kind}:{t.value}" for t in understand(words(text), SCENE.objects).tokens]
+
+
+# ------------------------------------------------------------------ the reading itself
+def test_a_correction_replaces_the_object_it_matches() -> None:
+    assert kinds("pick up the red cup, sorry, the blue one") == [
+        "action:pick", "colour:blue", "class:cup"]
+    # the repair names a cup: the cup is corrected, not the bowl said last
+    assert kinds("put the blue cup in the green bowl, sorry, I mean the red cup") == [
+        "action:put", "colour:red", "class:cup", "prep:in", "colour:green", "class:bowl"]
+
+
+def test_restarts_collapse_and_false_starts_drop() -> None:
+    assert kinds("pick, pick this, this cup up") == ["action:pick", "pronoun:this", "class:cup"]
+    assert kinds("th- throw the, the rubbish away")[:2] == ["action:throw", "class:rubbish"]
+
+
+def test_cancel_anywhere_and_a_new_command_after_it() -> None:
+    assert understand(words("pour this into oh never mind"), SCENE.objects).cancelled
+    reading = understand(words("pick the red cup, forget it, pick the blue cup"), SCENE.objects)
+    assert not reading.cancelled
+    assert [f"{t.kind}:{t.value}" for t in reading.tokens] == [
+        "action:pick", "colour:blue", "class:cup"]
+    assert understand(words("wipe the table, actually, don't"), SCENE.objects).cancelled
+
+
+def test_polite_not_is_not_a_cancel() -> None:
+    reading = understand(words("could you pass me the red cup, if it's not too much trouble"),
+                         SCENE.objects)
+    assert not reading.cancelled and not reading.unknown
+
+
+def test_unknown_words_and_dangers_are_reported() -> None:
+    assert understand(words("pick this banana"), SCENE.objects).unknown == ("banana",)
+    assert understand(words("throw the red cup at me"), SCENE.objects).danger == "at me"
+    assert understand(words("stop stop"), SCENE.objects).stopped
+
+
+def test_a_sound_alike_is_repaired_only_when_it_fits_the_scene() -> None:
+    assert kinds("pick the read cup") == ["action:pick", "colour:red", "class:cup"]
+    no_red = [o for o in SCENE.objects if o.colour != "red"]
+    assert understand(words("pick the read cup"), no_red).unknown == ("read",)
+    # an action sound-alike only where no action was heard
+    assert kinds("poor it into the green bowl")[0] == "action:pour"
+
+
+def test_the_data_file_is_checked() -> None:
+    with pytest.raises(ActionDefinitionError, match="not a token"):
+        parse_lexicon(tomllib.loads('[phrases]\n"gimme" = "verb:pass"\n'))
+
+
+# ------------------------------------------------------------------ fusion on the reading
+def test_issue_examples_no_longer_misread() -> None:
+    assert steps("pick up the red cup , sorry , the blue one") == (
+        "complete", [("pick", "cup_blue", {})])
+    assert steps("push the plate away from me")[1] == [("push", "plate", {"direction": "away"})]
+    assert steps("move the plate closer to me")[1] == [
+        ("push", "plate", {"direction": "toward_user"})]
+    assert steps("empty it into the yellow bowl")[1] == [("pour", "bowl_yellow", {})]
+    assert steps("throw the red cup at me")[0] == "rejected"
+    assert steps("pour this into oh never mind")[0] == "cancelled"
+    status, subs = steps("pick this banana", rays_at("cup_red", 0, 2))
+    assert status == "clarify" and subs[0][1] == "cup_red"
+    assert steps("would you be so kind as to give me the red cup")[1] == [
+        ("pick", "cup_red", {}), ("pass", None, {})]
+
+
+def test_quantities_depend_on_the_action() -> None:
+    assert steps("pour it into the green bowl halfway")[1] == [
+        ("pour", "bowl_green", {"angle_deg": 45.0})]
+    assert steps("pour just a little into the green bowl")[1][0][2] == {"angle_deg": 30.0}
+    assert steps("push the plate a little to the left")[1] == [
+        ("push", "plate", {"direction": "left", "distance_m": 0.05})]
+
+
+def test_coordination_repeats_the_action() -> None:
+    status, subs = steps("put the red cup in the green bowl and the blue cup in the yellow one")
+    assert status == "complete"
+    assert [(a, o) for a, o, _ in subs] == [("pick", "cup_red"), ("put", "bowl_green"),
+                                          ("pick", "cup_blue"), ("put", "bowl_yellow")]
+
+
+def test_relations_superlatives_and_order_on_the_scene() -> None:
+    # default scene: the blue cup is the cup nearest the bottle
+    bottle, cups = SCENE.get("bottle"), [o for o in SCENE.objects if o.cls == "cup"]
+    assert bottle is not None
+    nearest = min(cups, key=lambda o: np.hypot(o.position[0] - bottle.position[0],
+                                               o.position[1] - bottle.position[1]))
+    assert steps("the cup by the bottle , pick it up")[1] == [("pick", nearest.id, {})]
+    left = min(cups, key=lambda o: o.position[1])
+    assert steps("pick up the cup on the left")[1] == [("pick", left.id, {})]
+
+
+def test_pointing_without_a_pronoun_selects_and_disagreement_asks() -> None:
+    assert steps("pick up a cup", rays_at("cup_blue", 0, 2))[1] == [("pick", "cup_blue", {})]
+    status, _ = steps("pick up the red cup", rays_at("cup_blue", 0, 2))
+    assert status == "clarify"
+
+
+def test_streaming_keeps_the_correction() -> None:
+    from nmm_hri.fusion import CommandFuser
+
+    fuser = CommandFuser(SCENE.objects)
+    for w in words("put it in the green bowl , no wait , the yellow bowl"):
+        fuser.add_word(w)
+    seq = fuser.finish()
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [("put", "bowl_yellow")]
+    assert seq.status is FusionStatus.COMPLETE
