@@ -142,3 +142,17 @@ def test_streaming_keeps_the_correction() -> None:
     seq = fuser.finish()
     assert [(s.action, s.object_id) for s in seq.subcommands] == [("put", "bowl_yellow")]
     assert seq.status is FusionStatus.COMPLETE
+
+
+def test_the_bin_is_where_a_throw_goes() -> None:
+    assert steps("put the rubbish in the bin")[1] == [("pick", "rubbish", {}), ("throw", None, {})]
+    assert steps("toss the rubbish in the trash")[1] == [("pick", "rubbish", {}),
+                                                         ("throw", None, {})]
+
+
+def test_describing_words_before_a_noun_are_harmless_but_unknown_nouns_are_not() -> None:
+    assert steps("pick up the lovely red cup")[1] == [("pick", "cup_red", {})]
+    assert understand(words("pick up the awfully red cup"), SCENE.objects).unknown == ()
+    assert understand(words("pour it between the bowls"), SCENE.objects).unknown == ("between",)
+    status, _ = steps("pick up the turquoise cup")
+    assert status == "clarify"  # a colour no cup has, not any cup

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from nmm_hri.errors import NmmHriError
+from nmm_hri.fusion import FusionConfig
 from nmm_hri.messages import Intention, IntentStep, Verdict
 from nmm_hri.vocabulary import default_vocabulary
 
@@ -42,6 +43,8 @@ RAY_NOISE_DEG = 1.5
 PAUSE_COMMA_S = 0.25
 PAUSE_HESITATION_S = 0.38  # + the 0.08 s gap: about the fuser's 0.4 s end-of-command pause
 NO_MOTION = ("clarify", "cancel", "refuse")
+# every word of an item belongs to one command: no pause shorter than 3 s ends it early
+WHOLE_UTTERANCE = FusionConfig(pause_s=3.0, short_pause_s=3.0)
 _STEP = re.compile(r"^(\w+)(?:\s+(\w+))?((?:\s+\w+=[\w.]+)*)$")
 
 
@@ -279,7 +282,7 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def run_language_bench(corpus: Path, planner_name: str = "rules",
-                       limit: int | None = None) -> dict[str, Any]:
+                       limit: int | None = None, endpointing: bool = True) -> dict[str, Any]:
     """Replay every session file in corpus (a folder) and score it against its item."""
     from nmm_hri.pipeline import interpret
     from nmm_hri.planning.llm.config import make_planner
@@ -302,7 +305,8 @@ def run_language_bench(corpus: Path, planner_name: str = "rules",
         understand(session.words, session.scene.objects)
         stage_ms.append((time.perf_counter() - t0) * 1e3)
         t0 = time.perf_counter()
-        outcome = interpret(session.words, session.rays, session.scene, planner=planner)
+        outcome = interpret(session.words, session.rays, session.scene, planner=planner,
+                            fusion_config=None if endpointing else WHOLE_UTTERANCE)
         total_ms.append((time.perf_counter() - t0) * 1e3)
         result = score(meta["expect"], session.scene.holding, outcome.verdict,
                        outcome.intention)

@@ -560,7 +560,8 @@ class CommandFuser:
             resolved = self._resolve_draft(draft, previous_grasp)
             self._chosen.extend(sub.object_id for sub, _, _ in resolved if sub.object_id)
             step = [(sub.action, sub.object_id, sub.metrics) for sub, _, _ in resolved]
-            if step == last_step and not draft.after_connector and not draft.again_of:
+            if (step and last_step and step[-1] == last_step[-1] and not draft.after_connector
+                    and not draft.again_of and all(s[0] == "pick" for s in step[:-1])):
                 continue  # said twice ("throw the rubbish, throw the rubbish away")
             last_step = step
             for sub, problem, cands in resolved:
@@ -644,6 +645,17 @@ class CommandFuser:
                 if metric in action.defaults:
                     metrics[metric] = value
                     break
+        if action.object_role == "none" and action.needs_held:
+            # "throw it in the bin": the bin is where a throw goes anyway
+            slots = [s for s in slots if s.cls != "bin"]
+        elif action.object_role == "target" and slots and slots[-1].cls == "bin":
+            # "put the rubbish in the bin" is a throw, "pour it into the bin" an empty
+            other = self.vocab.actions.get("flush" if "angle_deg" in action.defaults
+                                           else "throw")
+            if other is not None:
+                draft = dataclasses.replace(draft, action=other.name)
+                action = other
+                slots = slots[:-1]
         if action.object_role == "none" and not action.needs_held and slots:
             # "reset it on that plate": home takes no object, so the words mean something else
             res = self._resolve_slot(slots[0], exclude=None)
@@ -676,7 +688,11 @@ class CommandFuser:
             res = self._resolve_slot(first, exclude=None)
             obj = next((o for o in self.objects if o.id == res.object_id), None)
             again = slots[0]
-            if obj is not None and again.pronoun is None and again.said and \
+            again_res = self._resolve_slot(again, exclude=None) if obj is not None else res
+            same = obj is not None and (again_res.object_id == obj.id or (
+                again_res.object_id is None
+                and obj.id in {c.object_id for c in again_res.candidates}))
+            if obj is not None and again.pronoun is None and again.said and same and \
                     (again.cls or again.one_cls) in (None, obj.cls) and \
                     again.colour in (None, obj.colour):
                 # "tip that (points at the bowl) into the green one": one target, twice

@@ -191,7 +191,7 @@ class _Reader:
                 out.append(Token("connector", text, word))
             elif text in PREPOSITIONS:
                 out.append(Token("prep", text, word))  # ends a noun phrase: "cup in the bowl"
-            elif text not in lex.fillers:
+            elif text not in lex.fillers and not self._harmless(i):
                 self.unknown.append(text)
             i += 1
         return self._bin_verb(self._light_verbs(out))
@@ -221,6 +221,22 @@ class _Reader:
                 return self._light_verbs(tokens[:light] + [moved] + tokens[light + 1:k]
                                          + tokens[k + 1:])
         return tokens
+
+    def _harmless(self, i: int) -> bool:
+        """An unknown word that cannot change the program: an adverb ("awfully"), or a
+        describing word right before a known noun ("the dirty plate", "the lovely cup")."""
+        text = self.texts[i]
+        if text in self.lex.soundalike:
+            return False  # a known mishearing that does not fit here: ask
+        if text.endswith("ly") and len(text) > 4:
+            self.notes.append(f"'{text}' taken as a manner word")
+            return True
+        nxt = self.texts[i + 1] if i + 1 < len(self.texts) else None  # right before it
+        if nxt is not None and (nxt == "one" or (_typed(nxt, self.vocab) or ("", ""))[0]
+                                == "class"):
+            self.notes.append(f"'{text}' taken as describing the {nxt}")
+            return True
+        return False
 
     def _one_is_head(self, i: int, j: int) -> bool:
         """"one" names a thing ("the blue one"), not a number, unless a unit follows."""
