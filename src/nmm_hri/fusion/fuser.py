@@ -114,6 +114,7 @@ class _Draft:
     quantities: list[str] = field(default_factory=list)  # size words, read by the action
     again_of: _Draft | None = None  # ellipsis: "... and the blue one": the step it repeats
     after_connector: bool = False  # opened after "and" / "then"
+    pre: _Slot | None = None  # an object said before the action ("the red cup, pick it up")
 
 
 @dataclass(frozen=True)
@@ -162,6 +163,10 @@ class CommandFuser:
         self._last_cls: str | None = None
         self._chosen: list[str] = []  # objects earlier steps chose ("the other bowl")
         self._index = 0  # the token being read
+        # said before any action ("twelve centimetres to my left, the rubbish, push it")
+        self._pending: list[tuple[str, Word]] = []
+        self._pending_quantities: list[tuple[str, Word]] = []
+        self._pending_amounts: list[Token] = []
 
     # ------------------------------------------------------------------ input
     def add_ray(self, ray: PointingRay) -> None:
@@ -317,11 +322,26 @@ class CommandFuser:
                 self._last_cls = value
             return
         if kind == "action":
-            self._drafts.append(_Draft(action=value, words=[word.text],
-                                       after_connector=self._after_connector))
+            wish = self._drafts[-1] if self._drafts else None
+            opened = _Draft(action=value, words=[word.text],
+                            after_connector=self._after_connector)
+            if wish is not None and not self._after_connector and wish.action == "pass" \
+                    and value != "pass" and any(s.said for s in wish.slots):
+                # "I need the cup poured into the bowl": the wish frames the step
+                self._drafts.pop()
+                opened.slots, opened.metrics = wish.slots, wish.metrics
+            self._drafts.append(opened)
             self._after_connector = False
+            for group, said in self._pending:
+                self._control(group, said)
+            for name, said in self._pending_quantities:
+                self._quantity(name, said)
+            for amount in self._pending_amounts:
+                self._amount(amount)
+            self._pending, self._pending_quantities, self._pending_amounts = [], [], []
             if self._pre_slot is not None:
                 self._drafts[-1].slots.append(self._pre_slot)
+                self._drafts[-1].pre = self._pre_slot
                 self._pre_slot = None
         elif kind == "class":
             slot = self._slot_for("cls")
@@ -424,7 +444,7 @@ class CommandFuser:
 
     def _quantity(self, name: str, word: Word) -> None:
         if not self._drafts:
-            self._ignored.append(word.text)
+            self._pending_quantities.append((name, word))
             return
         draft = self._drafts[-1]
         draft.quantities.append(name)  # its metric depends on the action, known at the end
@@ -488,9 +508,17 @@ class CommandFuser:
             self._note(token)
             self._closed = self._build("finish")
             return
-        if not self._drafts:
-            self._ignored.append(token)
+        if group in ("from_left", "from_right") and not self._drafts and self._pre_slot:
+            self._pre_slot.from_right = group == "from_right"  # "second thing from the right"
             return
+        if not self._drafts:
+            if group in _DIRECTION_GROUPS or group in ("slow", "fast", "near"):
+                self._pending.append((group, word))  # "to my left, the rubbish, push it"
+            else:
+                self._ignored.append(token)
+            return
+        if group == "toward_user" and token.lower().strip(",.!?") == "me":
+            return  # "me" alone is who it is for, not a direction
         draft = self._drafts[-1]
         role = self.vocab.actions[draft.action].object_role
         last = draft.slots[-1] if draft.slots else None
@@ -516,7 +544,7 @@ class CommandFuser:
         """A number: the metric of its unit, or the action's main metric."""
         assert tok.amount is not None
         if not self._drafts:
-            self._ignored.append(tok.value)
+            self._pending_amounts.append(tok)
             return
         draft = self._drafts[-1]
         unit_group = tok.unit
@@ -603,6 +631,12 @@ class CommandFuser:
     ) -> list[tuple[SubCommand, str, tuple[Candidate, ...]]]:
         action = self.vocab.actions[draft.action]
         slots = [s for s in draft.slots if s.said or s.relation]
+        slots = [s for k, s in enumerate(slots) if not (
+            k > 0 and self._bare_unpointed(s))]  # "the cup behind the bowl, pick that one up"
+        if draft.pre is not None and action.object_role in ("grasp", "contact", "area") and \
+                len(slots) >= 2 and slots[0] is draft.pre:
+            # "now that you've got the towel, wipe the table": the action names its own object
+            slots = slots[1:]
         out: list[tuple[SubCommand, str, tuple[Candidate, ...]]] = []
         metrics = dict(draft.metrics)
         unpointed = [s for s in slots if s.pronoun and not (s.cls or s.colour) and s.t_start
@@ -648,7 +682,7 @@ class CommandFuser:
         if action.object_role == "none" and action.needs_held:
             # "throw it in the bin": the bin is where a throw goes anyway
             slots = [s for s in slots if s.cls != "bin"]
-        elif action.object_role == "target" and slots and slots[-1].cls == "bin":
+        elif action.object_role == "target" and slots and self._is_bin(slots[-1]):
             # "put the rubbish in the bin" is a throw, "pour it into the bin" an empty
             other = self.vocab.actions.get("flush" if "angle_deg" in action.defaults
                                            else "throw")
@@ -876,6 +910,24 @@ class CommandFuser:
                        f"please point at the {what}")
         return _Resolved(result.object_id, result.candidates, problem)
 
+
+    def _bare_unpointed(self, slot: _Slot) -> bool:
+        """"that" / "that one" said without pointing and without a noun: it refers back."""
+        return (slot.pronoun is not None and slot.cls is None and slot.colour is None
+                and slot.order is None and slot.superlative is None and slot.relation is None
+                and slot.t_start is not None and slot.t_end is not None
+                and not self._rays_at(slot.t_start, slot.t_end)
+                and self._tap_for.get(id(slot)) is None)
+
+    def _is_bin(self, slot: _Slot) -> bool:
+        """The slot names the bin ("in the bin", "in the black one" when the bin is black)."""
+        if slot.cls is not None:
+            return slot.cls == "bin"
+        if slot.pronoun is not None:
+            return False
+        found = self._resolve_slot(slot, exclude=None)
+        obj = next((o for o in self.objects if o.id == found.object_id), None)
+        return obj is not None and obj.cls == "bin"
 
     def _name(self, object_id: str) -> str:
         obj = next((o for o in self.objects if o.id == object_id), None)

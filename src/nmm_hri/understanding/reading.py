@@ -30,7 +30,16 @@ from nmm_hri.vocabulary import (
 
 NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlative", "relation"))
 CONNECTORS = frozenset(("and", "then", "after", "afterwards", "also", "plus"))
-PREPOSITIONS = frozenset(("in", "into", "onto", "on", "inside", "over", "to", "onto"))
+PREPOSITIONS = frozenset(("in", "into", "onto", "on", "inside", "over"))
+_SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "before", "while",
+                           "whilst", "as", "so", "though", "although", "unless", "until"))
+_LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take"))
+_DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
+                             "unless", "although", "though"))
+_DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
+_COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
+                      "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
+                      "bit", "really", "quite", "a bit", "rather"))
 # "give the table a wipe": an action said as a noun after one of these makes "give" light
 _NOMINAL = frozenset(("a", "an", "another", "quick", "good", "little", "proper", "wee"))
 _UNIT_GROUPS = frozenset(("degrees", "centimetres", "seconds", "passes"))
@@ -104,21 +113,53 @@ class _Reader:
         self.notes: list[str] = []
         self.danger = ""
         self.stopped = False
+        self._repair_sounds()
+
+    def _repair_sounds(self) -> None:
+        """Before phrases are matched: a word nothing knows becomes the word it sounds like,
+        when that fits ("all the weigh" -> "all the way", "the read cup" -> "the red cup")."""
+        lex = self.lex
+        phrase_words = {w for p in lex.phrases for w in p}
+        said_actions = {i for i, t in enumerate(self.texts)
+                        if (_typed(t, self.vocab) or ("", ""))[0] == "action"}
+        for i, text in enumerate(self.texts):
+            target = lex.soundalike.get(text)
+            if target is None or _typed(text, self.vocab) is not None or text in lex.fillers \
+                    or (text,) in lex.phrases:
+                continue
+            clause_start = i == 0 or self.texts[i - 1] in CONNECTORS  # "... and poor it"
+            typed = self._known(target)
+            if typed:
+                kind, value = typed[0]
+                fits = ((kind == "class" and value in self.classes)
+                        or (kind == "colour" and value in self.colours)
+                        or (kind == "action" and (not said_actions or clause_start))
+                        or kind in ("control", "superlative", "quantity"))
+            else:
+                fits = target in phrase_words
+            if fits:
+                self.notes.append(f"heard {text!r} as {target!r}")
+                self.texts[i] = target
+                self.raw[i].text = target
 
     # -------------------------------------------------------------- 1 + 2: typed tokens
     def tokens(self) -> list[Token]:
         lex, texts = self.lex, self.texts
         longest = lex.longest
         danger_len = max((len(p) for p in lex.danger), default=1)
-        has_action = any(
-            (typed := _typed(t, self.vocab)) is not None and typed[0] == "action" for t in texts
-        ) or any(k == "action" for i in range(len(texts))
-                 for k, _ in lex.phrases.get(tuple(texts[i:i + _match(texts, i, lex.phrases,
-                                                                       longest)]), ()))
         out: list[Token] = []
+        clause = self._clauses()
         i = 0
         while i < len(texts):
             word = self.raw[i].word
+            if texts[i] in _DROPPED_CLAUSES and i > 0:
+                # "wipe the bowl before I put my cereal in": a reason or a time, not a step
+                end = i
+                while end < len(texts) and clause[end] == clause[i]:
+                    end += 1
+                self.notes.append(f"'{' '.join(texts[i:end])}' is not a step")
+                i = end
+                continue
             n = _match(texts, i, lex.danger, danger_len)
             if n and not self.danger:
                 self.danger = " ".join(texts[i:i + n])
@@ -173,9 +214,7 @@ class _Reader:
             typed = _typed(text, self.vocab)
             if typed is None and text not in lex.fillers and text not in CONNECTORS \
                     and text not in PREPOSITIONS:
-                clause_start = i == 0 or texts[i - 1] in CONNECTORS  # "... and poor it"
-                found = self._stem(text) or self._soundalike(text, has_action
-                                                             and not clause_start)
+                found = self._stem(text)
                 if found is not None:
                     out.extend(Token(k, v, word) for k, v in found)
                     i += 1
@@ -214,7 +253,8 @@ class _Reader:
             if pos is None or pos == 0 or self.raw[pos - 1].text not in _NOMINAL:
                 continue
             light = next((m for m in range(k - 1, -1, -1) if tokens[m].kind == "action"), None)
-            if light is not None and tokens[light].value != tok.value:
+            if light is not None and tokens[light].value != tok.value and \
+                    tokens[light].word.text.lower().strip(",.!?") in _LIGHT_VERBS:
                 self.notes.append(f"'{tokens[light].word.text} ... a {tok.word.text}' is "
                                   f"a {tok.value}")
                 moved = tokens[k]
@@ -222,12 +262,54 @@ class _Reader:
                                          + tokens[k + 1:])
         return tokens
 
+    def _clauses(self) -> list[int]:
+        """The clause of each raw token: a clause ends at punctuation (the recogniser's
+        comma, full stop, dash) and before a word that opens a subordinate clause."""
+        ids, k = [], 0
+        for n, r in enumerate(self.raw):
+            if r.text in _SUBORDINATORS and n > 0:
+                k += 1
+            ids.append(k)
+            last_of_word = n + 1 == len(self.raw) or self.raw[n + 1].word is not r.word
+            if last_of_word and r.word.text.rstrip().endswith((",", ".", ";", ":", "!", "?",
+                                                               "…", "-")):
+                k += 1
+        return ids
+
+    def _commands_in(self, clause: int, ids: list[int]) -> bool:
+        """Whether a clause holds anything a command is made of."""
+        for n, r in enumerate(self.raw):
+            if ids[n] != clause:
+                continue
+            typed = _typed(r.text, self.vocab) or self._known(r.text)
+            if isinstance(typed, tuple) and typed and isinstance(typed[0], str):
+                typed = (typed,)  # type: ignore[assignment]
+            for kind, _ in typed or ():  # type: ignore[misc]
+                if kind in ("action", "class", "colour", "pronoun", "quantity", "relation",
+                            "superlative", "ordinal") or (kind == "control" and r.text not in
+                                                          ("me", "back")):
+                    return True
+        return False
+
     def _harmless(self, i: int) -> bool:
-        """An unknown word that cannot change the program: an adverb ("awfully"), or a
-        describing word right before a known noun ("the dirty plate", "the lovely cup")."""
+        """An unknown word that cannot change the program: an adverb ("awfully"), a
+        describing word right before a known noun ("the dirty plate", "the lovely cup") or
+        after "is" ("it's gone cold", "the plate's sticky"), or a word in an aside that holds
+        nothing of a command ("..., I'm having toast on it"). A word after "the", "a",
+        "this" may be the object itself ("the banana"): never harmless."""
         text = self.texts[i]
         if text in self.lex.soundalike:
             return False  # a known mishearing that does not fit here: ask
+        prev = self.texts[i - 1] if i > 0 else ""
+        if prev not in _DETERMINERS and (prev in _COPULAS or prev.endswith("'s")):
+            self.notes.append(f"'{text}' taken as a description")
+            return True
+        ids = self._clauses()
+        size = ids.count(ids[i])
+        if not self._commands_in(ids[i], ids) and (prev not in _DETERMINERS or size >= 4):
+            # (a bare "..., the banana" may be the object itself: asked about)
+            self.notes.append(f"'{text}' is in an aside")
+            return True
         if text.endswith("ly") and len(text) > 4:
             self.notes.append(f"'{text}' taken as a manner word")
             return True
@@ -273,23 +355,6 @@ class _Reader:
             if found and all(k != "pronoun" for k, _ in found):
                 return found
         return None
-
-    def _soundalike(self, text: str, has_action: bool) -> tuple[tuple[str, str], ...] | None:
-        target = self.lex.soundalike.get(text)
-        if target is None:
-            return None
-        typed = self._known(target)
-        if not typed:
-            return None
-        kind, value = typed[0]
-        fits = ((kind == "class" and value in self.classes)
-                or (kind == "colour" and value in self.colours)
-                or (kind == "action" and not has_action)
-                or kind in ("control", "superlative"))
-        if not fits:
-            return None
-        self.notes.append(f"heard {text!r} as {target!r}")
-        return typed
 
 
 # ------------------------------------------------------------------ 3-5: structure
@@ -403,7 +468,18 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
     return before + repair
 
 
-def apply_structure(tokens: list[Token], notes: list[str]) -> tuple[list[Token], str]:
+def _opens_clause(tok: Token, words: Sequence[Word]) -> bool:
+    """"actually, don't": the word starts what is said (not "I don't want it swimming")."""
+    k = next((n for n, w in enumerate(words) if w is tok.word), None)
+    if k is None or k == 0:
+        return True
+    before = words[k - 1].text.strip().lower()
+    return before.endswith((",", ".", "!", "?", "-", "…")) or before.strip(",.!?") in (
+        "no", "oh", "actually", "please", "just", "wait", "and", "but", "so", "now")
+
+
+def apply_structure(tokens: list[Token], notes: list[str],
+                    words: Sequence[Word] = ()) -> tuple[list[Token], str]:
     """Cancels, negations and repairs applied; returns the tokens and the cancel phrase (or
     "")."""
     # a cancel drops everything before it; an object after it (no action) is a correction
@@ -444,7 +520,8 @@ def apply_structure(tokens: list[Token], notes: list[str]) -> tuple[list[Token],
                 i += 2
                 continue
             if tok.value != "not" and not any(t.kind in NP_KINDS or t.kind == "action"
-                                              for t in tokens[i + 1:]):
+                                              for t in tokens[i + 1:]) and \
+                    _opens_clause(tok, words):
                 cancelled = tok.value  # "wipe the table, actually, don't"
                 out = []
                 break
@@ -479,6 +556,28 @@ def apply_structure(tokens: list[Token], notes: list[str]) -> tuple[list[Token],
     return result, cancelled
 
 
+def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """No action said: "the red cup in the green bowl" is a put ("... halfway" a pour),
+    "red cup to me" a hand-over. Anything else stays without an action (a question)."""
+    if not tokens or any(t.kind == "action" for t in tokens):
+        return tokens
+    has_np = any(t.kind in NP_KINDS for t in tokens)
+    target = any(t.kind == "prep" and k + 1 < len(tokens) and tokens[k + 1].kind in NP_KINDS
+                 for k, t in enumerate(tokens))
+    amount = any(t.kind in ("quantity", "amount") for t in tokens)
+    to_me = any(t.kind == "control" and t.value == "toward_user"
+                and t.word.text.lower().strip(",.!?") != "me" for t in tokens)  # "to me"
+    first = tokens[0].word
+    if has_np and target:
+        action = "pour" if amount else "put"
+    elif has_np and to_me:
+        action = "pass"
+    else:
+        return tokens
+    notes.append(f"no action said: read as {action}")
+    return [Token("action", action, first), *tokens]
+
+
 def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                vocabulary: Vocabulary | None = None, lexicon: Lexicon | None = None) -> Reading:
     """The structured reading of an utterance (see the module's docstring)."""
@@ -486,7 +585,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                      lexicon or default_lexicon())
     tokens = reader.tokens()
     tokens = collapse_restarts(tokens)
-    tokens, cancelled = apply_structure(tokens, reader.notes)
+    tokens, cancelled = apply_structure(tokens, reader.notes, words)
+    tokens = implied_action(tokens, reader.notes)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
                    notes=tuple(reader.notes))
