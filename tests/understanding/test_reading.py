@@ -156,3 +156,20 @@ def test_describing_words_before_a_noun_are_harmless_but_unknown_nouns_are_not()
     assert understand(words("pour it between the bowls"), SCENE.objects).unknown == ("between",)
     status, _ = steps("pick up the turquoise cup")
     assert status == "clarify"  # a colour no cup has, not any cup
+
+
+def test_asides_reasons_and_verbless_commands() -> None:
+    # a reason in its own clause carries nothing; a subordinate clause is not a step
+    assert steps("pour it into the green bowl , I'm driving later")[1] == [
+        ("pour", "bowl_green", {})]
+    assert steps("wipe the plate before I put my toast on it")[1] == [("clean", "plate", {})]
+    # no verb: an object and a target is a put, "to me" a hand-over
+    assert steps("the red cup in the green bowl please")[1] == [
+        ("pick", "cup_red", {}), ("put", "bowl_green", {})]
+    assert steps("red cup to me")[1] == [("pick", "cup_red", {}), ("pass", None, {})]
+    # "don't lift it" leaves the lift out
+    assert steps("slide the plate to my left , don't lift it")[1] == [
+        ("push", "plate", {"direction": "left"})]
+    # a count is not an angle
+    _, subs = steps("pour it into the smaller of the two bowls")
+    assert subs and all("angle_deg" not in m for _, _, m in subs)

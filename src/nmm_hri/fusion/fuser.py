@@ -253,6 +253,9 @@ class CommandFuser:
         said = split_tokens(self._transcript[-1].text) if self._transcript else []
         if said and said[-1] in _CONTINUING:
             return True  # "I need the..." trails off: more is coming
+        if self._transcript and self._transcript[-1].text.rstrip().endswith(
+                (",", "...", "…", "-", ";")):
+            return True  # the recogniser heard the voice trail off or pause mid-sentence
         last = self.reading.tokens[-1] if self.reading.tokens else None
         if not self._drafts or self._after_connector or (
                 last is not None and last.kind == "amount" and last.unit is None
@@ -633,7 +636,7 @@ class CommandFuser:
         slots = [s for s in draft.slots if s.said or s.relation]
         slots = [s for k, s in enumerate(slots) if not (
             k > 0 and self._bare_unpointed(s))]  # "the cup behind the bowl, pick that one up"
-        if draft.pre is not None and action.object_role in ("grasp", "contact", "area") and \
+        if draft.pre is not None and action.object_role in ("grasp", "area") and \
                 len(slots) >= 2 and slots[0] is draft.pre:
             # "now that you've got the towel, wipe the table": the action names its own object
             slots = slots[1:]
@@ -652,7 +655,8 @@ class CommandFuser:
             draft = dataclasses.replace(draft, action="put_down")  # "stick it back"
             action = self.vocab.actions["put_down"]
             metrics.pop("direction", None)
-        if draft.again_of is not None and action.object_role == "target" and len(slots) == 1:
+        if draft.again_of is not None and action.object_role == "target" and len(slots) == 1 \
+                and not slots[0].after_prep:
             # "put the pink cup in the bowl, and the green one too": the same target
             before = [s for s in draft.again_of.slots if s.said or s.relation]
             if len(before) >= 2:
@@ -679,6 +683,11 @@ class CommandFuser:
                 if metric in action.defaults:
                     metrics[metric] = value
                     break
+        if draft.action == "pass" and len(slots) >= 2 and slots[-1].after_prep and \
+                self.vocab.actions.get("put") is not None:
+            # "what I want is the red cup in the green bowl": a wish for a put
+            draft = dataclasses.replace(draft, action="put")
+            action = self.vocab.actions["put"]
         if action.object_role == "none" and action.needs_held:
             # "throw it in the bin": the bin is where a throw goes anyway
             slots = [s for s in slots if s.cls != "bin"]
@@ -839,6 +848,9 @@ class CommandFuser:
             cands = [o for o in cands if o.colour == slot.colour]
             if not cands:
                 return _Resolved(None, (), f"I see no {what} on the table")
+        if slot.superlative is not None and slot.order is not None and slot.pronoun is None:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
+                             f"which {what}? please point at it")  # "the front cup on my right"
         described: str | None = None  # the one object a relation or superlative picks
         if slot.relation is not None and slot.landmark is not None:
             found = self._by_relation(slot, cands, what)
@@ -880,6 +892,12 @@ class CommandFuser:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
         tapped = self._tap_for.get(id(slot))
+        if tapped is None and slot.pronoun in ("that", "those") and (slot.cls or slot.colour) \
+                and slot.t_start is not None and \
+                slot.t_end is not None and not self._rays_at(slot.t_start, slot.t_end):
+            # "would you set that cup down": not pointing, "that" is only "the"
+            return self._resolve_slot(dataclasses.replace(slot, pronoun=None, t_start=None,
+                                                          t_end=None), exclude)
         if tapped is not None:
             if any(o.id == tapped for o in cands):
                 return _Resolved(tapped, (Candidate(tapped, 0.0),), "")

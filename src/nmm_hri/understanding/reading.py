@@ -15,6 +15,7 @@ asks about it instead of guessing.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
@@ -189,6 +190,11 @@ class _Reader:
                 while j > i and texts[j - 1] in ("a", "and"):
                     j -= 1
                 value = parse_number(texts[i:j])
+                counted = j < len(texts) and ((_typed(texts[j], self.vocab) or ("", ""))[0]
+                                              == "class" or texts[j] == "of")
+                if counted and text != "one":  # "the two bowls", "both of": a count
+                    i = j
+                    continue
                 if value is not None and not (text == "one" and self._one_is_head(i, j)):
                     unit = None
                     if j < len(texts):
@@ -371,6 +377,11 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
         if out and out[-1].kind == "action" and tok.kind == "action":
             out[-1] = tok  # an action abandoned at once for another
             continue
+        if (len(out) >= 2 and tok.kind == "action" and out[-1].kind in ("it", "prep")
+                and out[-2].kind == "action" and out[-2].value in (tok.value, "put")):
+            del out[-2:]  # "put it... put it back down"
+            out.append(tok)
+            continue
         out.append(tok)
         # a repeated pair: "pick this, pick this cup"
         if (len(out) >= 4 and _same(out[-1], out[-3]) and _same(out[-2], out[-4])
@@ -507,7 +518,7 @@ def apply_structure(tokens: list[Token], notes: list[str],
             if nxt is not None and nxt.kind == "action":
                 skip_until_break = True
                 notes.append(f"not {nxt.value}: that step was left out")
-                i += 1
+                i += 2  # the negated action and what follows it, to the next step
                 continue
             if nxt is not None and nxt.kind in NP_KINDS:
                 j = np_end(tokens, i + 1)
@@ -556,6 +567,26 @@ def apply_structure(tokens: list[Token], notes: list[str],
     return result, cancelled
 
 
+def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"the mug, the blue one": a phrase headed by "one" right after a noun refines it."""
+    spans = _np_spans(tokens)
+    for (a0, a1), (b0, b1) in itertools.pairwise(spans):
+        if a1 != b0:
+            continue
+        first, second = tokens[a0:a1], tokens[b0:b1]
+        heads = [t for t in second if t.kind in ("class", "pronoun", "relation")]
+        if heads or not any(t.kind == "one" for t in second) or not any(
+                t.kind == "class" for t in first):
+            continue
+        mods = [t for t in second if t.kind in ("colour", "superlative", "ordinal")]
+        if any(t.kind == m.kind for t in first for m in mods):
+            continue  # "the red cup, the blue one": a correction without its marker
+        notes.append("a second description of the same object")
+        merged = tokens[:a0] + mods + first + tokens[b1:]
+        return merge_appositions(merged, notes)
+    return tokens
+
+
 def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     """No action said: "the red cup in the green bowl" is a put ("... halfway" a pour),
     "red cup to me" a hand-over. Anything else stays without an action (a question)."""
@@ -586,6 +617,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = reader.tokens()
     tokens = collapse_restarts(tokens)
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
+    tokens = merge_appositions(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
