@@ -857,7 +857,7 @@ class CommandFuser:
             if found.problem:
                 return found
             described = found.object_id
-        elif slot.superlative is not None and len(cands) > 1:
+        elif slot.superlative is not None and (len(cands) > 1 or slot.superlative == "other"):
             found = self._by_superlative(slot.superlative, cands, what)
             if found.problem and slot.pronoun is None:
                 return found
@@ -1032,7 +1032,7 @@ class CommandFuser:
         if superlative == "other":  # "the other bowl": not the one already chosen
             chosen = set(self._slot_choice.values()) | set(self._chosen)
             rest = [o for o in cands if o.id not in chosen]
-            if len(rest) == 1 and len(rest) < len(cands):
+            if len(rest) == 1 and len(rest) < len(cands):  # (one cup: there is no other)
                 return _Resolved(rest[0].id, (Candidate(rest[0].id, 0.0),), "")
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I am not sure which one is the other")

@@ -234,6 +234,13 @@ class _Reader:
                     out.append(Token(typed[0], typed[1], word))
             elif text in CONNECTORS:
                 out.append(Token("connector", text, word))
+            elif text in ("too", "aswell") and out and out[-1].kind in NP_KINDS:
+                # "put the yellow cup in the bowl. the white cup too": the same again
+                start = max((k + 1 for k, t in enumerate(out[:-1])
+                             if t.word.text.rstrip().endswith((",", ".", ";", "!", "?"))),
+                            default=0)
+                if start > 0:
+                    out.insert(start, Token("connector", text, word))
             elif text in PREPOSITIONS:
                 out.append(Token("prep", text, word))  # ends a noun phrase: "cup in the bowl"
             elif text not in lex.fillers and not self._harmless(i):
@@ -587,6 +594,20 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"the blue cup into the yellow bowl, pour it": the objects and the target said first,
+    the action last. The action moves to the front so it takes both."""
+    first = next((k for k, t in enumerate(tokens) if t.kind == "action"), None)
+    if first is None or first == 0:
+        return tokens
+    before = tokens[:first]
+    if len(_np_spans(before)) < 2 or not any(t.kind == "prep" for t in before) or any(
+            t.kind == "connector" for t in before):
+        return tokens
+    notes.append("the objects came before the action")
+    return [tokens[first], *before, *tokens[first + 1:]]
+
+
 def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     """No action said: "the red cup in the green bowl" is a put ("... halfway" a pour),
     "red cup to me" a hand-over. Anything else stays without an action (a question)."""
@@ -618,6 +639,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = collapse_restarts(tokens)
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = merge_appositions(tokens, reader.notes)
+    tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
