@@ -389,7 +389,7 @@ class CommandFuser:
     def _it_is_pointed(self, word: Word) -> bool:
         """"it" said while pointing, with no other word for an object after it in its step
         ("slide it towards me"; not "put it in that bowl", where "that" has the pointing)."""
-        if not self._rays_at(word.t_start, word.t_end):
+        if not self._points_at_something(word.t_start, word.t_end):
             return False
         for tok in self.reading.tokens[self._index + 1:]:
             if tok.kind in ("action", "connector"):
@@ -643,7 +643,8 @@ class CommandFuser:
         out: list[tuple[SubCommand, str, tuple[Candidate, ...]]] = []
         metrics = dict(draft.metrics)
         unpointed = [s for s in slots if s.pronoun and not (s.cls or s.colour) and s.t_start
-                     is not None and s.t_end is not None and not self._rays_at(s.t_start, s.t_end)
+                     is not None and s.t_end is not None
+                     and not self._points_at_something(s.t_start, s.t_end)
                      and self._tap_for.get(id(s)) is None]
         if unpointed and unpointed[0] is slots[0] and action.needs_held and (
                 action.object_role == "none" or len(slots) >= 2):
@@ -894,7 +895,7 @@ class CommandFuser:
         tapped = self._tap_for.get(id(slot))
         if tapped is None and slot.pronoun in ("that", "those") and (slot.cls or slot.colour) \
                 and slot.t_start is not None and \
-                slot.t_end is not None and not self._rays_at(slot.t_start, slot.t_end):
+                slot.t_end is not None and not self._points_at_something(slot.t_start, slot.t_end):
             # "would you set that cup down": not pointing, "that" is only "the"
             return self._resolve_slot(dataclasses.replace(slot, pronoun=None, t_start=None,
                                                           t_end=None), exclude)
@@ -929,12 +930,22 @@ class CommandFuser:
         return _Resolved(result.object_id, result.candidates, problem)
 
 
+    def _points_at_something(self, t_start: float, t_end: float) -> bool:
+        """The arm points at an object around these times (a tracked arm at rest gives rays
+        too, so rays alone do not mean pointing)."""
+        rays = self._rays_at(t_start, t_end)
+        if not rays:
+            return False
+        seen = resolve_deictic(rays, self.objects, max_distance_m=self.config.max_distance_m,
+                               min_separation=self.config.min_separation)
+        return seen.object_id is not None
+
     def _bare_unpointed(self, slot: _Slot) -> bool:
         """"that" / "that one" said without pointing and without a noun: it refers back."""
         return (slot.pronoun is not None and slot.cls is None and slot.colour is None
                 and slot.order is None and slot.superlative is None and slot.relation is None
                 and slot.t_start is not None and slot.t_end is not None
-                and not self._rays_at(slot.t_start, slot.t_end)
+                and not self._points_at_something(slot.t_start, slot.t_end)
                 and self._tap_for.get(id(slot)) is None)
 
     def _is_bin(self, slot: _Slot) -> bool:
