@@ -502,6 +502,8 @@ class CommandFuser:
     def _pronoun(self, token: str, word: Word) -> None:
         slot = self._slot_for("pronoun")
         slot.pronoun, slot.t_start, slot.t_end = token, word.t_start, word.t_end
+        if token in ("there", "here"):
+            slot.after_prep = True  # a place: where something goes ("dump it there")
         self._pronouns.append((token, word.t_start, word.t_end))
         self._note(token)
 
@@ -685,6 +687,7 @@ class CommandFuser:
                     metrics[metric] = value
                     break
         if draft.action == "pass" and len(slots) >= 2 and slots[-1].after_prep and \
+                (slots[-1].cls or slots[-1].colour) and \
                 self.vocab.actions.get("put") is not None:
             # "what I want is the red cup in the green bowl": a wish for a put
             draft = dataclasses.replace(draft, action="put")
@@ -715,7 +718,25 @@ class CommandFuser:
                 draft = dataclasses.replace(draft, action=pour.name)
                 action = pour
                 metrics = {k: v for k, v in metrics.items() if k != "angle_deg"}
-            else:
+            elif (len(slots) >= 2 or draft.it) and slots[-1].after_prep and \
+                    pour is not None and "put" in self.vocab.actions and \
+                    draft.action not in ("pass", "put_down"):
+                # "dump this cup into that bowl": a second object is a target, never dropped;
+                # a container into a container is a pour, anything else a put
+                first_obj = self._resolve_slot(slots[0], exclude=None).object_id \
+                    if len(slots) >= 2 else None
+                target_obj = self._resolve_slot(slots[-1], exclude=None).object_id
+                both = [o for o in self.objects if o.id in (first_obj, target_obj)]
+                poured = ("angle_deg" in metrics or (len(both) == 2
+                          and all(o.is_container for o in both)))
+                kind = "pour" if poured else "put"
+                if first_obj is not None and first_obj == target_obj:
+                    slots = slots[:1]  # "get rid of the rubbish there": one object, twice
+                else:
+                    draft = dataclasses.replace(draft, action=kind)
+                    action = self.vocab.actions[kind]
+            if action.object_role == "none" and action.needs_held and slots and not (
+                    takes_target and action.name == "pour"):
                 # "throw this cup away", "give me the red cup": pick it first
                 first = slots.pop(0)
                 res = self._resolve_slot(first, exclude=None)

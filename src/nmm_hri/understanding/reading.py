@@ -19,6 +19,8 @@ import itertools
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
+from rapidfuzz.distance import Levenshtein
+
 from nmm_hri.messages import SceneObject, Word
 from nmm_hri.understanding.lexicon import Lexicon, Phrase, default_lexicon
 from nmm_hri.vocabulary import (
@@ -124,9 +126,11 @@ class _Reader:
         said_actions = {i for i, t in enumerate(self.texts)
                         if (_typed(t, self.vocab) or ("", ""))[0] == "action"}
         for i, text in enumerate(self.texts):
-            target = lex.soundalike.get(text)
-            if target is None or _typed(text, self.vocab) is not None or text in lex.fillers \
-                    or (text,) in lex.phrases:
+            if _typed(text, self.vocab) is not None or text in lex.fillers \
+                    or text in phrase_words or text in CONNECTORS or text in PREPOSITIONS:
+                continue
+            target = lex.soundalike.get(text) or self._one_letter_off(text)
+            if target is None:
                 continue
             clause_start = i == 0 or self.texts[i - 1] in CONNECTORS  # "... and poor it"
             typed = self._known(target)
@@ -142,6 +146,17 @@ class _Reader:
                 self.notes.append(f"heard {text!r} as {target!r}")
                 self.texts[i] = target
                 self.raw[i].text = target
+
+    def _one_letter_off(self, text: str) -> str | None:
+        """The one action, class or colour word a misheard word is one edit away from
+        ("bick" -> pick, "paur" -> pour, "cupp" -> cup), or None (none, or several)."""
+        if len(text) < 3 or not text.isalpha():
+            return None
+        words = [w for w in self.vocab.known_words()
+                 if (self.vocab.classify(w) or ("", ""))[0] in ("action", "class", "colour")
+                 and len(w) >= 3]
+        close = {w for w in words if Levenshtein.distance(text, w, score_cutoff=1) <= 1}
+        return close.pop() if len(close) == 1 else None
 
     # -------------------------------------------------------------- 1 + 2: typed tokens
     def tokens(self) -> list[Token]:
@@ -194,6 +209,10 @@ class _Reader:
                                               == "class" or texts[j] == "of")
                 if counted and text != "one":  # "the two bowls", "both of": a count
                     i = j
+                    continue
+                if text == "one" and j - i > 1 and self._one_is_head(i, j):
+                    out.append(Token("one", "one", word))
+                    i += 1
                     continue
                 if value is not None and not (text == "one" and self._one_is_head(i, j)):
                     unit = None
@@ -334,7 +353,12 @@ class _Reader:
         return False
 
     def _one_is_head(self, i: int, j: int) -> bool:
-        """"one" names a thing ("the blue one"), not a number, unless a unit follows."""
+        """"one" names a thing ("the blue one"), not a number, unless a unit follows; after a
+        colour or "that" it names a thing even before a number ("that red one sixty")."""
+        prev = self.texts[i - 1] if i > 0 else ""
+        if (_typed(prev, self.vocab) or ("", ""))[0] in ("colour", "pronoun") or prev in (
+                "the", "big", "small", "other", "left", "right"):
+            return True
         if j < len(self.texts):
             nxt = _typed(self.texts[j], self.vocab)
             if nxt is not None and nxt[0] == "control" and nxt[1] in _UNIT_GROUPS:
