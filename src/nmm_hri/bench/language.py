@@ -66,10 +66,16 @@ def _say(text: str) -> list[tuple[str, str | None, float]]:
             continue
         if raw in ("...", "-", "--", "…"):
             pause = max(pause, PAUSE_HESITATION_S)
+            # as a recogniser prints a break mid-sentence: on the word before it
+            if out and not out[-1][0].endswith((",", ".", "!", "?", ";", "…")):
+                mark = "..." if raw in ("...", "…") else ","
+                out[-1] = (out[-1][0] + mark, out[-1][1], out[-1][2])
             continue
         lead = PAUSE_HESITATION_S if raw.startswith(("...", "…")) else 0.0
         word, _, target = raw.partition("@")
+        trailing = target[len(target.rstrip(",.;:!?…")):] if target else ""
         target = target.rstrip(",.;:!?…") or None
+        word += trailing  # "cup@cup_red," is the word "cup," pointed at cup_red
         clean = word.strip("\"'")
         if clean.strip(",.;:!?…-"):
             out.append((clean, target, max(pause, lead)))

@@ -661,9 +661,13 @@ class CommandFuser:
         if draft.again_of is not None and action.object_role == "target" and len(slots) == 1 \
                 and not slots[0].after_prep:
             # "put the pink cup in the bowl, and the green one too": the same target
-            before = [s for s in draft.again_of.slots if s.said or s.relation]
-            if len(before) >= 2:
-                slots = [slots[0], before[-1]]
+            source: _Draft | None = draft.again_of
+            while source is not None:  # "... then the green, then the white": the first target
+                before = [s for s in source.slots if s.said or s.relation]
+                if len(before) >= 2:
+                    slots = [slots[0], before[-1]]
+                    break
+                source = source.again_of
         if draft.again_of is not None:  # "... and the blue one in the yellow one"
             before = [s for s in draft.again_of.slots if s.said or s.relation]
             for k, slot in enumerate(slots):
@@ -717,7 +721,6 @@ class CommandFuser:
             if takes_target and pour is not None and (len(slots) >= 2 or draft.it):
                 draft = dataclasses.replace(draft, action=pour.name)
                 action = pour
-                metrics = {k: v for k, v in metrics.items() if k != "angle_deg"}
             elif (len(slots) >= 2 or draft.it) and slots[-1].after_prep and \
                     pour is not None and "put" in self.vocab.actions and \
                     draft.action not in ("pass", "put_down"):

@@ -127,7 +127,8 @@ class _Reader:
                         if (_typed(t, self.vocab) or ("", ""))[0] == "action"}
         for i, text in enumerate(self.texts):
             if _typed(text, self.vocab) is not None or text in lex.fillers \
-                    or text in phrase_words or text in CONNECTORS or text in PREPOSITIONS:
+                    or text in phrase_words or text in CONNECTORS or text in PREPOSITIONS \
+                    or is_number_word(text) or text in lex.soundalike.values():
                 continue
             target = lex.soundalike.get(text) or self._one_letter_off(text)
             if target is None:
@@ -193,8 +194,8 @@ class _Reader:
                 phrase = tuple(texts[i:i + best])
                 if kind == "phrase":
                     out.extend(Token(k, v, word) for k, v in lex.phrases[phrase])
-                else:
-                    out.append(Token(kind, " ".join(phrase), word))
+                else:  # (the last word: its punctuation says where the phrase ends)
+                    out.append(Token(kind, " ".join(phrase), self.raw[i + best - 1].word))
                 i += best
                 continue
             text = texts[i]
@@ -269,12 +270,15 @@ class _Reader:
 
     @staticmethod
     def _bin_verb(tokens: list[Token]) -> list[Token]:
-        """"bin that", "bin the red cup": the class word said first, as a verb, is a throw."""
-        if (len(tokens) >= 2 and tokens[0].kind == "class" and tokens[0].value == "bin"
-                and not any(t.kind == "action" for t in tokens)
-                and tokens[1].kind in ("pronoun", "colour", "class", "one", "it")):
-            return [Token("action", "throw", tokens[0].word), *tokens[1:]]
-        return tokens
+        """"bin that", "... and then bin the rubbish": the class word said where a step
+        starts, before the thing, as a verb, is a throw."""
+        out = list(tokens)
+        for k, tok in enumerate(out[:-1]):
+            starts = k == 0 or out[k - 1].kind in ("connector", "repair")
+            if tok.kind == "class" and tok.value == "bin" and starts and \
+                    out[k + 1].kind in ("pronoun", "colour", "class", "one", "it"):
+                out[k] = Token("action", "throw", tok.word)
+        return out
 
     def _light_verbs(self, tokens: list[Token]) -> list[Token]:
         """"give the table a wipe" is a wipe: the action said as a noun replaces "give"."""
@@ -532,7 +536,9 @@ def apply_structure(tokens: list[Token], notes: list[str],
             if any(t.kind == "action" for t in after):
                 notes.append(f"{tokens[i].value!r}: what came before was called off")
                 tokens = after
-            elif any(t.kind in NP_KINDS for t in after):
+            elif any(t.kind in NP_KINDS for t in after) and not tokens[i].word.text.rstrip(
+                    ).endswith((",", ".", "!", "?", "-", "…")):
+                # "no, forget the bottle, the towel": a correction, not a cancel
                 tokens = tokens[:i] + [Token("repair", tokens[i].value, tokens[i].word)] + after
             else:
                 cancelled = tokens[i].value
@@ -556,6 +562,15 @@ def apply_structure(tokens: list[Token], notes: list[str],
                 out.append(Token("repair", "not", tok.word))
                 notes.append("an object said with 'not' was left out")
                 i = j
+                continue
+            if nxt is not None and nxt.kind == "control" and nxt.value in _DIRECTIONS:
+                # "push it left, no, not left": that direction is taken back
+                last = max((k for k, t in enumerate(out)
+                            if t.kind == "control" and t.value == nxt.value), default=None)
+                if last is not None:
+                    del out[last]
+                notes.append(f"not {nxt.value}: taken back")
+                i += 2
                 continue
             if nxt is not None and nxt.kind in ("quantity", "amount"):
                 out.append(Token("repair", "not", tok.word))  # "not all of it, just a bit"
@@ -661,8 +676,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                      lexicon or default_lexicon())
     tokens = reader.tokens()
     tokens = collapse_restarts(tokens)
-    tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = merge_appositions(tokens, reader.notes)
+    tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
