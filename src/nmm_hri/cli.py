@@ -25,14 +25,9 @@ def _replay_one(path: str, args: argparse.Namespace, planner: Any) -> tuple[dict
     """One session through the pipeline: (the JSON result, whether it matches its expect)."""
     from nmm_hri.pipeline import interpret
     from nmm_hri.session import load_session
+    from nmm_hri.session.format import loads_session
 
-    if path == "-":
-        import tempfile
-
-        with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as tmp:
-            tmp.write(sys.stdin.read())
-        path = tmp.name
-    session = load_session(path)
+    session = loads_session(sys.stdin.read()) if path == "-" else load_session(path)
     scene, rays, skeletons = session.scene, session.rays, session.skeletons
     if session.model.frames and not args.no_perception:
         from nmm_hri.perception.integration import perceive_recording

@@ -195,38 +195,24 @@ def build_corpus(source: Path, out: Path, scenes_path: Path | None = None) -> li
 
 
 # --------------------------------------------------------------------------- scoring
-def _norm_steps(steps: Iterable[IntentStep], holding: str | None) -> list[dict[str, Any]]:
-    vocab = default_vocabulary()
-    out = []
-    for k, s in enumerate(steps):
-        if k == 0 and s.action == "pick" and s.object_id == holding:
-            continue  # picking what is already held is a no-op
-        action = vocab.actions.get(s.action)
-        defaults = action.defaults if action else {}
-        params = dict(s.params)
-        out.append({"action": s.action, "object": s.object_id,
-                    "angle_deg": params.get("angle_deg", defaults.get("angle_deg")),
-                    "direction": params.get("direction"), "near": params.get("near"),
-                    "distance_m": params.get("distance_m", defaults.get("distance_m"))})
-    return out
+def _comparable(action: str, obj: str | None, params: dict[str, Any]) -> dict[str, Any]:
+    """A step as the score compares it: the action's default metrics filled in."""
+    definition = default_vocabulary().actions.get(action)
+    defaults = definition.defaults if definition else {}
+    return {"action": action, "object": obj,
+            "angle_deg": params.get("angle_deg", defaults.get("angle_deg")),
+            "direction": params.get("direction"), "near": params.get("near"),
+            "distance_m": params.get("distance_m", defaults.get("distance_m"))}
 
 
-def _expected_norm(steps: list[dict[str, Any]], holding: str | None) -> list[dict[str, Any]]:
-    vocab = default_vocabulary()
-    out = []
-    for k, s in enumerate(steps):
-        if k == 0 and s["action"] == "pick" and s["object"] == holding:
-            continue
-        action = vocab.actions[s["action"]]
-        p = s["params"]
-        obj = s["object"]
-        if s["action"] == "clean" and obj == "table":
-            obj = None
-        out.append({"action": s["action"], "object": obj,
-                    "angle_deg": p.get("angle_deg", action.defaults.get("angle_deg")),
-                    "direction": p.get("direction"), "near": p.get("near"),
-                    "distance_m": p.get("distance_m", action.defaults.get("distance_m"))})
-    return out
+def _norm_steps(steps: Iterable[IntentStep]) -> list[dict[str, Any]]:
+    return [_comparable(s.action, s.object_id, dict(s.params)) for s in steps]
+
+
+def _expected_norm(steps: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    # "clean table" and "clean" are the same wipe of the table
+    return [_comparable(s["action"], None if (s["action"], s["object"]) == ("clean", "table")
+                        else s["object"], s["params"]) for s in steps]
 
 
 def _held_picks_dropped(steps: list[dict[str, Any]], holding: str | None) -> list[dict[str, Any]]:
@@ -273,8 +259,8 @@ def score(expected: Any, holding: str | None, verdict: Verdict,
         return "asked"
     if intention is None:
         return "refused"
-    right = same_steps(_held_picks_dropped(_norm_steps(intention.steps, holding), holding),
-                       _held_picks_dropped(_expected_norm(steps, holding), holding))
+    right = same_steps(_held_picks_dropped(_norm_steps(intention.steps), holding),
+                       _held_picks_dropped(_expected_norm(steps), holding))
     if verdict is Verdict.REJECTED:
         # understood, and refused for a reason of the arm (too wide, out of reach), said
         return "infeasible" if right else "refused"

@@ -237,14 +237,19 @@ def load_session(path: str | Path) -> Session:
         raise SessionFormatError(f"cannot read {path}: {exc.strerror}") from None
     except UnicodeDecodeError as exc:
         raise SessionFormatError(f"{path} is not UTF-8 text (byte {exc.start})") from None
+    return loads_session(text, str(path))
+
+
+def loads_session(text: str, source: str = "<stdin>") -> Session:
+    """A session from its JSON text; source names it in the errors."""
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise SessionFormatError(
-            f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
+            f"{source} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
         ) from None
     except RecursionError:
-        raise SessionFormatError(f"{path} nests JSON too deeply to be a session") from None
+        raise SessionFormatError(f"{source} nests JSON too deeply to be a session") from None
     return parse_session(data)
 
 

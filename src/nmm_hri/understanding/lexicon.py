@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -32,10 +32,15 @@ class Lexicon:
     quantities: dict[str, dict[str, float]]
     fillers: frozenset[str]
 
-    @property
+    @cached_property
     def longest(self) -> int:
         sizes = [len(p) for p in (*self.phrases, *self.repair, *self.negation, *self.cancel)]
         return max(sizes, default=1)
+
+    @cached_property
+    def phrase_words(self) -> frozenset[str]:
+        """Every word that is part of some phrase (never repaired as a mishearing)."""
+        return frozenset(w for p in self.phrases for w in p)
 
 
 def _phrase(text: str) -> Phrase:

@@ -105,6 +105,20 @@ def _typed(text: str, vocab: Vocabulary) -> tuple[str, str] | None:
     return kind
 
 
+_COMMAND_WORDS: dict[int, tuple[Vocabulary, tuple[str, ...]]] = {}
+
+
+def _command_words(vocab: Vocabulary) -> tuple[str, ...]:
+    """The action, class and colour words of a vocabulary (for one-letter-off repair),
+    worked out once per vocabulary: fusion reads the utterance again after every word."""
+    cached = _COMMAND_WORDS.get(id(vocab))
+    if cached is None or cached[0] is not vocab:
+        words = tuple(w for w in vocab.known_words() if len(w) >= 3
+                      and (vocab.classify(w) or ("", ""))[0] in ("action", "class", "colour"))
+        cached = _COMMAND_WORDS[id(vocab)] = (vocab, words)
+    return cached[1]
+
+
 class _Reader:
     def __init__(self, words: Sequence[Word], objects: Sequence[SceneObject],
                  vocab: Vocabulary, lexicon: Lexicon) -> None:
@@ -117,12 +131,13 @@ class _Reader:
         self.danger = ""
         self.stopped = False
         self._repair_sounds()
+        self.clause = self._clauses()  # the clause of each raw token
 
     def _repair_sounds(self) -> None:
         """Before phrases are matched: a word nothing knows becomes the word it sounds like,
         when that fits ("all the weigh" -> "all the way", "the read cup" -> "the red cup")."""
         lex = self.lex
-        phrase_words = {w for p in lex.phrases for w in p}
+        phrase_words = lex.phrase_words
         said_actions = {i for i, t in enumerate(self.texts)
                         if (_typed(t, self.vocab) or ("", ""))[0] == "action"}
         for i, text in enumerate(self.texts):
@@ -153,10 +168,8 @@ class _Reader:
         ("bick" -> pick, "paur" -> pour, "cupp" -> cup), or None (none, or several)."""
         if len(text) < 3 or not text.isalpha():
             return None
-        words = [w for w in self.vocab.known_words()
-                 if (self.vocab.classify(w) or ("", ""))[0] in ("action", "class", "colour")
-                 and len(w) >= 3]
-        close = {w for w in words if Levenshtein.distance(text, w, score_cutoff=1) <= 1}
+        close = {w for w in _command_words(self.vocab)
+                 if Levenshtein.distance(text, w, score_cutoff=1) <= 1}
         return close.pop() if len(close) == 1 else None
 
     # -------------------------------------------------------------- 1 + 2: typed tokens
@@ -165,7 +178,7 @@ class _Reader:
         longest = lex.longest
         danger_len = max((len(p) for p in lex.danger), default=1)
         out: list[Token] = []
-        clause = self._clauses()
+        clause = self.clause
         i = 0
         while i < len(texts):
             word = self.raw[i].word
@@ -317,10 +330,7 @@ class _Reader:
         for n, r in enumerate(self.raw):
             if ids[n] != clause:
                 continue
-            typed = _typed(r.text, self.vocab) or self._known(r.text)
-            if isinstance(typed, tuple) and typed and isinstance(typed[0], str):
-                typed = (typed,)  # type: ignore[assignment]
-            for kind, _ in typed or ():  # type: ignore[misc]
+            for kind, _ in self._known(r.text) or ():
                 if kind in ("action", "class", "colour", "pronoun", "quantity", "relation",
                             "superlative", "ordinal") or (kind == "control" and r.text not in
                                                           ("me", "back")):
@@ -340,7 +350,7 @@ class _Reader:
         if prev not in _DETERMINERS and (prev in _COPULAS or prev.endswith("'s")):
             self.notes.append(f"'{text}' taken as a description")
             return True
-        ids = self._clauses()
+        ids = self.clause
         size = ids.count(ids[i])
         if not self._commands_in(ids[i], ids) and (prev not in _DETERMINERS or size >= 4):
             # (a bare "..., the banana" may be the object itself: asked about)
