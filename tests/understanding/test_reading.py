@@ -173,3 +173,10 @@ def test_asides_reasons_and_verbless_commands() -> None:
     # a count is not an angle
     _, subs = steps("pour it into the smaller of the two bowls")
     assert subs and all("angle_deg" not in m for _, _, m in subs)
+
+
+def test_it_refers_back_even_while_the_arm_still_points() -> None:
+    # the arm drifts onto the red cup while "it" is said: "it" is still the rubbish
+    rays = rays_at("rubbish", 0.0, 1.2) + rays_at("cup_red", 1.2, 3.0)
+    assert steps("pick this rubbish and throw it finish", rays)[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {})]

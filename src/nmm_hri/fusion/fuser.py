@@ -387,8 +387,12 @@ class CommandFuser:
             self._control(value, word)
 
     def _it_is_pointed(self, word: Word) -> bool:
-        """"it" said while pointing, with no other word for an object after it in its step
-        ("slide it towards me"; not "put it in that bowl", where "that" has the pointing)."""
+        """"it" said while pointing, with no object named before it and no other word for
+        an object after it in its step ("slide it towards me"; not "put it in that bowl",
+        where "that" has the pointing, nor "pick this and throw it")."""
+        if any(s.said for d in self._drafts for s in d.slots) or (
+                self._pre_slot is not None and self._pre_slot.said):
+            return False  # "pick this rubbish and throw it": it is what was named before
         if not self._points_at_something(word.t_start, word.t_end):
             return False
         for tok in self.reading.tokens[self._index + 1:]:
