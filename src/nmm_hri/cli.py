@@ -172,6 +172,15 @@ def _bench_skills(args: argparse.Namespace) -> dict[str, Any]:
 def _bench_speech(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.speech import run_speech_bench
 
+    if args.real:
+        # real recorded voices decoded against their grammar (--trials N: N recordings,
+        # --noise-trials M: M of them at each SNR)
+        from nmm_hri.bench.speech_real import run_real_bench
+
+        progress = None if args.json else (lambda m: print(m, file=sys.stderr))
+        return {"real": run_real_bench(args.real, part=args.part, limit=args.trials or None,
+                                       noise_limit=args.noise_trials or None,
+                                       seed=args.seed, progress=progress)}
     # the whole held-out part (156 items); --trials N: N of them, evenly spread
     result: dict[str, Any] = run_speech_bench(limit=args.trials or None)
     return result
@@ -356,6 +365,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--corpus", default=None,
                    help="language: a folder of session files with expect "
                         "(default corpus/language/sessions/tune)")
+    p.add_argument("--real", metavar="DIR", default=None,
+                   help="speech: real recordings in the speech-to-intent layout (clean/, "
+                        "label.json, a grammar *.yaml, noise_*.flac), decoded clean and in "
+                        "noise at 6-24 dB, instead of the synthetic corpus")
+    p.add_argument("--part", choices=["all", "tune", "heldout"], default="all",
+                   help="speech --real: which half of the folder (split by file name hash)")
+    p.add_argument("--noise-trials", type=non_negative_int, default=0,
+                   help="speech --real: recordings mixed at each SNR (0: all of them)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("journal", help="list or export a session journal")

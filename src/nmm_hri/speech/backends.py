@@ -345,6 +345,67 @@ class WhisperBackend:
         return (self._tokenizer.decode(tokens).strip(), float(avg_logprob),
                 float(result.no_speech_prob))
 
+    # ------------------------------------------------------------ whole-command decoding
+    def encode(self, samples: npt.NDArray[np.float32], window_s: float | None = None
+               ) -> tuple[Any, int]:
+        """The encoder output of one clip (``lead_s`` of silence before it) in a window of
+        ``window_s`` seconds (None: Whisper's 30 s), and its number of audio frames."""
+        from faster_whisper.audio import pad_or_trim
+
+        m = self._model
+        fe = m.feature_extractor
+        full = fe.nb_max_frames
+        x = np.asarray(samples, np.float32)
+        if self.lead_s > 0:
+            x = np.concatenate([np.zeros(int(self.lead_s * fe.sampling_rate), np.float32), x])
+        x = x[: fe.n_samples]
+        frames = full
+        if window_s is not None:
+            need_s = max(window_s, len(x) / fe.sampling_rate + self.pad_s)
+            frames = min(full, int(math.ceil(need_s)) * (fe.sampling_rate // fe.hop_length))
+        if frames < full:  # silence before the log-mel, as in _decode_window
+            x = np.concatenate([x, np.zeros(frames * fe.hop_length - len(x), np.float32)])
+        with self._lock:
+            encoded = m.encode(pad_or_trim(fe(x), frames))
+        return encoded, min(frames, len(x) // fe.hop_length)
+
+    def n_best(self, encoded: Any, prompt_text: str = "", n: int = 5, beam: int = 5,
+               max_new: int = 64) -> list[tuple[str, float]]:
+        """Up to ``n`` readings from one beam search: (text, mean token log-probability)."""
+        m = self._model
+        tok = self._tokenizer
+        previous = tok.encode(" " + prompt_text) if prompt_text else []
+        prompt = m.get_prompt(tok, previous, without_timestamps=True)
+        with self._lock:
+            result = m.model.generate(
+                encoded, [prompt], beam_size=max(beam, n), num_hypotheses=n, patience=1.0,
+                max_length=min(m.max_length, len(prompt) + max_new), return_scores=True,
+                suppress_blank=True, suppress_tokens=list(_suppressed(tok)))[0]
+        out: list[tuple[str, float]] = []
+        for ids, score in zip(result.sequences_ids, result.scores, strict=True):
+            text = _undoubled(tok.decode(ids).strip())
+            if text:
+                out.append((text, float(score) * len(ids) / (len(ids) + 1)))
+        return out
+
+    def score_texts(self, encoded: Any, frames: int, texts: list[str]) -> list[float]:
+        """Whisper's log-probability of each text as the transcript of the clip (teacher
+        forced, no prompt): the acoustic score of a sentence the recogniser did not write."""
+        import ctranslate2
+
+        if not texts:
+            return []
+        tok = self._tokenizer
+        tokens = [tok.encode(" " + t) for t in texts]
+        enc = np.asarray(encoded)
+        batch = ctranslate2.StorageView.from_array(
+            np.ascontiguousarray(np.repeat(enc[:1], len(texts), axis=0)))
+        with self._lock:
+            results = self._model.model.align(batch, [*tok.sot_sequence, tok.no_timestamps],
+                                              tokens, [frames] * len(texts))
+        return [float(np.sum(np.log(np.maximum(r.text_token_probs, 1e-12))))
+                for r in results]
+
     def recognise(self, samples: npt.NDArray[np.float32], context: SpeechContext,
                   previous: str = "", before: tuple[HeardFragment, ...] = ()
                   ) -> list[RawWord]:
@@ -706,3 +767,16 @@ def get_backend(name: str = "default") -> Backend:
         raise BackendError(f"no speech backend {name!r}; backends are: "
                            f"{', '.join(backend_names())}")
     return factory()
+
+
+def _undoubled(text: str) -> str:
+    """A reading that says the same words again and again, once: Whisper often writes a
+    whole short command twice ("get me a latte get me a latte"), or loops until cut."""
+    words = text.split()
+    keys = [_norm(w) for w in words]
+    for period in range(2, len(words) // 2 + 1):
+        tail = keys[period:]
+        # (the last copy may be cut inside its last word by the length cap)
+        if tail[:-1] == keys[:len(tail) - 1] and keys[len(tail) - 1].startswith(tail[-1]):
+            return " ".join(words[:period])
+    return text
