@@ -186,6 +186,17 @@ def _bench_speech(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def _bench_voices(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.voices import run_voices_bench
+
+    # --trials N: items per voice (default 6); --part: tune or heldout voices (all: both)
+    parts = ("tune", "heldout") if args.part == "all" else (args.part,)
+    progress = None if args.json else (lambda m: print(m, file=sys.stderr))
+    return {part: run_voices_bench(part=part, per_voice=args.trials or 6, seed=args.seed,
+                                   planner_name=args.planner or "rules", progress=progress)
+            for part in parts}
+
+
 def _bench_planner(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.planner import run_planner_bench
 
@@ -247,6 +258,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "replay": _bench_replay,
     "skills": _bench_skills,
     "speech": _bench_speech,
+    "voices": _bench_voices,
     "perception": _bench_perception,
     "planner": _bench_planner,
     "safety": _bench_safety,
@@ -370,7 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "label.json, a grammar *.yaml, noise_*.flac), decoded clean and in "
                         "noise at 6-24 dB, instead of the synthetic corpus")
     p.add_argument("--part", choices=["all", "tune", "heldout"], default="all",
-                   help="speech --real: which half of the folder (split by file name hash)")
+                   help="speech --real: which half of the folder (split by file name hash); "
+                        "voices: tune or held-out voices and texts (all: both)")
     p.add_argument("--noise-trials", type=non_negative_int, default=0,
                    help="speech --real: recordings mixed at each SNR (0: all of them)")
     p.set_defaults(func=cmd_bench)

@@ -42,6 +42,9 @@ class Outcome:
     reason: str
     planner: str
     notes: tuple[str, ...] = ()
+    # a verified program that rests on a command word the recogniser was unsure of: the
+    # question to ask before it runs ("Did you say 'pour' ... 'green bowl'?"); None: sure
+    read_back: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -72,6 +75,7 @@ class Outcome:
             "program": None if self.program is None else [c.as_dict() for c in self.program.steps],
             "verdict": self.verdict.value,
             "reason": self.reason,
+            "read_back": self.read_back,
             "planner": self.planner,
             "notes": list(self.notes),
             "checks": [] if self.report is None else [
@@ -81,6 +85,46 @@ class Outcome:
             "transcript": [w.text for w in self.sequence.transcript],
             "ignored_words": list(self.sequence.ignored_words),
         }
+
+
+# Recognised command words below this confidence (the fragment's mean token probability)
+# are read back before the program runs. Chosen on `bench voices --part tune` (88 runs,
+# 11 voices): a heard keyword at 0.6-0.8 was right 67% of the time, at 0.8-1.0 94%; at 0.7
+# the programs acted on wrongly fell from 4.5% to 2.3% of runs and 5.7% of right ones
+# were asked about (0.55: 4.5%, 1.1%; 0.8: 2.3%, 10%).
+READ_BACK_BELOW = 0.7
+_COMMAND_KINDS = frozenset({"action", "class", "colour"})
+
+
+def _letters(text: str) -> str:
+    return "".join(c for c in text.lower() if c.isalnum())
+
+
+def doubtful_words(sequence: CommandSequence, vocabulary: Vocabulary | None = None,
+                   below: float = READ_BACK_BELOW) -> tuple[Word, ...]:
+    """The action, object and colour words the command used that the recogniser was unsure
+    of: confidence below ``below``, or changed by vocabulary repair ("poor" -> pour)."""
+    from nmm_hri.vocabulary import default_vocabulary, split_tokens
+
+    vocab = vocabulary or default_vocabulary()
+    ignored = set(sequence.ignored_words)
+    out: list[Word] = []
+    for w in sequence.transcript:
+        kinds = {k[0] for t in split_tokens(w.text) if (k := vocab.classify(t))}
+        if not kinds & _COMMAND_KINDS or w.text in ignored:
+            continue
+        repaired = w.raw is not None and _letters(w.raw) != _letters(w.text) \
+            and not any(ch.isdigit() for ch in w.text)
+        if w.confidence < below or repaired:
+            out.append(w)
+    return tuple(out)
+
+
+def read_back_question(words: Iterable[Word]) -> str | None:
+    said = list(dict.fromkeys(w.text for w in words))
+    if not said:
+        return None
+    return "Did you say " + ", ".join(f"'{t}'" for t in said) + "?"
 
 
 def _fusion_verdict(sequence: CommandSequence) -> tuple[Verdict, str]:
@@ -128,8 +172,10 @@ def plan_and_verify(
     verifier = verifier or Verifier()
     program = adjust(plan.program, scene) if adjust is not None else plan.program
     report, verified = verifier.verify(program, scene)
+    read_back = read_back_question(doubtful_words(sequence)) \
+        if report.verdict is Verdict.OK else None
     return Outcome(sequence, plan.intention, program, report, verified, report.verdict,
-                   report.reason, plan.backend or planner.name, plan.notes)
+                   report.reason, plan.backend or planner.name, plan.notes, read_back)
 
 
 def interpret(

@@ -164,7 +164,7 @@ def _reliability(points: Sequence[tuple[float, bool]], bins: int = 5) -> list[di
     for lo, hi in itertools.pairwise(edges):
         inside = [ok for c, ok in points if lo <= c < hi or (hi == 1.0 and c == 1.0)]
         if inside:
-            out.append({"confidence": f"{lo:.1f}-{hi:.1f}", "slots": len(inside),
+            out.append({"confidence": f"{lo:.1f}-{hi:.1f}", "n": len(inside),
                         "right": round(sum(inside) / len(inside), 4)})
     return out
 
@@ -187,6 +187,7 @@ def run_real_bench(folder: str | Path, part: str = "all", limit: int | None = No
     rng = np.random.default_rng(seed)
     clean = _Tally()
     noisy: defaultdict[int, _Tally] = defaultdict(_Tally)
+    by_part: defaultdict[tuple[str, str], _Tally] = defaultdict(_Tally)
     latencies: list[float] = []
     audio_s = 0.0
     reliability: list[tuple[float, bool]] = []
@@ -204,6 +205,7 @@ def run_real_bench(folder: str | Path, part: str = "all", limit: int | None = No
         audio_s += len(speech) / 16000
         tally = clean if snr is None else noisy[snr]
         right = tally.add(rec, u)
+        by_part[(rec.part, "clean" if snr is None else "noise")].add(rec, u)
         if snr is None and u.parse is not None:
             reliability.extend((c, u.parse.slots.get(s) == rec.slots.get(s))
                                for s, c in u.slot_confidence.items())
@@ -231,6 +233,7 @@ def run_real_bench(folder: str | Path, part: str = "all", limit: int | None = No
         "latency_ms_median": round(1000 * float(np.median(latencies)), 1),
         "realtime_factor": round(sum(latencies) / max(audio_s, 1e-9), 4),
         "clean": c, "per_snr": per_snr,
+        "per_part": {f"{p}_{kind}": t.summary() for (p, kind), t in sorted(by_part.items())},
         "reliability_clean": _reliability(reliability),
         "errors_sample": errors,
         "config": vars(decoder.config),

@@ -240,6 +240,13 @@ class CommandGrammar:
         return Parse(x.intent, slots, sentence, round(float(cost[n]), 4), words, slot_costs)
 
 
+def sentence_cost(heard: Sequence[str], sentence: Sequence[str]) -> float:
+    """The edit cost between words heard and one sentence (as in :meth:`nearest`)."""
+    heard = tuple(heard)
+    drop = [FILLER_DROP_COST if w in _FILLERS else DROP_COST for w in heard]
+    return _edit_row(tuple(sentence), heard, 0, drop, unbounded=True)[-1]
+
+
 class _ElementSpans:
     """For one element and one transcript: the cheapest choice over every span words[i:j]
     and its cost (a word edit distance where a substitution costs the sound difference)."""
@@ -259,10 +266,10 @@ class _ElementSpans:
 
 
 def _edit_row(alt: tuple[str, ...], words: tuple[str, ...], start: int,
-              drop: Sequence[float]) -> list[float]:
+              drop: Sequence[float], unbounded: bool = False) -> list[float]:
     """Edit costs of ``alt`` against words[start:j] for every j >= start (spans at most
-    three words longer than the choice)."""
-    stop = min(len(words), start + len(alt) + 3)
+    three words longer than the choice, unless unbounded)."""
+    stop = len(words) if unbounded else min(len(words), start + len(alt) + 3)
     width = stop - start
     prev = [0.0] * (width + 1)
     for j in range(1, width + 1):

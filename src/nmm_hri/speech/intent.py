@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.speech.backends import WhisperBackend, get_backend
-from nmm_hri.speech.grammar import CommandGrammar, Parse
+from nmm_hri.speech.grammar import CommandGrammar, Parse, normalise, sentence_cost
 
 Decision = Literal["accept", "confirm", "reject"]
 
@@ -47,6 +47,9 @@ class IntentConfig:
     # a slot value further than this from the words heard for it was guessed, not heard
     # ("some on" -> "some milk"): read back, however sure the scores are
     slot_guess_cost: float = 0.6
+    # the command chosen differs from Whisper's first reading by more than this: read it
+    # back whole (a slot the first reading has may be missing from it, or one added)
+    top_reading_cost: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -104,14 +107,18 @@ class IntentDecoder:
             return Understood(None, "reject", 0.0, {}, (), tuple(readings),
                               time.perf_counter() - start)
         parses = sorted(found.values(), key=lambda p: p.cost)[:cfg.rescore_top]
-        if cfg.rescore:
-            acoustic = self.backend.score_texts(encoded, frames, [_written(p) for p in parses])
-        else:  # the best reading's score that led to each sentence
-            acoustic = [max(s * (len(t.split()) + 1) for t, s in readings
-                            if p in self.grammar.nearest(t, cfg.per_reading))
-                        for p in parses]
-        scores = np.array([a - cfg.grammar_weight * p.cost
-                           for a, p in zip(acoustic, parses, strict=True)])
+        # the acoustic score of each sentence as Whisper would write it (or, without the
+        # rescoring pass, only what the readings say)
+        acoustic = (self.backend.score_texts(encoded, frames, [_written(p) for p in parses])
+                    if cfg.rescore else [0.0] * len(parses))
+        # what the readings say for each sentence: the best of (a reading's own total
+        # log-probability - the weighted cost of turning it into the sentence); a sentence
+        # only the 5th, unsure reading leads to ("... with sugar", the milk cut off) is
+        # supported less than one the first reading spells out
+        heard = [(normalise(t), s * (len(t.split()) + 1)) for t, s in readings]
+        support = [max(total - cfg.grammar_weight * sentence_cost(words, p.words)
+                       for words, total in heard) for p in parses]
+        scores = np.array([a + s for a, s in zip(acoustic, support, strict=True)])
         order = np.argsort(-scores)
         probs = np.exp(scores - scores.max())
         probs /= probs.sum()
@@ -124,9 +131,10 @@ class IntentDecoder:
         guessed = {s for s, c in best.slot_costs.items() if c > cfg.slot_guess_cost}
         uncertain = tuple(s for s, c in slot_conf.items()
                           if c < cfg.accept_at or s in guessed)
+        far_from_first = sentence_cost(heard[0][0], best.words) > cfg.top_reading_cost
         if best.cost > cfg.reject_cost:
             decision: Decision = "reject"
-        elif uncertain or same_meaning < cfg.accept_at:
+        elif uncertain or same_meaning < cfg.accept_at or far_from_first:
             decision = "confirm"
             if not uncertain:  # a slot too many or too few: read back the whole command
                 uncertain = tuple(best.slots)

@@ -168,23 +168,33 @@ class EspeakVoiceTTS:
     name = "espeak"
     _lock = threading.Lock()
 
+    # the library is one per process: initialised once (initialising it again for a second
+    # voice cut that voice's first sentence to a fifth of its length)
+    _shared: tuple[Any, int] | None = None
+
+    @classmethod
+    def _library(cls) -> tuple[Any, int]:
+        with cls._lock:
+            if cls._shared is None:
+                path = ctypes.util.find_library("espeak-ng") or "libespeak-ng.so.1"
+                try:
+                    lib = ctypes.CDLL(path)
+                except OSError as exc:
+                    raise SynthesisError(
+                        "espeak-ng is not installed: apt-get install espeak-ng (libespeak-ng1)"
+                    ) from exc
+                lib.espeak_Synth.argtypes = [
+                    ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint, ctypes.c_int,
+                    ctypes.c_uint, ctypes.c_uint, ctypes.c_void_p, ctypes.c_void_p,
+                ]
+                sr = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 200, None, 0)
+                if sr <= 0:
+                    raise SynthesisError(f"espeak_Initialize failed ({sr})")
+                cls._shared = (lib, int(sr))
+            return cls._shared
+
     def __init__(self, voice: str = "en-us", words_per_minute: int = 165) -> None:
-        path = ctypes.util.find_library("espeak-ng") or "libespeak-ng.so.1"
-        try:
-            self._lib = ctypes.CDLL(path)
-        except OSError as exc:
-            raise SynthesisError(
-                "espeak-ng is not installed: apt-get install espeak-ng (libespeak-ng1)"
-            ) from exc
-        self._lib.espeak_Synth.argtypes = [
-            ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint, ctypes.c_int, ctypes.c_uint,
-            ctypes.c_uint, ctypes.c_void_p, ctypes.c_void_p,
-        ]
-        with self._lock:
-            sr = self._lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 200, None, 0)
-        if sr <= 0:
-            raise SynthesisError(f"espeak_Initialize failed ({sr})")
-        self.sample_rate_hz = int(sr)
+        self._lib, self.sample_rate_hz = self._library()
         self.voice = voice
         self.words_per_minute = words_per_minute
         self._pcm: list[npt.NDArray[np.int16]] = []
@@ -207,7 +217,9 @@ class EspeakVoiceTTS:
         with self._lock:
             self._pcm, self._events = [], []
             self._lib.espeak_SetSynthCallback(self._callback)
-            self._lib.espeak_SetVoiceByName(self.voice.encode())
+            if self._lib.espeak_SetVoiceByName(self.voice.encode()) != 0:
+                raise SynthesisError(f"espeak-ng has no voice {self.voice!r} "
+                                     f"(espeak-ng --voices=en lists them; variants: +m3, +f2)")
             self._lib.espeak_SetParameter(_PARAM_RATE, int(self.words_per_minute * rate), 0)
             rc = self._lib.espeak_Synth(data, len(data) + 1, 0, _POS_CHARACTER, 0,
                                         _CHARS_UTF8, None, None)
@@ -264,9 +276,13 @@ VOICES: dict[str, type[PiperVoiceTTS] | type[EspeakVoiceTTS]] = {
 
 @cache
 def get_voice(name: str) -> Voice:
-    """A loaded voice, once per process. Names: piper, espeak."""
+    """A loaded voice, once per process. Names: piper, espeak, or ``espeak:<voice>`` for
+    any espeak-ng voice and variant ("espeak:en-gb-scotland+m3", "espeak:en-029+f2")."""
+    if name.startswith("espeak:") and len(name) > len("espeak:"):
+        return EspeakVoiceTTS(voice=name.partition(":")[2])
     if name not in VOICES:
-        raise SynthesisError(f"no voice {name!r}; voices are: {', '.join(VOICES)}")
+        raise SynthesisError(f"no voice {name!r}; voices are: {', '.join(VOICES)}, "
+                             f"espeak:<espeak-ng voice>")
     return VOICES[name]()
 
 
@@ -304,7 +320,7 @@ def synthesise(
         raise SynthesisError(f"{len(fragments)} fragments need {len(fragments) - 1} gaps, "
                              f"got {len(gaps)}")
     key = json.dumps([fragments, voice, round(rate, 3), [round(g, 4) for g in gaps],
-                      round(lead_s, 4), round(tail_s, 4), 2])
+                      round(lead_s, 4), round(tail_s, 4), 3])
     path = cache_dir("tts") / (hashlib.sha1(key.encode()).hexdigest()[:20] + ".npz")
     if use_cache and path.exists():
         return _load_cached(path)

@@ -578,12 +578,20 @@ class WorldThread(threading.Thread):
         view["question"] = None if self._cmd.question is None else {
             "text": self._cmd.question.text,
             "candidates": list(self._cmd.question.candidates)}
+        view["read_back"] = outcome.read_back
         self._publish("outcome_view", view)
-        self._say(_spoken_outcome(outcome.verdict, view, self.config.confirm, scene))
+        # a program that rests on a word the recogniser was unsure of is read back and
+        # waits for a yes, even where programs otherwise run without asking
+        ask = self.config.confirm or outcome.read_back is not None
+        said = _spoken_outcome(outcome.verdict, view, ask, scene)
+        if outcome.verdict is Verdict.OK and outcome.read_back is not None:
+            said = f"{outcome.read_back} {said}"
+        self._say(said)
         if outcome.verdict is Verdict.OK:
-            if self.config.confirm:
-                self._set_state("confirm", "Press Confirm (or say 'yes') to run it, "
-                                           "or Cancel.")
+            if ask:
+                self._set_state("confirm", (f"{outcome.read_back} " if outcome.read_back
+                                            else "") + "Press Confirm (or say 'yes') to run "
+                                                       "it, or Cancel.")
             else:
                 self._pending_run = outcome
         elif outcome.verdict is Verdict.CLARIFY:
