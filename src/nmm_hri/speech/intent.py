@@ -64,6 +64,7 @@ class Understood:
     readings: tuple[tuple[str, float], ...]  # Whisper's n-best (text, mean log-prob)
     latency_s: float = 0.0
     candidates: tuple[tuple[str, float], ...] = field(default=())
+    first_reading_cost: float = 0.0  # edits between the command and Whisper's first reading
 
     @property
     def question(self) -> str | None:
@@ -131,7 +132,8 @@ class IntentDecoder:
         guessed = {s for s, c in best.slot_costs.items() if c > cfg.slot_guess_cost}
         uncertain = tuple(s for s, c in slot_conf.items()
                           if c < cfg.accept_at or s in guessed)
-        far_from_first = sentence_cost(heard[0][0], best.words) > cfg.top_reading_cost
+        first_cost = sentence_cost(heard[0][0], best.words)
+        far_from_first = first_cost > cfg.top_reading_cost
         if best.cost > cfg.reject_cost:
             decision: Decision = "reject"
         elif uncertain or same_meaning < cfg.accept_at or far_from_first:
@@ -143,7 +145,7 @@ class IntentDecoder:
         return Understood(best, decision, same_meaning, slot_conf, uncertain, tuple(readings),
                           time.perf_counter() - start,
                           tuple((parses[i].text, round(float(scores[i]), 3))
-                                for i in order[:5]))
+                                for i in order[:5]), round(first_cost, 3))
 
 
 def _written(parse: Parse) -> str:
