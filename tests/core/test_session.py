@@ -4,6 +4,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nmm_hri.errors import SessionFormatError
 from nmm_hri.session import json_schema, load_session, parse_session
@@ -80,3 +82,55 @@ def test_words_ending_before_they_start_are_rejected() -> None:
     data["words"][0]["t_start"] = 1.0
     with pytest.raises(SessionFormatError, match="words"):
         parse_session(data)
+
+
+@pytest.mark.parametrize("mutate,field", [
+    (lambda d: d["words"][0].update(t_start=float("inf")), "words[0].t_start"),
+    (lambda d: d["rays"][0].update(t=float("inf")), "rays[0].t"),
+    (lambda d: d["scene"][0].update(position=[1e300, 0.0, 0.0]), "scene[0].position"),
+    (lambda d: d["scene"][0].update(height=float("nan")), "scene[0].height"),
+    (lambda d: d["words"][0].update(t_start="0.3"), "words[0].t_start"),
+    (lambda d: d["words"][0].update(confidence=True), "words[0].confidence"),
+    (lambda d: d["rays"][0].update(still="yes"), "rays[0].still"),
+    (lambda d: d["scene"][0].update(id="cup\nred"), "scene[0].id"),
+    (lambda d: d.update(taps=[{"t": 1.0, "object": "cup_red\x07"}]), "taps[0].object"),
+])
+def test_the_format_is_strict_as_documented(mutate, field: str) -> None:  # type: ignore[no-untyped-def]
+    data = json.loads(GOOD.read_text())
+    mutate(data)
+    with pytest.raises(SessionFormatError) as info:
+        parse_session(data)
+    assert str(info.value).startswith(field), info.value
+    # a NaN is not "should be less than 2": it says what a number must be
+    assert "less than" not in str(info.value)
+
+
+_json = st.recursive(
+    st.none() | st.booleans() | st.integers(-10**6, 10**6)
+    | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner,
+                                                                max_size=4),
+    max_leaves=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(path=st.lists(st.sampled_from(["scene", "words", "rays", "robot", "taps", 0, 1,
+                                      "t", "t_start", "position", "id", "holding"]),
+                     min_size=1, max_size=3),
+       value=_json)
+def test_no_input_gives_a_traceback(path: list, value: object) -> None:  # type: ignore[type-arg]
+    data = json.loads(GOOD.read_text())
+    node = data
+    for key in path[:-1]:  # walk where the path exists, then put the value there
+        try:
+            node = node[key]
+        except (KeyError, IndexError, TypeError):
+            break
+    try:
+        node[path[-1]] = value
+    except (IndexError, TypeError):
+        return
+    try:
+        parse_session(data)
+    except SessionFormatError:
+        pass

@@ -20,8 +20,14 @@ FORMAT_NAME = "nmm-hri-session"
 FORMAT_VERSION = 1
 
 
+# Bounds of what a session can hold: a table-top scene, a recording of at most a day
+MAX_COORD_M = 100.0
+MAX_TIME_S = 86_400.0
+
+
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # strict: "0.3", true or "yes" are not numbers; no infinities or NaN anywhere
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 def _finite3(v: list[float]) -> list[float]:
@@ -29,7 +35,18 @@ def _finite3(v: list[float]) -> list[float]:
         raise ValueError(f"expected 3 numbers [x, y, z], got {len(v)}")
     if any(x != x or x in (float("inf"), float("-inf")) for x in v):
         raise ValueError("coordinates must be finite numbers")
+    if any(abs(x) > MAX_COORD_M for x in v):
+        raise ValueError(f"coordinates must be within {MAX_COORD_M:.0f} m of the robot base")
     return v
+
+
+def _printable_id(v: str) -> str:
+    if not v.isprintable() or v != v.strip():
+        raise ValueError("an id is printable characters with no surrounding spaces "
+                         "(no newlines, no control characters)")
+    return v
+
+
 
 
 class ObjectModel(_Strict):
@@ -42,18 +59,19 @@ class ObjectModel(_Strict):
     container: bool = False
 
     _v_pos = field_validator("position")(_finite3)
+    _v_id = field_validator("id")(_printable_id)
 
 
 class WordModel(_Strict):
     text: str = Field(max_length=200)
-    t_start: float = Field(ge=0)
-    t_end: float = Field(ge=0)
+    t_start: float = Field(ge=0, le=MAX_TIME_S)
+    t_end: float = Field(ge=0, le=MAX_TIME_S)
     confidence: float = Field(default=1.0, ge=0, le=1)
     raw: str | None = None
 
 
 class RayModel(_Strict):
-    t: float = Field(ge=0)
+    t: float = Field(ge=0, le=MAX_TIME_S)
     origin: list[float] = Field(description="elbow r1, base frame, metres")
     direction: list[float] = Field(description="towards the wrist r2; need not be unit")
     still: bool = False
@@ -72,7 +90,7 @@ class RayModel(_Strict):
 
 
 class SkeletonModel(_Strict):
-    t: float = Field(ge=0)
+    t: float = Field(ge=0, le=MAX_TIME_S)
     joints: dict[str, list[float]]
     confidence: dict[str, float] = Field(default_factory=dict)
 
@@ -87,8 +105,10 @@ class SkeletonModel(_Strict):
 class TapModel(_Strict):
     """A deictic selection made by tapping an object on the camera view (no arm needed)."""
 
-    t: float = Field(ge=0)
+    t: float = Field(ge=0, le=MAX_TIME_S)
     object: str = Field(min_length=1, max_length=64)
+
+    _v_id = field_validator("object")(_printable_id)
 
 
 class IntrinsicsModel(_Strict):
@@ -103,7 +123,7 @@ class IntrinsicsModel(_Strict):
 class FrameModel(_Strict):
     """One recorded RGB-D frame (depth aligned to colour), for replay through perception."""
 
-    t: float = Field(ge=0, description="seconds, the session's clock")
+    t: float = Field(ge=0, le=MAX_TIME_S, description="seconds, the session's clock")
     colour_jpeg: str = Field(description="RGB colour image: a JPEG file, base64")
     depth_png_mm: str = Field(
         description="depth aligned to colour: a 16-bit single-channel PNG in millimetres "
