@@ -1,3 +1,4 @@
+import contextlib
 import json
 import subprocess
 import sys
@@ -130,7 +131,5 @@ def test_no_input_gives_a_traceback(path: list, value: object) -> None:  # type:
         node[path[-1]] = value
     except (IndexError, TypeError):
         return
-    try:
+    with contextlib.suppress(SessionFormatError):  # a clear error is fine; nothing else
         parse_session(data)
-    except SessionFormatError:
-        pass
