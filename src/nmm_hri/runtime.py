@@ -81,6 +81,15 @@ def sim_checks(world: SimWorld, plans: PlanCache | None = None) -> list[Check]:
     return list(checks.sim_checks(world, plans))
 
 
+def full_verifier(world: SimWorld, person: Callable[[], Skeleton | None],
+                  plans: PlanCache) -> Verifier:
+    """The one verifier recipe of every path that moves an arm (this runtime, the execution
+    node): the program's own checks, reachability and clearance in the simulator (a twin of
+    the scene), and the person checks (hand speed, clearance, tool box)."""
+    return Verifier(extra_checks=[*sim_checks(world, plans),
+                                  *person_checks(person, plans=plans)], plans=plans)
+
+
 class InteractionSystem:
     def __init__(
         self,
@@ -103,9 +112,7 @@ class InteractionSystem:
         # one plan per program and scene for the speed cap, every check and the executor
         self.plans = PlanCache(joints=lambda: world.data.qpos[:6])
         self._planned = planned_with(self.plans)
-        self.verifier = Verifier(extra_checks=[*sim_checks(world, self.plans),
-                                               *person_checks(self.person, plans=self.plans)],
-                                 plans=self.plans)
+        self.verifier = full_verifier(world, self.person, self.plans)
         self.executor = Executor(self.robot, world, on_step=self._on_step,
                                  verifier=self.verifier)
         self.journal = journal

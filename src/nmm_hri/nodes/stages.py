@@ -487,6 +487,7 @@ class ExecutionNode(Node):
         self.world: Any = None
         self.running_run: Any = None
         self.stop_reason: str | None = None
+        self.person: Any = None  # the latest skeleton heard on the bus
         self._worker: threading.Thread | None = None
 
     def setup(self) -> None:
@@ -495,10 +496,18 @@ class ExecutionNode(Node):
         self.bus.subscribe(k.stop, lambda m, meta: self.halt(
             f"the {meta.stage} asked to stop" if meta.stage != "?" else "stop requested"))
         self.bus.subscribe(k.words, self._on_word)
+        self.bus.subscribe(k.skeletons, self._on_skeleton)
 
     def _on_word(self, word: Word, meta: Meta) -> None:
-        if word.text.strip().lower() == "stop":
-            self.halt("you said stop")
+        from nmm_hri.vocabulary import default_vocabulary, split_tokens
+
+        stop_words = default_vocabulary().control.get("stop", ("stop",))
+        said = [t for t in split_tokens(word.text) if t in stop_words]
+        if said:  # every stop word of the vocabulary ("stop", "halt", "freeze")
+            self.halt(f"you said {said[0]}")
+
+    def _on_skeleton(self, skeleton: Any, meta: Meta) -> None:
+        self.person = skeleton  # the latest tracked person, for the person checks
 
     def halt(self, reason: str) -> None:
         with self.lock:
@@ -526,11 +535,23 @@ class ExecutionNode(Node):
         if outcome["verdict"] != Verdict.OK.value or not outcome["program"]:
             self._result(run, "not_run", outcome["reason"], **timing)
             return
-        from nmm_hri.verify import Verifier
+        from nmm_hri.robot.ur_rtde import TwinRefused, twin_world_from_scene
+        from nmm_hri.runtime import full_verifier
+        from nmm_hri.verify.plans import PlanCache
 
         scene = scene_from_dict(msg["scene"])
         program = program_from_json(outcome["program"], source=outcome.get("planner", "wire"))
-        report, verified = Verifier().verify(program, scene)
+        # the same recipe as the single process: reachability and clearance on a twin of the
+        # scene, and the person checks on the latest tracked skeleton
+        try:
+            twin = twin_world_from_scene(scene)
+        except TwinRefused as exc:  # nothing moves on a program that cannot be checked
+            self._result(run, "refused", f"the execution node cannot check the program: {exc}",
+                         **timing)
+            return
+        plans = PlanCache(joints=lambda: twin.data.qpos[:6])
+        report, verified = full_verifier(twin, lambda: self.person, plans).verify(program,
+                                                                                  scene)
         if verified is None:
             self._result(run, "refused", f"the execution node's verifier refused the program: "
                          f"{report.reason}", **timing)
