@@ -48,3 +48,4 @@ def test_the_threshold_is_a_confidence() -> None:
     assert 0.0 < READ_BACK_BELOW < 1.0
     words = heard("pick the red cup finish", "red", confidence=READ_BACK_BELOW)
     assert interpret(words, [], default_scene(), planner=RulePlanner()).read_back is None
+

@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
+from nmm_hri.errors import NmmHriError
 from nmm_hri.messages import Floats, SceneObject, SceneState, SkillCall, Vec3
 from nmm_hri.robot.kinematics import (
     _DH_CONST,
@@ -70,7 +71,7 @@ HELD_CLEARANCE_M = 0.02  # the held vessel from the arm's own links along a pour
 POUR_SINGULARITY_SIN = 0.2  # keep |sin q5| above this along the tilt (IK refuses < 0.12)
 
 
-class SkillPlanningError(Exception):
+class SkillPlanningError(NmmHriError):
     """A skill cannot be planned in this scene; the message says why in plain words."""
 
 
