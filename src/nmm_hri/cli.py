@@ -76,6 +76,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
                 args_text = ", ".join(f"{k}={v}" for k, v in step.items() if k != "skill")
                 print(f"program:  {step['skill']}({args_text})")
         print(f"verdict:  {result['verdict']}: {result['reason']}")
+        if result.get("read_back"):
+            print(f"ask:      {result['read_back']}")
+        if result["ignored_words"]:  # said, but nothing in the command used them
+            print(f"unused:   {', '.join(result['ignored_words'])}", file=sys.stderr)
         if "expect_matched" in result and args.check:
             print(f"expect:   {'matched' if result['expect_matched'] else 'DIFFERS'}")
     return 1 if args.check and not all_match else 0

@@ -133,3 +133,20 @@ def test_no_input_gives_a_traceback(path: list, value: object) -> None:  # type:
         return
     with contextlib.suppress(SessionFormatError):  # a clear error is fine; nothing else
         parse_session(data)
+
+
+def test_replay_says_which_words_were_not_used(tmp_path: Path) -> None:
+    data = json.loads(GOOD.read_text())
+    last = data["words"][-1]
+    data["words"].append({"text": "banana", "t_start": last["t_end"] + 0.05,
+                          "t_end": last["t_end"] + 0.3})
+    path = tmp_path / "extra.json"
+    path.write_text(json.dumps(data))
+    result = json.loads(run_cli("replay", str(path), "--json").stdout)
+    proc = run_cli("replay", str(path))
+    if result["ignored_words"]:
+        assert "unused:" in proc.stderr and "banana" in proc.stderr, proc.stderr
+    else:  # the word was read (asked about), so it is in what fusion said
+        assert "banana" in result["reason"] or "banana" in proc.stdout
+    proc = run_cli("replay", str(GOOD))
+    assert "unused:" not in proc.stderr
