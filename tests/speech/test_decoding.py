@@ -85,6 +85,10 @@ def test_a_doubled_command_in_one_fragment_is_read_once() -> None:
     assert once(real) == _pieces(real)
     # the reading begun again and cut short by the length cap
     assert once("Grab this grey bottle. Grab this grey") == ["Grab", "this", "grey", "bottle."]
+    # a stop or cancel said twice is said twice on purpose
+    assert once("Stop. Stop.") == ["Stop.", "Stop."]
+    assert once("Cancel, cancel that.") == ["Cancel,", "cancel", "that."]
+    assert once("Stop that. Stop that.") == ["Stop", "that.", "Stop", "that."]
 
 
 def test_the_earlier_fragment_is_heard_again_but_not_written_again() -> None:

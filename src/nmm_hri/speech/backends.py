@@ -453,12 +453,15 @@ def _drop_repeats(texts: list[tuple[str, float]], longest: int = 5) -> list[tupl
     makes two fragments, and a doubled group adds nothing a robot command can use."""
     out = list(texts)
     changed = True
+    keep = _halt_words()
     while changed:
         changed = False
         words = [_norm(t) for t, _ in out]
         for n in range(1, longest + 1):
             for i in range(len(words) - 2 * n + 1):
-                if words[i:i + n] == words[i + n:i + 2 * n] and all(words[i:i + n]):
+                # ("stop stop" and "cancel, cancel" are said twice on purpose: both stay)
+                if words[i:i + n] == words[i + n:i + 2 * n] and all(words[i:i + n]) \
+                        and not set(words[i:i + n]) & keep:
                     del out[i + n:i + 2 * n]
                     changed = True
                     break
@@ -468,9 +471,18 @@ def _drop_repeats(texts: list[tuple[str, float]], longest: int = 5) -> list[tupl
     # Grab this grey"
     words = [_norm(t) for t, _ in out]
     for n in range(len(words) // 2, 1, -1):
-        if words[-n:] == words[:n]:
+        if words[-n:] == words[:n] and not set(words[:n]) & keep:
             return out[:-n]
     return out
+
+
+@cache
+def _halt_words() -> frozenset[str]:
+    """The stop and cancel words of the vocabulary: a repeat of one is never cut."""
+    from nmm_hri.vocabulary import default_vocabulary
+
+    control = default_vocabulary().control
+    return frozenset(_norm(w) for group in ("stop", "cancel") for w in control.get(group, ()))
 
 
 def _recopied(before: str, pieces: list[str]) -> int:
