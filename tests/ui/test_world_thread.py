@@ -89,3 +89,24 @@ def test_stop_during_motion_halts_within_200_ms_of_simulated_time(
     result = _events(hub, "result_view")[-1]
     assert result["status"] == "stopped"
     assert SAID[-1].startswith("I stopped"), SAID
+
+
+def test_an_unsure_word_is_read_back_even_when_programs_run_unasked() -> None:
+    hub = Hub(history=2000)
+    said: list[str] = []
+    wt = WorldThread(UiConfig(time_scale=4.0, fps=4.0, image_width=320, confirm=False), hub,
+                     say=said.append)
+    wt.start()
+    try:
+        assert wt.ready.wait(90) and wt.error is None, wt.error
+        # "red" heard at a confidence below the read-back threshold
+        wt.submit("heard", words=[("pick", 0.0, 0.3, 0.95), ("the", 0.35, 0.45, 0.95),
+                                  ("red", 0.5, 0.7, 0.4), ("cup", 0.75, 0.95, 0.95),
+                                  ("finish", 1.0, 1.3, 0.95)])
+        _wait(lambda: hub.snapshot()[0].get("state") == "confirm", 30)
+        assert any("Did you say 'red'?" in s for s in said), said
+        view = _events(hub, "outcome_view")[-1]
+        assert view["read_back"] == "Did you say 'red'?"
+    finally:
+        wt.shutdown()
+        wt.join(10)

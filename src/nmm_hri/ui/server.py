@@ -277,7 +277,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-scale", type=positive_float, default=1.0,
                         help="simulated seconds per wall second (1: real time)")
     parser.add_argument("--no-confirm", action="store_true",
-                        help="run verified programs without asking for confirmation")
+                        help="run verified programs without asking for confirmation (one "
+                             "that rests on a word the recogniser was unsure of is still "
+                             "read back first)")
     parser.add_argument("--journal", type=Path, default=None, help="session journal file")
     parser.add_argument("--voice", default="auto", choices=["auto", "piper", "espeak", "off"],
                         help="offline voice for spoken feedback, switched on per page "
