@@ -57,17 +57,21 @@ def _node_result(node: ExecutionNode, program: ActionProgram) -> dict[str, Any]:
     return results[-1]
 
 
-def test_a_program_too_near_the_person_is_refused_on_both_paths() -> None:
+@pytest.mark.parametrize("robot", ["none", "sim", "ur:192.0.2.1"])
+def test_a_program_too_near_the_person_is_refused_on_every_path(robot: str) -> None:
     # the bare verifier alone lets it through: the gap this contract closes
     assert Verifier().verify(PICK, SCENE)[1] is not None
     system = InteractionSystem(twin_world_from_scene(SCENE), skeleton_source=lambda: HAND_ON_CUP)
     report, verified = system.verifier.verify(PICK, SCENE)
     assert verified is None and report.verdict is not Verdict.OK
-    node = ExecutionNode(_Bus(), robot="none", require=())  # type: ignore[arg-type]
+    # the real arm's node refuses before it connects (192.0.2.1 is a documentation address:
+    # nothing answers there)
+    node = ExecutionNode(_Bus(), robot=robot, require=())  # type: ignore[arg-type]
     node._on_skeleton(HAND_ON_CUP, _Meta())  # type: ignore[arg-type]
     result = _node_result(node, PICK)
     assert result["status"] == "refused"
     assert report.reason in result["message"], (report.reason, result["message"])
+    assert node.robot is None  # nothing was connected
 
 
 def test_the_node_runs_what_both_paths_accept() -> None:
