@@ -113,11 +113,16 @@ def doubtful_words(sequence: CommandSequence, vocabulary: Vocabulary | None = No
         kinds = {k[0] for t in split_tokens(w.text) if (k := vocab.classify(t))}
         if not kinds & _COMMAND_KINDS or w.text in ignored:
             continue
-        repaired = w.raw is not None and _letters(w.raw) != _letters(w.text) \
-            and not any(ch.isdigit() for ch in w.text)
-        if w.confidence < below or repaired:
+        if w.confidence < below or was_repaired(w):
             out.append(w)
     return tuple(out)
+
+
+def was_repaired(w: Word) -> bool:
+    """Whether vocabulary repair changed the word by sound ("Bick." -> pick); punctuation,
+    capitals and number words written as digits are not a repair."""
+    return w.raw is not None and _letters(w.raw) != _letters(w.text) \
+        and not any(ch.isdigit() for ch in w.text)
 
 
 def read_back_question(words: Iterable[Word]) -> str | None:

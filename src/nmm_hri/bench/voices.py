@@ -35,7 +35,7 @@ from nmm_hri.bench.language import _say, compile_item, read_jsonl, score
 from nmm_hri.bench.speech import _align, _meaning
 from nmm_hri.bench.speech_real import _reliability
 from nmm_hri.messages import Verdict, Word
-from nmm_hri.pipeline import doubtful_words
+from nmm_hri.pipeline import doubtful_words, was_repaired
 from nmm_hri.speech.audio import SAMPLE_RATE_HZ, ArraySource, resample
 from nmm_hri.speech.context import SpeechContext
 from nmm_hri.speech.repair import VocabularyRepair
@@ -175,12 +175,6 @@ def _thresholds(runs: list[tuple[str, float, bool]], n: int) -> list[dict[str, A
     return out
 
 
-def _repaired(w: Word) -> bool:
-    """Whether vocabulary repair changed what the recogniser heard ("poor" -> pour)."""
-    raw = "".join(c for c in (w.raw or w.text).lower() if c.isalnum())
-    return raw != "".join(c for c in w.text.lower() if c.isalnum())
-
-
 def _keywords(context: SpeechContext, words: list[Word]) -> list[str]:
     return [_meaning(context, w.text) for w in words if context.keyword_kind(w.text)]
 
@@ -242,9 +236,9 @@ def run_voices_bench(corpus_dir: str | Path = "corpus/language", part: str = "he
                             outcome.intention)
                 got = "correct" if got == "infeasible" else got
                 if outcome.verdict is Verdict.OK:
-                    used = doubtful_words(outcome.sequence, below=math.inf)
+                    used = doubtful_words(outcome.sequence, below=math.inf)  # all of them
                     read_back_rule.append((got, min((w.confidence for w in used), default=1.0),
-                                           bool(doubtful_words(outcome.sequence, below=0.0))))
+                                           any(was_repaired(w) for w in used)))
                 if outcome.read_back is not None and got in ("correct", "wrong"):
                     got = "asked"  # read back before it runs: a question, not an action
                 ref = repair.repair([Word(w, a, b, 1.0, w) for w, _, a, b in truth])
@@ -252,7 +246,7 @@ def run_voices_bench(corpus_dir: str | Path = "corpus/language", part: str = "he
                 # each heard keyword: its confidence, whether repair changed it, right or not
                 matched = {j for _, j in pairs}
                 heard_kw = [w for w in words if context.keyword_kind(w.text)]
-                calibration.extend((w.confidence, _repaired(w), j in matched)
+                calibration.extend((w.confidence, was_repaired(w), j in matched)
                                    for j, w in enumerate(heard_kw))
                 group = "clean" if cond == "clean" else "degraded"
                 for g in dict.fromkeys((group, cond, f"voice:{voice}")):

@@ -488,6 +488,9 @@ class ExecutionNode(Node):
         self.running_run: Any = None
         self.stop_reason: str | None = None
         self.person: Any = None  # the latest skeleton heard on the bus
+        from nmm_hri.vocabulary import default_vocabulary
+
+        self.stop_words = frozenset(default_vocabulary().control.get("stop", ("stop",)))
         self._worker: threading.Thread | None = None
 
     def setup(self) -> None:
@@ -499,10 +502,9 @@ class ExecutionNode(Node):
         self.bus.subscribe(k.skeletons, self._on_skeleton)
 
     def _on_word(self, word: Word, meta: Meta) -> None:
-        from nmm_hri.vocabulary import default_vocabulary, split_tokens
+        from nmm_hri.vocabulary import split_tokens
 
-        stop_words = default_vocabulary().control.get("stop", ("stop",))
-        said = [t for t in split_tokens(word.text) if t in stop_words]
+        said = [t for t in split_tokens(word.text) if t in self.stop_words]
         if said:  # every stop word of the vocabulary ("stop", "halt", "freeze")
             self.halt(f"you said {said[0]}")
 

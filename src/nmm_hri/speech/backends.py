@@ -236,26 +236,11 @@ class WhisperBackend:
         from faster_whisper.transcribe import get_compression_ratio
 
         m = self._model
-        fe = m.feature_extractor
-        full = fe.nb_max_frames
-        frames_per_s = fe.sampling_rate // fe.hop_length
         x = np.asarray(samples, np.float32)
         if heard:
             x = np.concatenate([*(f.samples for f in heard), x])
-        if self.lead_s > 0:
-            x = np.concatenate([np.zeros(int(self.lead_s * fe.sampling_rate), np.float32), x])
-        x = x[: fe.n_samples]
-        if window_s is None:
-            frames = full
-        else:
-            need_s = max(window_s, len(x) / fe.sampling_rate + self.pad_s)
-            frames = min(full, int(math.ceil(need_s)) * frames_per_s)
-        if frames < full:
-            # a short window: pad with silence *before* the log-mel, as Whisper was trained
-            # (faster-whisper pads the features with zeros): keywords 0.81 -> 0.92 at 10 s
-            x = np.concatenate([x, np.zeros(frames * fe.hop_length - len(x), np.float32)])
-        features = fe(x)
-        encoded = m.encode(pad_or_trim(features, frames))
+        x, frames, _ = self._windowed(x, window_s)
+        encoded = m.encode(pad_or_trim(m.feature_extractor(x), frames))
         tok = self._tokenizer
         previous = tok.encode(" " + prompt_text) if prompt_text else []
         # the earlier fragments' reading is forced as the start of this window's transcript
@@ -353,9 +338,17 @@ class WhisperBackend:
         from faster_whisper.audio import pad_or_trim
 
         m = self._model
-        fe = m.feature_extractor
+        x, frames, audio_frames = self._windowed(np.asarray(samples, np.float32), window_s)
+        with self._lock:
+            encoded = m.encode(pad_or_trim(m.feature_extractor(x), frames))
+        return encoded, audio_frames
+
+    def _windowed(self, x: npt.NDArray[np.float32], window_s: float | None
+                  ) -> tuple[npt.NDArray[np.float32], int, int]:
+        """The clip with ``lead_s`` of silence before it, in a window of ``window_s`` seconds
+        (None: Whisper's 30 s): (samples, window frames, frames of samples in it)."""
+        fe = self._model.feature_extractor
         full = fe.nb_max_frames
-        x = np.asarray(samples, np.float32)
         if self.lead_s > 0:
             x = np.concatenate([np.zeros(int(self.lead_s * fe.sampling_rate), np.float32), x])
         x = x[: fe.n_samples]
@@ -363,11 +356,11 @@ class WhisperBackend:
         if window_s is not None:
             need_s = max(window_s, len(x) / fe.sampling_rate + self.pad_s)
             frames = min(full, int(math.ceil(need_s)) * (fe.sampling_rate // fe.hop_length))
-        if frames < full:  # silence before the log-mel, as in _decode_window
+        if frames < full:
+            # a short window: pad with silence *before* the log-mel, as Whisper was trained
+            # (faster-whisper pads the features with zeros): keywords 0.81 -> 0.92 at 10 s
             x = np.concatenate([x, np.zeros(frames * fe.hop_length - len(x), np.float32)])
-        with self._lock:
-            encoded = m.encode(pad_or_trim(fe(x), frames))
-        return encoded, min(frames, len(x) // fe.hop_length)
+        return x, frames, min(frames, len(x) // fe.hop_length)
 
     def n_best(self, encoded: Any, prompt_text: str = "", n: int = 5, beam: int = 5,
                max_new: int = 64) -> list[tuple[str, float]]:
@@ -474,6 +467,19 @@ def _drop_repeats(texts: list[tuple[str, float]], longest: int = 5) -> list[tupl
         if words[-n:] == words[:n] and not set(words[:n]) & keep:
             return out[:-n]
     return out
+
+
+def _undoubled(text: str) -> str:
+    """A reading that says the same words again and again, once: Whisper often writes a
+    whole short command twice ("get me a latte get me a latte"), or loops until cut."""
+    words = text.split()
+    keys = [_norm(w) for w in words]
+    for period in range(2, len(words) // 2 + 1):
+        tail = keys[period:]
+        # (the last copy may be cut inside its last word by the length cap)
+        if tail[:-1] == keys[:len(tail) - 1] and keys[len(tail) - 1].startswith(tail[-1]):
+            return " ".join(words[:period])
+    return text
 
 
 @cache
@@ -780,15 +786,3 @@ def get_backend(name: str = "default") -> Backend:
                            f"{', '.join(backend_names())}")
     return factory()
 
-
-def _undoubled(text: str) -> str:
-    """A reading that says the same words again and again, once: Whisper often writes a
-    whole short command twice ("get me a latte get me a latte"), or loops until cut."""
-    words = text.split()
-    keys = [_norm(w) for w in words]
-    for period in range(2, len(words) // 2 + 1):
-        tail = keys[period:]
-        # (the last copy may be cut inside its last word by the length cap)
-        if tail[:-1] == keys[:len(tail) - 1] and keys[len(tail) - 1].startswith(tail[-1]):
-            return " ".join(words[:period])
-    return text

@@ -5,8 +5,9 @@ with the grammar (:mod:`nmm_hri.speech.grammar`), and the grammatical sentences 
 to are scored again by Whisper itself, teacher-forced (how likely this exact sentence is as
 the transcript of this audio). The sentence with the best combined score is the command:
 
-    score = acoustic log-probability of the sentence - GRAMMAR_WEIGHT * edit cost to the
-            nearest reading that Whisper wrote itself
+    score = acoustic log-probability of the sentence
+            + max over readings (the reading's total log-probability
+                                 - grammar_weight * its edit cost to the sentence)
 
 Confidence comes from the same scores: the candidates' scores as a probability
 distribution; a slot's confidence is the probability mass of the candidates that agree on
@@ -98,10 +99,11 @@ class IntentDecoder:
         start = time.perf_counter()
         encoded, frames = self.backend.encode(samples, cfg.window_s)
         readings = self.backend.n_best(encoded, self.prompt_text, cfg.n_best, cfg.beam)
+        heard = [(normalise(t), s * (len(t.split()) + 1)) for t, s in readings]
         # every grammatical sentence some reading leads to, with its cost to the nearest one
         found: dict[tuple[str, ...], Parse] = {}
-        for text, _ in readings:
-            for parse in self.grammar.nearest(text, cfg.per_reading):
+        for words, _ in heard:
+            for parse in self.grammar.nearest(words, cfg.per_reading):
                 if parse.words not in found or parse.cost < found[parse.words].cost:
                     found[parse.words] = parse
         if not found:
@@ -116,7 +118,6 @@ class IntentDecoder:
         # log-probability - the weighted cost of turning it into the sentence); a sentence
         # only the 5th, unsure reading leads to ("... with sugar", the milk cut off) is
         # supported less than one the first reading spells out
-        heard = [(normalise(t), s * (len(t.split()) + 1)) for t, s in readings]
         support = [max(total - cfg.grammar_weight * sentence_cost(words, p.words)
                        for words, total in heard) for p in parses]
         scores = np.array([a + s for a, s in zip(acoustic, support, strict=True)])
