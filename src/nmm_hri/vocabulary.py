@@ -100,6 +100,13 @@ class ActionDefinition:
     def needs_object(self) -> bool:
         return self.object_role in ("grasp", "target", "contact")
 
+    @property
+    def tools(self) -> frozenset[str]:
+        """The classes the action fetches itself (`$scene.towel` in its steps): "clean the
+        table with the towel" names the towel, but it is no object of the command."""
+        return frozenset(str(v).removeprefix("$scene.") for step in self.steps
+                         for v in step.values() if str(v).startswith("$scene."))
+
 
 @dataclass(frozen=True)
 class ClassInfo:

@@ -180,3 +180,30 @@ def test_it_refers_back_even_while_the_arm_still_points() -> None:
     rays = rays_at("rubbish", 0.0, 1.2) + rays_at("cup_red", 1.2, 3.0)
     assert steps("pick this rubbish and throw it finish", rays)[1] == [
         ("pick", "rubbish", {}), ("throw", None, {})]
+
+
+# ------------------------------------------------------------------ nothing said is dropped
+@pytest.mark.parametrize("text,heard", [
+    # two targets for one put: the step takes the last, the other is asked about, never
+    # dropped silently
+    ("take the red cup to the green bowl the yellow bowl finish", "the green bowl"),
+    ("put the red cup on the plate, a little finish", "'a little'"),
+    ("pick the red cup, the blue cup finish", "the blue cup"),
+])
+def test_a_said_object_or_amount_that_no_step_uses_is_asked_about(text: str, heard: str) -> None:
+    seq = fuse(words(text), (), SCENE.objects)
+    assert seq.status is FusionStatus.CLARIFY
+    assert f"I heard {heard} but not what to do with it" in seq.reason
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("the cup, the red cup, give it to me finish", [("pick", "cup_red"), ("pass", None)]),
+    ("clean the table with the towel finish", [("clean", None)]),
+    ("throw the rubbish in the bin finish", [("pick", "rubbish"), ("throw", None)]),
+    ("push the plate away from me a little finish", [("push", "plate")]),
+])
+def test_a_restated_object_a_tool_or_the_bin_of_a_throw_is_no_leftover(
+        text: str, expect: list[tuple[str, str | None]]) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect

@@ -112,6 +112,7 @@ class _Draft:
     it: bool = False  # "it" was said: the held (or last-named) object takes part
     back: bool = False  # "put the bottle back": where it came from
     quantities: list[str] = field(default_factory=list)  # size words, read by the action
+    quantity_words: dict[str, str] = field(default_factory=dict)  # ... as said ("a drop")
     again_of: _Draft | None = None  # ellipsis: "... and the blue one": the step it repeats
     after_connector: bool = False  # opened after "and" / "then"
     pre: _Slot | None = None  # an object said before the action ("the red cup, pick it up")
@@ -148,6 +149,9 @@ class CommandFuser:
         self._closed: CommandSequence | None = None
         self._last_word_t: float | None = None
         self.reading: Reading = Reading(())
+        # id() of the slots the draft being resolved used, and of those it left out on purpose
+        self._used: set[int] = set()
+        self._dropped: set[int] = set()
         self._reset()
 
     def _reset(self) -> None:
@@ -165,7 +169,7 @@ class CommandFuser:
         self._index = 0  # the token being read
         # said before any action ("twelve centimetres to my left, the rubbish, push it")
         self._pending: list[tuple[str, Word]] = []
-        self._pending_quantities: list[tuple[str, Word]] = []
+        self._pending_quantities: list[tuple[str, Word, str]] = []
         self._pending_amounts: list[Token] = []
 
     # ------------------------------------------------------------------ input
@@ -337,8 +341,8 @@ class CommandFuser:
             self._after_connector = False
             for group, said in self._pending:
                 self._control(group, said)
-            for name, said in self._pending_quantities:
-                self._quantity(name, said)
+            for name, said, text in self._pending_quantities:
+                self._quantity(name, said, text)
             for amount in self._pending_amounts:
                 self._amount(amount)
             self._pending, self._pending_quantities, self._pending_amounts = [], [], []
@@ -377,7 +381,7 @@ class CommandFuser:
         elif kind == "relation":
             self._relation(value, word)
         elif kind == "quantity":
-            self._quantity(value, word)
+            self._quantity(value, word, tok.said)
         elif kind == "amount":
             self._amount(tok)
         elif kind == "it":
@@ -449,12 +453,13 @@ class CommandFuser:
         self._in_landmark = slot.landmark
         self._note(word.text)
 
-    def _quantity(self, name: str, word: Word) -> None:
+    def _quantity(self, name: str, word: Word, said: str = "") -> None:
         if not self._drafts:
-            self._pending_quantities.append((name, word))
+            self._pending_quantities.append((name, word, said))
             return
         draft = self._drafts[-1]
         draft.quantities.append(name)  # its metric depends on the action, known at the end
+        draft.quantity_words.setdefault(name, said or word.text.strip(",.!?;:-… "))
         draft.words.append(word.text)
 
     def _note(self, token: str) -> None:
@@ -594,7 +599,7 @@ class CommandFuser:
         last_step: list[tuple[str, str | None, tuple[tuple[str, ParamValue], ...]]] = []
         self._chosen = []
         for draft in self._drafts:
-            resolved = self._resolve_draft(draft, previous_grasp)
+            resolved = self._accounted(draft, previous_grasp)
             self._chosen.extend(sub.object_id for sub, _, _ in resolved if sub.object_id)
             step = [(sub.action, sub.object_id, sub.metrics) for sub, _, _ in resolved]
             if (step and last_step and step[-1] == last_step[-1] and not draft.after_connector
@@ -635,16 +640,71 @@ class CommandFuser:
                 return f"{question} Do you mean the {obj.colour} {obj.cls} you are pointing at?"
         return f"{question} Please say it another way, or point and say 'this'."
 
+    def _accounted(
+        self, draft: _Draft, previous_grasp: str | None
+    ) -> list[tuple[SubCommand, str, tuple[Candidate, ...]]]:
+        """The draft resolved, with a question when something said in it is used by none of
+        its steps ("take this to the small bowl ... then that into the big one": never drop
+        the small bowl silently). Slots left out on purpose (the bin of a throw, "that"
+        meaning the held object) are marked as dropped by _resolve_draft."""
+        self._used, self._dropped = set(), set()
+        out = self._resolve_draft(draft, previous_grasp)
+        used = [s for s in draft.slots if id(s) in self._used]
+        objects = {sub.object_id for sub, _, _ in out if sub.object_id}
+        left = [s for s in draft.slots if (s.cls or s.colour or s.pronoun)
+                and id(s) not in self._used and id(s) not in self._dropped
+                and not any(self._restates(s, u, objects) for u in used)]
+        unused_quantities = [q for q in draft.quantities
+                             if not any(m in self._metric_names(draft, out)
+                                        for m in self.lexicon.quantities.get(q, {}))]
+        if (left or unused_quantities) and out and not any(problem for _, problem, _ in out):
+            quantity = unused_quantities[0] if unused_quantities else ""
+            what = (f"the {self._slot_words(left[0])}" if left
+                    else f"'{draft.quantity_words.get(quantity, quantity)}'")
+            sub, _, cands = out[-1]
+            out[-1] = (sub, f"I heard {what} but not what to do with it: please say that "
+                            f"step again", cands)
+        return out
+
+    def _metric_names(self, draft: _Draft,
+                      out: list[tuple[SubCommand, str, tuple[Candidate, ...]]]) -> set[str]:
+        """The metrics the draft's steps can take (where a size word can go)."""
+        return {m for sub, _, _ in out for m in self.vocab.actions[sub.action].defaults}
+
+    def _restates(self, slot: _Slot, used: _Slot, objects: set[str]) -> bool:
+        """slot says again what a used slot says ("the box, the yellow box, bring it"; "the
+        milk ... could I have the milk"): no word of one contradicts the other, and it picks
+        an object a step uses (or, unresolved, nothing says it is another)."""
+        pairs = ((slot.cls or slot.one_cls, used.cls or used.one_cls),
+                 (slot.colour, used.colour), (slot.superlative, used.superlative),
+                 (slot.order, used.order), (slot.relation, used.relation))
+        if any(a is not None and b is not None and a != b for a, b in pairs):
+            return False
+        found = self._resolve_slot(slot, exclude=None).object_id
+        return found in objects if found is not None else slot.pronoun is None
+
+    @staticmethod
+    def _slot_words(slot: _Slot) -> str:
+        words = [w for w in (slot.colour, slot.cls or slot.one_cls) if w]
+        return " ".join(words) or slot.pronoun or "one"
+
     def _resolve_draft(
         self, draft: _Draft, previous_grasp: str | None
     ) -> list[tuple[SubCommand, str, tuple[Candidate, ...]]]:
         action = self.vocab.actions[draft.action]
         slots = [s for s in draft.slots if s.said or s.relation]
-        slots = [s for k, s in enumerate(slots) if not (
+        kept = [s for k, s in enumerate(slots) if not (
             k > 0 and self._bare_unpointed(s))]  # "the cup behind the bowl, pick that one up"
+        kept_ids = {id(s) for s in kept}
+        self._dropped.update(id(s) for s in slots if id(s) not in kept_ids)
+        slots = kept
+        tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]
+        if tools and len(slots) > len(tools):  # "clean the table with the towel"
+            self._dropped.update(id(s) for s in tools)
         if draft.pre is not None and action.object_role in ("grasp", "area") and \
                 len(slots) >= 2 and slots[0] is draft.pre:
             # "now that you've got the towel, wipe the table": the action names its own object
+            self._dropped.add(id(slots[0]))
             slots = slots[1:]
         out: list[tuple[SubCommand, str, tuple[Candidate, ...]]] = []
         metrics = dict(draft.metrics)
@@ -655,6 +715,7 @@ class CommandFuser:
         if unpointed and unpointed[0] is slots[0] and action.needs_held and (
                 action.object_role == "none" or len(slots) >= 2):
             # "pour that into the bowl", "throw that away", not pointing: what is held
+            self._dropped.add(id(slots[0]))
             slots = slots[1:]
             draft = dataclasses.replace(draft, it=True)
         if draft.back and not slots and action.object_role == "target" and \
@@ -702,6 +763,7 @@ class CommandFuser:
             action = self.vocab.actions["put"]
         if action.object_role == "none" and action.needs_held:
             # "throw it in the bin": the bin is where a throw goes anyway
+            self._dropped.update(id(s) for s in slots if s.cls == "bin")
             slots = [s for s in slots if s.cls != "bin"]
         elif action.object_role == "target" and slots and self._is_bin(slots[-1]):
             # "put the rubbish in the bin" is a throw, "pour it into the bin" an empty
@@ -710,6 +772,7 @@ class CommandFuser:
             if other is not None:
                 draft = dataclasses.replace(draft, action=other.name)
                 action = other
+                self._dropped.add(id(slots[-1]))
                 slots = slots[:-1]
         if action.object_role == "none" and not action.needs_held and slots:
             # "reset it on that plate": home takes no object, so the words mean something else
@@ -738,6 +801,7 @@ class CommandFuser:
                           and all(o.is_container for o in both)))
                 kind = "pour" if poured else "put"
                 if first_obj is not None and first_obj == target_obj:
+                    self._dropped.update(id(s) for s in slots[1:])
                     slots = slots[:1]  # "get rid of the rubbish there": one object, twice
                 else:
                     draft = dataclasses.replace(draft, action=kind)
@@ -747,6 +811,7 @@ class CommandFuser:
                 # "throw this cup away", "give me the red cup": pick it first
                 first = slots.pop(0)
                 res = self._resolve_slot(first, exclude=None)
+                self._used.add(id(first))
                 if res.object_id is None or res.object_id != previous_grasp:
                     # ("pick that cup and pass it": the cup is in the gripper already)
                     out.append((self._sub("pick", first, res, {}, ["(implicit)"]),
@@ -768,6 +833,7 @@ class CommandFuser:
                     (again.cls or again.one_cls) in (None, obj.cls) and \
                     again.colour in (None, obj.colour):
                 # "tip that (points at the bowl) into the green one": one target, twice
+                self._dropped.add(id(slots[0]))
                 slots[0] = first
             else:
                 out.append((self._sub("pick", first, res, {}, ["(implicit)"]), res.problem,
@@ -776,6 +842,7 @@ class CommandFuser:
         main = slots[0] if slots else None
         if action.object_role == "contact" and len(slots) >= 2:
             ref = self._resolve_slot(slots[1], exclude=None)
+            self._used.add(id(slots[1]))
             if ref.object_id:
                 metrics["near"] = ref.object_id
             elif ref.problem:
@@ -800,6 +867,8 @@ class CommandFuser:
 
     def _sub(self, action: str, slot: _Slot | None, res: _Resolved,
              metrics: dict[str, ParamValue], words: Iterable[str]) -> SubCommand:
+        if slot is not None:
+            self._used.add(id(slot))
         return SubCommand(
             action=action,
             cls=slot.cls if slot else None,

@@ -35,10 +35,11 @@ NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlati
 CONNECTORS = frozenset(("and", "then", "after", "afterwards", "also", "plus"))
 PREPOSITIONS = frozenset(("in", "into", "onto", "on", "inside", "over"))
 _SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "before", "while",
-                           "whilst", "as", "so", "though", "although", "unless", "until"))
+                           "whilst", "as", "so", "though", "although", "unless", "until",
+                           "where"))
 _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take"))
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
-                             "unless", "although", "though"))
+                             "unless", "although", "though", "where"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
@@ -60,6 +61,7 @@ class Token:
     word: Word
     unit: str | None = None
     amount: float | None = None
+    said: str = ""  # the words of a phrase token ("a drop"), for questions about it
 
 
 @dataclass(frozen=True)
@@ -206,7 +208,8 @@ class _Reader:
                             if sizes[k] == best)
                 phrase = tuple(texts[i:i + best])
                 if kind == "phrase":
-                    out.extend(Token(k, v, word) for k, v in lex.phrases[phrase])
+                    out.extend(Token(k, v, word, said=" ".join(phrase))
+                               for k, v in lex.phrases[phrase])
                 else:  # (the last word: its punctuation says where the phrase ends)
                     out.append(Token(kind, " ".join(phrase), self.raw[i + best - 1].word))
                 i += best
