@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from nmm_hri.errors import ActionDefinitionError
-from nmm_hri.fusion import fuse
+from nmm_hri.fusion import CommandFuser, fuse
 from nmm_hri.messages import FusionStatus, PointingRay, Word
 from nmm_hri.session.synth import default_scene
 from nmm_hri.understanding import understand
@@ -207,3 +207,37 @@ def test_a_restated_object_a_tool_or_the_bin_of_a_throw_is_no_leftover(
     status, got = steps(text)
     assert status == "complete", got
     assert [(a, o) for a, o, _ in got] == expect
+
+
+@pytest.mark.parametrize("text,expect", [
+    # a negated object with nothing said instead is taken back: the step has no object
+    ("pick up the blue cup - no, not that one finish", "clarify"),
+    # ... unless it names another thing
+    ("pick the blue cup, not the other one finish", [("pick", "cup_blue")]),
+    ("put the red cup on the plate and the blue one... no, forget the blue one finish",
+     [("pick", "cup_red"), ("put", "plate")]),
+    ("put the red cup on the plate, actually no, in the green bowl finish",
+     [("pick", "cup_red"), ("put", "bowl_green")]),
+    ("push the plate away... sorry, I mean toward the bottle finish", [("push", "plate")]),
+    # one step per target, and a leading step without its verb before "after that"
+    ("take the bottle, pour a little into the red cup, a little into the blue cup finish",
+     [("pick", "bottle"), ("pour", "cup_red"), ("pour", "cup_blue")]),
+    ("first the rubbish in the bin, after that wipe the table finish",
+     [("pick", "rubbish"), ("throw", None), ("clean", None)]),
+])
+def test_corrections_take_backs_and_steps(text: str, expect) -> None:
+    status, got = steps(text)
+    if expect == "clarify":
+        assert status == "clarify", got
+        return
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect
+    if "toward the bottle" in text:
+        assert got[0][2].get("near") == "bottle" and "direction" not in got[0][2]
+
+
+def test_a_cancel_waits_for_what_may_follow_it() -> None:
+    fuser = CommandFuser(SCENE.objects)
+    for w in words("pour the bottle into the green bowl, no, cancel that -"):
+        fuser.add_word(w)
+    assert fuser.pause_needed() == fuser.config.pause_s  # not the short pause

@@ -253,7 +253,7 @@ class CommandFuser:
         last step with an open optional slot (a pick usually continues, a pour may get its
         angle, a push its direction)."""
         if self.reading.cancelled:
-            return False
+            return True  # "no, cancel that - just pass me the bottle": a new command may follow
         said = split_tokens(self._transcript[-1].text) if self._transcript else []
         if said and said[-1] in _CONTINUING:
             return True  # "I need the..." trails off: more is coming
@@ -411,8 +411,9 @@ class CommandFuser:
         draft = self._drafts[-1]
         role = self.vocab.actions[draft.action].object_role
         said = [s for s in draft.slots if s.said]
-        if role == "target":
-            return len(said) >= 2 or (len(said) >= 1 and (draft.it or said[-1].after_prep))
+        if role == "target":  # (a repeated step takes the target of the one it repeats)
+            return len(said) >= 2 or (len(said) >= 1 and (draft.it or said[-1].after_prep
+                                                          or draft.again_of is not None))
         return len(said) >= 1 and (role in ("grasp", "contact", "area")
                                    or self.vocab.actions[draft.action].needs_held)
 
@@ -785,7 +786,10 @@ class CommandFuser:
         if action.object_role == "none" and action.needs_held and slots:
             takes_target = "angle_deg" in action.defaults  # "empty it into the bowl": a pour
             pour = self.vocab.actions.get("pour")
-            if takes_target and pour is not None and (len(slots) >= 2 or draft.it):
+            # (an "it" that stands for the object said first is no target: "red cup: empty
+            # it in the bin")
+            it_is_target = draft.it and not (draft.pre is not None and slots[0] is draft.pre)
+            if takes_target and pour is not None and (len(slots) >= 2 or it_is_target):
                 draft = dataclasses.replace(draft, action=pour.name)
                 action = pour
             elif (len(slots) >= 2 or draft.it) and slots[-1].after_prep and \
@@ -819,6 +823,14 @@ class CommandFuser:
                 out.append((self._sub(draft.action, None, _Resolved(None, (), ""), metrics,
                                       draft.words), "", ()))
                 return out
+        if action.object_role == "target" and len(slots) >= 2 and action.needs_held and \
+                all(s.after_prep for s in slots):
+            # "pour a little into the red cup, a little into the blue cup": one step per target
+            for slot in slots:
+                res = self._resolve_slot(slot, exclude=previous_grasp)
+                out.append((self._sub(draft.action, slot, res, metrics, draft.words),
+                            res.problem, res.candidates))
+            return out
         if action.object_role == "target" and len(slots) >= 2:
             # "pour THIS cup into THAT bowl": the first object is picked first
             first = slots.pop(0)

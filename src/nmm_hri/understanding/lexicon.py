@@ -17,7 +17,7 @@ from nmm_hri.errors import ActionDefinitionError
 from nmm_hri.vocabulary import split_tokens
 
 TOKEN_KINDS = frozenset(("action", "class", "colour", "control", "relation", "superlative",
-                         "ordinal", "quantity", "one", "pronoun", "prep"))
+                         "ordinal", "quantity", "one", "pronoun", "prep", "connector"))
 Phrase = tuple[str, ...]
 
 

@@ -48,6 +48,10 @@ _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "
 _NOMINAL = frozenset(("a", "an", "another", "quick", "good", "little", "proper", "wee"))
 _UNIT_GROUPS = frozenset(("degrees", "centimetres", "seconds", "passes"))
 _DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
+# cancels that, with a new object or place after them, correct instead ("actually no, in the
+# green bowl")
+_CORRECTING_CANCELS = frozenset(("actually no", "no actually"))
+_FORGET = frozenset(("forget", "forget about"))
 
 
 @dataclass(frozen=True)
@@ -494,9 +498,10 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
         if last is None:
             return before + repair
         return before[:last] + [first] + before[last + 1:] + content[1:]
-    if first.kind == "control" and first.value in _DIRECTIONS:
+    if first.kind == "control" and first.value in _DIRECTIONS | {"near"}:
+        # "push it away... sorry, I mean toward the bottle": near replaces the direction
         last = max((i for i, t in enumerate(before)
-                    if t.kind == "control" and t.value in _DIRECTIONS), default=None)
+                    if t.kind == "control" and t.value in _DIRECTIONS | {"near"}), default=None)
         notes.append("the direction was corrected")
         if last is None:
             return before + repair
@@ -527,6 +532,40 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
     return before + repair
 
 
+def _contradicts(a: Sequence[Token], b: Sequence[Token]) -> bool:
+    """Two noun phrases name different things ("the red one" / "the blue cup")."""
+    if any(t.kind == "superlative" and t.value == "other" for t in (*a, *b)):
+        return True  # "this cup, not the other one": the other is another thing
+    for kind in ("class", "colour"):
+        va = {t.value for t in a if t.kind == kind}
+        vb = {t.value for t in b if t.kind == kind}
+        if va and vb and not va & vb:
+            return True
+    return False
+
+
+def _take_back(out: list[Token], negated: Sequence[Token], rest: Sequence[Token],
+               notes: list[str]) -> bool:
+    """"pick it up - no, not that one" with nothing said instead: the object it matches
+    (the last one said that it does not contradict) is taken back, so the step has no object
+    and the robot asks. False when something replaces it ("not the red one, the blue one")
+    or nothing matches ("the cup, not the bowl")."""
+    end = next((k for k, t in enumerate(rest) if t.kind in ("action", "connector", "cancel")),
+               len(rest))
+    if any(t.kind in NP_KINDS for t in rest[:end]):
+        return False
+    spans = [sp for sp in _np_spans(out) if not _contradicts(out[sp[0]:sp[1]], negated)]
+    if not spans:
+        return False
+    a, b = spans[-1]
+    if all(t.kind == "repair" for t in out[b:]):
+        while a > 0 and out[a - 1].kind in ("prep", "connector"):
+            a -= 1  # "..., and the blue one": the "and" goes with it
+    del out[a:b]
+    notes.append("an object was taken back")
+    return True
+
+
 def _opens_clause(tok: Token, words: Sequence[Word]) -> bool:
     """"actually, don't": the word starts what is said (not "I don't want it swimming")."""
     k = next((n for n, w in enumerate(words) if w is tok.word), None)
@@ -549,8 +588,12 @@ def apply_structure(tokens: list[Token], notes: list[str],
             if any(t.kind == "action" for t in after):
                 notes.append(f"{tokens[i].value!r}: what came before was called off")
                 tokens = after
-            elif any(t.kind in NP_KINDS for t in after) and not tokens[i].word.text.rstrip(
-                    ).endswith((",", ".", "!", "?", "-", "…")):
+            elif after and after[0].kind in NP_KINDS and tokens[i].value in _FORGET:
+                # "and the blue one... no, forget the blue one": that object is taken back
+                tokens = tokens[:i] + [Token("negation", "not", tokens[i].word)] + after
+            elif any(t.kind in NP_KINDS for t in after) and (
+                    not tokens[i].word.text.rstrip().endswith((",", ".", "!", "?", "-", "…"))
+                    or tokens[i].value in _CORRECTING_CANCELS):
                 # "no, forget the bottle, the towel": a correction, not a cancel
                 tokens = tokens[:i] + [Token("repair", tokens[i].value, tokens[i].word)] + after
             else:
@@ -563,6 +606,9 @@ def apply_structure(tokens: list[Token], notes: list[str],
     i = 0
     while i < len(tokens):
         tok = tokens[i]
+        if tok.kind == "negation" and tok.word.text.rstrip().endswith(("...", "…", "-")):
+            i += 1  # "I don't... just put it back": a thought trailing off negates nothing
+            continue
         if tok.kind == "negation":
             nxt = tokens[i + 1] if i + 1 < len(tokens) else None
             if nxt is not None and nxt.kind == "action":
@@ -572,6 +618,9 @@ def apply_structure(tokens: list[Token], notes: list[str],
                 continue
             if nxt is not None and nxt.kind in NP_KINDS:
                 j = np_end(tokens, i + 1)
+                if _take_back(out, tokens[i + 1:j], tokens[j:], notes):
+                    i = j
+                    continue
                 out.append(Token("repair", "not", tok.word))
                 notes.append("an object said with 'not' was left out")
                 i = j
@@ -633,6 +682,8 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
         if a1 != b0:
             continue
         first, second = tokens[a0:a1], tokens[b0:b1]
+        if a0 > 0 and tokens[a0 - 1].kind == "negation":
+            continue  # "not the bottle, the white one": the second is another thing
         heads = [t for t in second if t.kind in ("class", "pronoun", "relation")]
         if heads or not any(t.kind == "one" for t in second) or not any(
                 t.kind == "class" for t in first):
@@ -663,14 +714,24 @@ def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
 def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     """No action said: "the red cup in the green bowl" is a put ("... halfway" a pour),
     "red cup to me" a hand-over. Anything else stays without an action (a question)."""
-    if not tokens or any(t.kind == "action" for t in tokens):
+    first_action = next((k for k, t in enumerate(tokens) if t.kind == "action"), None)
+    if not tokens or first_action == 0:
         return tokens
-    has_np = any(t.kind in NP_KINDS for t in tokens)
-    target = any(t.kind == "prep" and k + 1 < len(tokens) and tokens[k + 1].kind in NP_KINDS
-                 for k, t in enumerate(tokens))
-    amount = any(t.kind in ("quantity", "amount") for t in tokens)
+    if first_action is not None:
+        # "first the rubbish in the bin, after that wipe the table": a leading step of its own
+        end = next((k for k, t in enumerate(tokens[:first_action]) if t.kind == "connector"),
+                   None)
+        if end is None:
+            return tokens
+        segment = tokens[:end]
+    else:
+        segment = tokens
+    has_np = any(t.kind in NP_KINDS for t in segment)
+    target = any(t.kind == "prep" and k + 1 < len(segment) and segment[k + 1].kind in NP_KINDS
+                 for k, t in enumerate(segment))
+    amount = any(t.kind in ("quantity", "amount") for t in segment)
     to_me = any(t.kind == "control" and t.value == "toward_user"
-                and t.word.text.lower().strip(",.!?") != "me" for t in tokens)  # "to me"
+                and t.word.text.lower().strip(",.!?") != "me" for t in segment)  # "to me"
     first = tokens[0].word
     if has_np and target:
         action = "pour" if amount else "put"
