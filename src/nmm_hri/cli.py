@@ -12,8 +12,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from nmm_hri import __version__
+from nmm_hri import __version__, progress
 from nmm_hri.cli_args import HelpFormatter, non_negative_int
+from nmm_hri.cli_lazy import LazyParser
 from nmm_hri.errors import NmmHriError
 
 
@@ -50,6 +51,36 @@ def _replay_one(path: str, args: argparse.Namespace, planner: Any) -> tuple[dict
     return result, matches
 
 
+def _replay_report(path: str, result: dict[str, Any], args: argparse.Namespace,
+                   several: bool) -> tuple[list[str], list[str]]:
+    """What replay prints for one session: (standard output lines, standard error lines).
+    Warnings (what nothing in the command used) go to standard error, so --json output
+    stays one JSON document."""
+    warnings = []
+    if result["ignored_words"]:  # said, but nothing in the command used them
+        warnings.append(f"unused:   {', '.join(result['ignored_words'])}")
+    for tap in result["ignored_taps"]:  # tapped, but no pronoun took the tap
+        warnings.append(f"unused:   the tap on {tap['object']} at t={tap['t']:.2f} s")
+    if args.json:
+        # several files: one JSON object per line; one file: indented as before
+        return ([json.dumps(result, default=str) if several
+                 else json.dumps(result, indent=2, default=str)], warnings)
+    lines = [f"== {path}"] if several else []
+    lines.append(f"heard:    {' '.join(result['transcript'])}")
+    for i, sub in enumerate(result["sequence"], 1):
+        lines.append(f"C{i}:       {sub['action']} {sub['object'] or '-'}"
+                     f"{' ' + json.dumps(sub['metric']) if sub['metric'] else ''}")
+    for step in result["program"] or ():
+        args_text = ", ".join(f"{k}={v}" for k, v in step.items() if k != "skill")
+        lines.append(f"program:  {step['skill']}({args_text})")
+    lines.append(f"verdict:  {result['verdict']}: {result['reason']}")
+    if result.get("read_back"):
+        lines.append(f"ask:      {result['read_back']}")
+    if "expect_matched" in result and args.check:
+        lines.append(f"expect:   {'matched' if result['expect_matched'] else 'DIFFERS'}")
+    return lines, warnings
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     planner = None
     if args.planner != "rules":
@@ -57,31 +88,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
         planner = make_planner(args.planner)
     all_match = True
-    for path in args.session:
+    several = len(args.session) > 1
+    # a bar only for several files (one file is over in milliseconds)
+    files = progress.Bar(args.session, desc="replay", unit="file", show=several)
+    for path in files:
         result, matches = _replay_one(path, args, planner)
         all_match &= matches
-        if args.json:
-            # several files: one JSON object per line; one file: indented as before
-            print(json.dumps(result, default=str) if len(args.session) > 1
-                  else json.dumps(result, indent=2, default=str))
-            continue
-        if len(args.session) > 1:
-            print(f"== {path}")
-        print(f"heard:    {' '.join(result['transcript'])}")
-        for i, sub in enumerate(result["sequence"], 1):
-            print(f"C{i}:       {sub['action']} {sub['object'] or '-'}"
-                  f"{' ' + json.dumps(sub['metric']) if sub['metric'] else ''}")
-        if result["program"]:
-            for step in result["program"]:
-                args_text = ", ".join(f"{k}={v}" for k, v in step.items() if k != "skill")
-                print(f"program:  {step['skill']}({args_text})")
-        print(f"verdict:  {result['verdict']}: {result['reason']}")
-        if result.get("read_back"):
-            print(f"ask:      {result['read_back']}")
-        if result["ignored_words"]:  # said, but nothing in the command used them
-            print(f"unused:   {', '.join(result['ignored_words'])}", file=sys.stderr)
-        if "expect_matched" in result and args.check:
-            print(f"expect:   {'matched' if result['expect_matched'] else 'DIFFERS'}")
+        out, err = _replay_report(path, result, args, several)
+        for line in out:
+            files.write(line)
+        for line in err:
+            files.write(line, stream=sys.stderr)
     return 1 if args.check and not all_match else 0
 
 
@@ -231,6 +248,13 @@ def _bench_nodes(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def _bench_cli(args: argparse.Namespace) -> dict[str, Any]:
+    from nmm_hri.bench.cli import run_cli_bench
+
+    # whole-process wall time of `nmm-hri --help` and of one replay (median of --trials)
+    return run_cli_bench(trials=args.trials or 5)
+
+
 def _bench_ui(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.ui import run_ui_bench
 
@@ -270,6 +294,7 @@ BENCHES: dict[str, Callable[[argparse.Namespace], dict[str, Any]]] = {
     "ui": _bench_ui,
     "language": _bench_language,
     "paper": _bench_paper,
+    "cli": _bench_cli,
 }
 
 
@@ -277,7 +302,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     names = list(BENCHES) if args.name == "all" else [args.name]
     out = Path(args.out)
     combined: dict[str, Any] = {}
-    for name in names:
+    # `bench all`: a bar over the benches; each long bench draws its own as well
+    benches = progress.Bar(names, desc="bench all", unit="bench", show=len(names) > 1)
+    for name in benches:
         try:
             result = BENCHES[name](args)
         except ImportError as exc:
@@ -285,7 +312,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         combined[name] = result
         path = _write_results(out, name, result)
         if not args.json:
-            print(f"{name}: written to {path}")
+            benches.write(f"{name}: written to {path}")
     _print_json(combined[names[0]] if len(names) == 1 else combined)
     return 0
 
@@ -330,7 +357,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=LazyParser)
 
     p = sub.add_parser("demo", help="run the paper's scenarios in the simulated scene")
     p.add_argument("--out", default="out/demo", help="folder for the video and JSON log")
@@ -400,23 +428,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="export: the JSON Lines file to write")
     p.set_defaults(func=cmd_journal)
 
-    from nmm_hri import doctor
-    from nmm_hri.nodes import cli as node_cli
-    from nmm_hri.sensors import calibration
-    from nmm_hri.ui.server import add_serve_arguments  # imports no fastapi
-
-    p = sub.add_parser("serve", help="web interface: live view, tap-to-point, confirm, STOP")
-    add_serve_arguments(p)
+    # these four define their options in heavy modules: imported only when used (cli_lazy)
+    p = sub.add_parser("serve", help="web interface: live view, tap-to-point, confirm, STOP",
+                       populate=_serve_arguments)
     p.set_defaults(func=cmd_serve)
-
-    p = sub.add_parser("doctor", help="what hardware, models and extras this machine has")
-    doctor.add_arguments(p)
+    p = sub.add_parser("doctor", help="what hardware, models and extras this machine has",
+                       populate=_doctor_arguments)
     p.set_defaults(func=cmd_doctor)
-    p = sub.add_parser("calibrate", help="camera-to-base transform from a ChArUco board")
-    calibration.add_arguments(p)
+    p = sub.add_parser("calibrate", help="camera-to-base transform from a ChArUco board",
+                       populate=_calibrate_arguments)
     p.set_defaults(func=cmd_calibrate)
-    p = sub.add_parser("node", help="run one stage (or a router) as a Zenoh node")
-    node_cli.add_arguments(p)
+    p = sub.add_parser("node", help="run one stage (or a router) as a Zenoh node",
+                       populate=_node_arguments)
     p.set_defaults(func=cmd_node)
 
     p = sub.add_parser("schema", help="print the session file JSON Schema")
@@ -429,7 +452,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-VERBOSE_HELP = "say more (the MuJoCo GL backend chosen, progress); -vv: debug"
+def _serve_arguments(p: argparse.ArgumentParser) -> None:
+    from nmm_hri.ui.server import add_serve_arguments  # imports no fastapi
+
+    add_serve_arguments(p)
+
+
+def _doctor_arguments(p: argparse.ArgumentParser) -> None:
+    from nmm_hri import doctor
+
+    doctor.add_arguments(p)
+
+
+def _calibrate_arguments(p: argparse.ArgumentParser) -> None:
+    from nmm_hri.sensors import calibration
+
+    calibration.add_arguments(p)
+
+
+def _node_arguments(p: argparse.ArgumentParser) -> None:
+    from nmm_hri.nodes import cli as node_cli
+
+    node_cli.add_arguments(p)
+
+
+VERBOSE_HELP = "say more (the MuJoCo GL backend chosen); -vv: debug"
+QUIET_HELP = ("no progress bars (they are drawn on standard error, and only when it is a "
+              "terminal)")
 
 
 def _finish_sub_commands(sub: Any) -> None:
@@ -441,9 +490,21 @@ def _finish_sub_commands(sub: Any) -> None:
         if not p.description and helps.get(name):
             text = str(helps[name])
             p.description = text[0].upper() + text[1:] + ("" if text.endswith(".") else ".")
-        if not {"-v", "--verbose"} & set(p._option_string_actions):
-            p.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
-                           help=VERBOSE_HELP)
+        if isinstance(p, LazyParser):
+            p.when_populated(_add_global_options)
+        else:
+            _add_global_options(p)
+
+
+def _add_global_options(p: argparse.ArgumentParser) -> None:
+    """-v and -q after the sub-command too (`nmm-hri bench skills -q`), unless it has its
+    own; SUPPRESS keeps a sub-command's absence from overwriting the global value."""
+    if not {"-v", "--verbose"} & set(p._option_string_actions):
+        p.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
+                       help=VERBOSE_HELP)
+    if not {"-q", "--quiet"} & set(p._option_string_actions):
+        p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                       help=QUIET_HELP)
 
 
 SIGPIPE_EXIT = 141  # 128 + SIGPIPE: what a shell reports for `yes | head -1`'s `yes`
@@ -476,16 +537,23 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
-def _main(argv: list[str] | None) -> int:
-    from nmm_hri.sim.gl_backend import configure_gl_backend
+# commands that never render: they skip the GL probe (it loads libEGL: ~30 ms of start-up)
+NO_RENDERING = frozenset({"replay", "schema", "journal", "corpus", "examples"})
 
-    gl = configure_gl_backend()  # before anything imports mujoco (MUJOCO_GL is read once)
+
+def _main(argv: list[str] | None) -> int:
+    # parsing imports nothing heavy (cli_lazy), so nothing has imported mujoco yet
     args = build_parser().parse_args(argv)
     verbose = getattr(args, "verbose", 0) or 0
     logging.basicConfig(level=logging.DEBUG if verbose > 1 else
                         logging.INFO if verbose else logging.WARNING,
                         format="nmm-hri: %(message)s")
-    logging.getLogger("nmm_hri.cli").info("%s", gl.message)
+    progress.set_quiet(bool(getattr(args, "quiet", False)))
+    if args.command not in NO_RENDERING or verbose:  # -v: say which backend, even there
+        from nmm_hri.sim.gl_backend import configure_gl_backend
+
+        gl = configure_gl_backend()  # before anything imports mujoco (MUJOCO_GL is read once)
+        logging.getLogger("nmm_hri.cli").info("%s", gl.message)
     try:
         code: int = args.func(args)
     except NmmHriError as exc:

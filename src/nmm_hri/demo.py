@@ -22,6 +22,7 @@ from nmm_hri.journal import Journal
 from nmm_hri.messages import ExecutionStatus, PointingRay, SceneState, Verdict, Word
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
+from nmm_hri.progress import Bar
 from nmm_hri.runtime import InteractionSystem, Stages
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
 from nmm_hri.sim.world import SimWorld
@@ -388,15 +389,16 @@ def run_demo(out: Path, scenarios: Sequence[str] | None = None, video: bool = Tr
     frames: list[npt.NDArray[np.uint8]] | None = [] if video else None
     t0 = time.perf_counter()
     with Journal(journal_path) as journal:
-        for scenario in chosen:
-            print(f"-- {scenario.name}: {scenario.description}", flush=True)
+        scenario_bar = Bar(chosen, desc="demo", unit="scenario")
+        for scenario in scenario_bar:
+            scenario_bar.write(f"-- {scenario.name}: {scenario.description}")
             r = run_scenario(scenario, speaker, journal, frames, planner=chosen_planner,
                              pointer=pointer)
             results.append(r)
             for line in r.checks:
-                print(f"   {line}")
+                scenario_bar.write(f"   {line}")
             if r.verdict != "ok":
-                print(f"   {r.verdict}: {r.reason}")
+                scenario_bar.write(f"   {r.verdict}: {r.reason}")
     total = time.perf_counter() - t0
     print()
     print(_table(results))

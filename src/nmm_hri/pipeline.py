@@ -6,6 +6,7 @@ UI, the journal and `nmm-hri replay` can show what was seen, chosen and decided.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -45,6 +46,8 @@ class Outcome:
     # a verified program that rests on a command word the recogniser was unsure of: the
     # question to ask before it runs ("Did you say 'pour' ... 'green bowl'?"); None: sure
     read_back: str | None = None
+    # (t, object) of taps no pronoun took (see unused_taps)
+    ignored_taps: tuple[tuple[float, str], ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -84,6 +87,7 @@ class Outcome:
             ],
             "transcript": [w.text for w in self.sequence.transcript],
             "ignored_words": list(self.sequence.ignored_words),
+            "ignored_taps": [{"t": t, "object": o} for t, o in self.ignored_taps],
         }
 
 
@@ -196,5 +200,18 @@ def interpret(
     fusion_config: FusionConfig | None = None,
 ) -> Outcome:
     """Fuse a whole recorded command, plan it and verify the program."""
+    taps = tuple(taps)
     sequence = fuse(words, rays, scene.objects, vocabulary, fusion_config, skeletons, taps)
-    return plan_and_verify(sequence, scene, planner=planner, verifier=verifier)
+    outcome = plan_and_verify(sequence, scene, planner=planner, verifier=verifier)
+    ignored = unused_taps(sequence, taps)
+    return dataclasses.replace(outcome, ignored_taps=ignored) if ignored else outcome
+
+
+def unused_taps(sequence: CommandSequence, taps: Iterable[tuple[float, str]]
+                ) -> tuple[tuple[float, str], ...]:
+    """The taps no pronoun of the fused command took. Fusion matches taps to the
+    command's pronouns in time order (the first tap is "this", the next "that"), so the
+    taps after the last pronoun's are unused: a second tap for one "this", a tap with
+    "the red cup" (no pronoun), a tap on a command that was cancelled."""
+    pronouns = {(s.pronoun, s.pronoun_t) for s in sequence.subcommands if s.pronoun}
+    return tuple(sorted(taps)[len(pronouns):])

@@ -95,8 +95,11 @@ def test_version() -> None:
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """Each sub-command's parser with all its options (a lazy one loads them for its help)."""
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                sub.format_help()
             return dict(action.choices)
     return {}
 
@@ -131,3 +134,10 @@ def test_verbose_goes_after_the_sub_command_too() -> None:
     assert args.verbose == 1
     args = build_parser().parse_args(["-vv", "schema"])
     assert args.verbose == 2
+
+
+def test_quiet_goes_before_or_after_the_sub_command() -> None:
+    assert build_parser().parse_args(["schema"]).quiet is False
+    assert build_parser().parse_args(["-q", "schema"]).quiet is True
+    assert build_parser().parse_args(["bench", "cli", "--quiet"]).quiet is True
+    assert build_parser().parse_args(["serve", "-q"]).quiet is True  # a lazy sub-command

@@ -150,3 +150,30 @@ def test_replay_says_which_words_were_not_used(tmp_path: Path) -> None:
         assert "banana" in result["reason"] or "banana" in proc.stdout
     proc = run_cli("replay", str(GOOD))
     assert "unused:" not in proc.stderr
+
+
+def test_replay_warns_about_every_tap_that_no_pronoun_took(tmp_path: Path) -> None:
+    """Taps are matched to the pronouns in order ("this", then "that"): a third tap is
+    unused, and replay says so on standard error, as it does for unused words."""
+    data = json.loads(GOOD.read_text())
+    data["taps"] = [{"t": 0.7, "object": "cup_red"}, {"t": 3.3, "object": "bowl_green"},
+                    {"t": 4.0, "object": "plate"}]
+    path = tmp_path / "taps.json"
+    path.write_text(json.dumps(data))
+    result = json.loads(run_cli("replay", str(path), "--json").stdout)
+    assert result["verdict"] == "ok"
+    assert result["ignored_taps"] == [{"t": 4.0, "object": "plate"}]
+    proc = run_cli("replay", str(path))
+    assert proc.returncode == 0, proc.stderr
+    assert "unused:   the tap on plate at t=4.00 s" in proc.stderr, proc.stderr
+    assert "cup_red" not in proc.stderr and "bowl_green" not in proc.stderr
+    assert json.loads(run_cli("replay", str(GOOD), "--json").stdout)["ignored_taps"] == []
+
+
+def test_a_tap_without_a_pronoun_is_unused() -> None:
+    from nmm_hri.pipeline import interpret
+
+    session = parse_session(json.loads((ROOT / "examples" / "home.json").read_text()))
+    outcome = interpret(session.words, session.rays, session.scene, taps=[(0.2, "cup_red")])
+    assert outcome.verdict.value == "ok"
+    assert outcome.ignored_taps == ((0.2, "cup_red"),)

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from nmm_hri.pipeline import interpret
+from nmm_hri.progress import Bar
 from nmm_hri.session import parse_session
 from nmm_hri.session.synth import Person, default_scene, scripted_session, six_cups_scene
 
@@ -33,7 +34,7 @@ def clutter_trial(seed: int, *, distance_m: float = 2.0, noise_deg: float = 3.0,
 
 def bench_clutter(trials: int = 1000, seed: int = 0, **kw: Any) -> dict[str, Any]:
     correct = wrong = clarify = 0
-    for i in range(trials):
+    for i in Bar(range(trials), desc="bench fusion", unit="trial"):
         target, chosen, _ = clutter_trial(seed + i, **kw)
         if chosen == target:
             correct += 1
@@ -65,7 +66,7 @@ def bench_replay(subcommands: int = 20, repeats: int = 30) -> dict[str, Any]:
     text = json.dumps(long_session(subcommands))
     times = []
     n_sub = 0
-    for _ in range(repeats):
+    for _ in Bar(range(repeats), desc="bench replay", unit="replay"):
         t0 = time.perf_counter()
         session = parse_session(json.loads(text))
         outcome = interpret(session.words, session.rays, session.scene)

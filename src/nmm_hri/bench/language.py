@@ -34,6 +34,7 @@ import numpy as np
 from nmm_hri.errors import NmmHriError
 from nmm_hri.fusion import FusionConfig
 from nmm_hri.messages import Intention, IntentStep, Verdict
+from nmm_hri.progress import Bar
 from nmm_hri.vocabulary import default_vocabulary
 
 CORPUS_DIR = Path(__file__).resolve().parents[3] / "corpus" / "language"
@@ -290,7 +291,7 @@ def run_language_bench(corpus: Path, planner_name: str = "rules",
     totals: Counter[str] = Counter()
     stage_ms, total_ms = [], []
     wrong: list[dict[str, Any]] = []
-    for path in files:
+    for path in Bar(files, desc="bench language", unit="session"):
         session = load_session(path)
         meta = json.loads(session.model.description)
         t0 = time.perf_counter()

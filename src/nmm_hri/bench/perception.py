@@ -19,6 +19,7 @@ from nmm_hri.perception.geometry import angle_between_deg
 from nmm_hri.perception.lowlight import LUX_LEVELS, simulate_low_light
 from nmm_hri.perception.pipeline import Perception, PerceptionConfig
 from nmm_hri.perception.self_filter import robot_mask_from_segmentation
+from nmm_hri.progress import Bar
 from nmm_hri.sim.gl_backend import configure_gl_backend
 
 configure_gl_backend()  # EGL, else OSMesa, when headless and MUJOCO_GL unset
@@ -109,7 +110,7 @@ def bench_objects(layouts: int = 10, seed: int = 0, self_filter: str = "capsules
     colour_ok = 0
     per_class: dict[str, list[int]] = {}
     ms: list[float] = []
-    for k in range(layouts):
+    for k in Bar(range(layouts), desc="bench perception: objects", unit="layout"):
         with _world("random", seed + k, camera) as world:
             frame = world.render_rgbd(noise=True)
             visible = _visible_objects(world)
@@ -173,10 +174,11 @@ def bench_pointing(trials: int = 200, seed: int = 0, frames_per_trial: int = 4,
     stage: dict[str, list[float]] = {"enhance_ms": [], "objects_ms": [], "pose_ms": [],
                                      "lift_ms": [], "second_person_ms": [], "total_ms": []}
     segmented: list[float] = []  # objects_ms of the frames that were segmented
+    label = "" if lux is None else f" at {lux:g} lux"
     with _world("six_cups", seed, camera) as world, \
             Perception(config, seed=seed) as perception:
         cups = world.scene_state().objects
-        for _ in range(trials):
+        for _ in Bar(range(trials), desc=f"bench perception: pointing{label}", unit="trial"):
             target = cups[int(rng.integers(len(cups)))]
             world.human.clear()
             t0 = world.time

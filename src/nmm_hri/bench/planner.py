@@ -47,6 +47,7 @@ from nmm_hri.messages import (
 from nmm_hri.planning.base import Planner, PlanResult
 from nmm_hri.planning.llm.candidates import pointed_from_sequence
 from nmm_hri.planning.rules import CompileError, compile_intention
+from nmm_hri.progress import Bar
 from nmm_hri.verify import Verifier
 from nmm_hri.verify.checks import check_skills_and_args
 
@@ -511,7 +512,7 @@ def run_planner_bench(backends: Sequence[str] = ("rules", "local"), *, n: int = 
     out: dict[str, Any] = {"eval_set": {"n": len(items), "seed": seed,
                                         "heldout": sum(i.split == "heldout" for i in items)},
                            "backends": {}}
-    for name in backends:
+    for name in Bar(backends, desc="bench planner", unit="backend"):
         planner = (planners or {}).get(name)
         if planner is None and name == "openai" and not (
                 (openai or {}).get("base_url") or os.environ.get("NMM_HRI_LLM_BASE_URL")

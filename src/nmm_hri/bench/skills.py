@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from nmm_hri.messages import ActionProgram, ExecutionStatus, SkillCall
+from nmm_hri.progress import Bar
 
 SKILL_NAMES = ("home", "pick", "place", "put_down", "pour", "push", "wipe", "throw",
                "hand_over")
@@ -208,9 +209,10 @@ def run_skill_bench(trials: int = 20, seed: int = 0, *, workers: int | None = No
     t0 = time.perf_counter()
     if n_workers > 1:
         with ProcessPoolExecutor(n_workers) as pool:
-            results = list(pool.map(_run, jobs))
+            results = list(Bar(pool.map(_run, jobs), desc="bench skills", total=len(jobs),
+                               unit="trial"))
     else:
-        results = [_run(j) for j in jobs]
+        results = [_run(j) for j in Bar(jobs, desc="bench skills", unit="trial")]
     wall = time.perf_counter() - t0
     out: dict[str, Any] = {"skills": {}}
     for s in skills:
