@@ -1,6 +1,7 @@
 """The interaction runtime: one command at a time, from what is heard and seen to motion.
 
-    system = InteractionSystem(world)
+    system = build_system(SystemConfig())   # nmm_hri.system: the one composition root
+                                        # (or InteractionSystem(world, robot=...) directly)
     system.begin()                      # a new command, with the scene as it is now
     system.hear(word); system.see(ray)  # streams, in time order (or tap(object_id))
     outcome = system.poll(now)          # every POLL_TICK_S: the outcome once a pause ends it
@@ -15,7 +16,8 @@ UI and the nodes drive the same object. The verifier also keeps the arm away fro
 person (safety/limits.py): the latest skeleton given to see_skeleton(), else the simulated
 person; near a tracked hand a program is slowed to the hand speed cap before it is verified.
 While the arm moves the person is watched too: a tracked hand, arm or head that comes
-within PERSON_STOP_M of the gripper stops it (not during a hand-over, which comes to them).
+within PersonLimits.stop_m of the gripper stops it (not during a hand-over, which comes to
+them). The robot is given (default: the simulated UR3e of the world); the limits too.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from nmm_hri.config import PersonLimits
 from nmm_hri.execute.executor import Executor
 from nmm_hri.fusion import CommandFuser, FusionConfig
 from nmm_hri.fusion.clarify import answer_clarification
@@ -47,6 +50,7 @@ from nmm_hri.messages import (
 from nmm_hri.pipeline import Outcome, plan_and_verify
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
+from nmm_hri.robot.base import Robot
 from nmm_hri.robot.kinematics import fk_tool
 from nmm_hri.robot.sim_robot import SimRobot
 from nmm_hri.safety.limits import (
@@ -60,8 +64,10 @@ from nmm_hri.verify import Check, Verifier
 from nmm_hri.verify.plans import PlanCache
 
 EventSink = Callable[[str, dict[str, Any]], None]
-PERSON_STOP_M = 0.10  # a tracked body point this near the gripper during a motion stops it
-PERSON_WATCH_S = 0.05  # how often (simulated time) the person is checked during a motion
+# how a runtime gets its verifier: (world, where the person is, the shared plans)
+VerifierFactory = Callable[[SimWorld, Callable[[], Skeleton | None], PlanCache], Verifier]
+PERSON_STOP_M = PersonLimits().stop_m  # the defaults, by their older names
+PERSON_WATCH_S = PersonLimits().watch_s
 
 
 @dataclass(frozen=True)
@@ -82,12 +88,15 @@ def sim_checks(world: SimWorld, plans: PlanCache | None = None) -> list[Check]:
 
 
 def full_verifier(world: SimWorld, person: Callable[[], Skeleton | None],
-                  plans: PlanCache) -> Verifier:
+                  plans: PlanCache, limits: PersonLimits | None = None) -> Verifier:
     """The one verifier recipe of every path that moves an arm (this runtime, the execution
     node): the program's own checks, reachability and clearance in the simulator (a twin of
-    the scene), and the person checks (hand speed, clearance, tool box)."""
-    return Verifier(extra_checks=[*sim_checks(world, plans),
-                                  *person_checks(person, plans=plans)], plans=plans)
+    the scene), and the person checks (hand speed, clearance, tool box) within limits."""
+    limits = limits or PersonLimits()
+    person_limits = person_checks(person, hand_radius_m=limits.hand_radius_m,
+                                  hand_cap_m_s=limits.hand_cap_m_s,
+                                  clearance_m=limits.clearance_m, plans=plans)
+    return Verifier(extra_checks=[*sim_checks(world, plans), *person_limits], plans=plans)
 
 
 class InteractionSystem:
@@ -95,6 +104,8 @@ class InteractionSystem:
         self,
         world: SimWorld,
         *,
+        robot: Robot | None = None,
+        limits: PersonLimits | None = None,
         planner: Planner | None = None,
         journal: Journal | None = None,
         fusion_config: FusionConfig | None = None,
@@ -102,17 +113,24 @@ class InteractionSystem:
         events: EventSink | None = None,
         stages: Stages | None = None,
         skeleton_source: Callable[[], Skeleton | None] | None = None,
+        verifier: VerifierFactory | None = None,
     ) -> None:
         self.world = world
-        self.robot = SimRobot(world)
+        # the arm that moves: given by the composition root (a fault-injecting one in the
+        # fault campaign), else the simulated UR3e of this world
+        self.robot: Robot = robot if robot is not None else SimRobot(world)
         self.robot.connect()
+        self.limits = limits or PersonLimits()
         self.planner = planner or RulePlanner()
         self._skeleton: Skeleton | None = None
         self._skeleton_source = skeleton_source
         # one plan per program and scene for the speed cap, every check and the executor
         self.plans = PlanCache(joints=lambda: world.data.qpos[:6])
         self._planned = planned_with(self.plans)
-        self.verifier = full_verifier(world, self.person, self.plans)
+        if verifier is None:
+            self.verifier = full_verifier(world, self.person, self.plans, self.limits)
+        else:
+            self.verifier = verifier(world, self.person, self.plans)
         self.executor = Executor(self.robot, world, on_step=self._on_step,
                                  verifier=self.verifier)
         self.journal = journal
@@ -142,7 +160,9 @@ class InteractionSystem:
 
     def slow_near_hands(self, program: ActionProgram, scene: SceneState) -> ActionProgram:
         """The unverified program with its steps near a tracked hand slowed to the cap."""
-        return cap_speed_near_hands(program, scene, self.person(), planned=self._planned)
+        return cap_speed_near_hands(program, scene, self.person(),
+                                    radius_m=self.limits.hand_radius_m,
+                                    cap_m_s=self.limits.hand_cap_m_s, planned=self._planned)
 
     def scene(self) -> SceneState:
         if self._scene_source is not None:
@@ -275,14 +295,15 @@ class InteractionSystem:
         self.executor.stop()
 
     def _person_watch(self) -> Callable[[SimWorld], None]:
-        """A step hook: every PERSON_WATCH_S, stop the arm if the person is too near."""
+        """A step hook: every limits.watch_s, stop the arm if the person is too near."""
         due = [self.world.time]
+        stop_m, watch_s = self.limits.stop_m, self.limits.watch_s
 
         def watch(world: SimWorld) -> None:
             if world.time < due[0] or self._person_stop is not None \
                     or self._skill == "hand_over":
                 return
-            due[0] = world.time + PERSON_WATCH_S
+            due[0] = world.time + watch_s
             body = tracked_points(self.person())
             if not body:
                 return
@@ -290,7 +311,7 @@ class InteractionSystem:
             joint, p = min(body.items(), key=lambda kv: float(np.linalg.norm(
                 np.asarray(kv[1]) - tool)))
             d = float(np.linalg.norm(np.asarray(p) - tool))
-            if d < PERSON_STOP_M:
+            if d < stop_m:
                 self._person_stop = (f"stopped: your {joint.replace('_', ' ')} came within "
                                      f"{d * 100:.0f} cm of the gripper")
                 self._emit("person_stop", {"joint": joint, "distance_m": d})

@@ -92,3 +92,10 @@ def test_every_stop_word_stops_the_node(said: str) -> None:
     node.executor, node.running_run = _Executor(), 1
     node._on_word(Word(said, 0.0, 0.3), _Meta())  # type: ignore[arg-type]
     assert stopped == [True]
+
+
+def test_the_execution_node_refuses_an_unknown_robot_listing_the_kinds() -> None:
+    from nmm_hri.config import ConfigError
+
+    with pytest.raises(ConfigError, match="robots are: sim, ur:HOST"):
+        ExecutionNode(_Bus(), robot="kuka")  # type: ignore[arg-type]

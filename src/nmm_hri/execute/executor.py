@@ -92,6 +92,7 @@ class Executor:
         # command, and why steps were planned again (empty: all ran as verified)
         self.first_motion_t: float | None = None
         self.replans: list[str] = []
+        self.running = False  # inside run(): a verified program is executing (monitors read it)
 
     def stop(self) -> None:
         """Halt at once: the robot stops and the running program ends STOPPED."""
@@ -99,6 +100,13 @@ class Executor:
         self.robot.stop()
 
     def run(self, verified: VerifiedProgram, scene: SceneState) -> ExecutionResult:
+        self.running = True
+        try:
+            return self._run(verified, scene)
+        finally:
+            self.running = False
+
+    def _run(self, verified: VerifiedProgram, scene: SceneState) -> ExecutionResult:
         if not isinstance(verified, VerifiedProgram) or not verified.intact():
             raise TypeError("Executor.run takes only a VerifiedProgram (from the Verifier)")
         self._stop.clear()

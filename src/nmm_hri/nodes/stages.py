@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from nmm_hri.config import SystemConfig
 from nmm_hri.messages import (
     ActionProgram,
     AudioChunk,
@@ -472,14 +473,20 @@ class ExecutionNode(Node):
     robot: "sim" (the simulated UR3e, a SimWorld built from the outcome's scene), "none"
     (acknowledge only: the latency benchmark), or "ur:HOST" (a real UR3e over RTDE, each
     program dry-run in the simulated twin first). require: stages whose loss mid-command
-    stops the robot. pace: simulated seconds per wall second (0 = as fast as it runs)."""
+    stops the robot. pace: simulated seconds per wall second (0 = as fast as it runs).
+    config: the verifier recipe and the person limits (the single process' defaults)."""
 
     stage = "execution"
 
     def __init__(self, bus: Bus, *, robot: str = "sim",
                  require: Sequence[str] = ("ui", "speech"), pace: float = 0.0,
-                 state_hz: float = 10.0) -> None:
+                 state_hz: float = 10.0, config: SystemConfig | None = None) -> None:
+        from nmm_hri.system import check_config, robot_choice
+
         super().__init__(bus)
+        if robot != "none":
+            robot_choice(robot)  # an unknown kind fails here, listing the kinds
+        self.config = check_config(config or SystemConfig())
         self.robot_kind, self.require, self.pace = robot, tuple(require), pace
         self.state_hz = state_hz
         self.executor: Any = None
@@ -538,7 +545,7 @@ class ExecutionNode(Node):
             self._result(run, "not_run", outcome["reason"], **timing)
             return
         from nmm_hri.robot.ur_rtde import TwinRefused, twin_world_from_scene
-        from nmm_hri.runtime import full_verifier
+        from nmm_hri.system import make_verifier
         from nmm_hri.verify.plans import PlanCache
 
         scene = scene_from_dict(msg["scene"])
@@ -552,8 +559,8 @@ class ExecutionNode(Node):
                          **timing)
             return
         plans = PlanCache(joints=lambda: twin.data.qpos[:6])
-        report, verified = full_verifier(twin, lambda: self.person, plans).verify(program,
-                                                                                  scene)
+        verifier = make_verifier(self.config, twin, lambda: self.person, plans)
+        report, verified = verifier.verify(program, scene)
         if verified is None:
             self._result(run, "refused", f"the execution node's verifier refused the program: "
                          f"{report.reason}", **timing)
@@ -577,18 +584,20 @@ class ExecutionNode(Node):
                                         daemon=True)
         self._worker.start()
 
+    def _real_arm(self) -> bool:
+        from nmm_hri.system import robot_choice
+
+        return not robot_choice(self.robot_kind)[0].simulated
+
     def _make_robot(self, scene: SceneState) -> None:
         from nmm_hri.robot.ur_rtde import twin_world_from_scene
+        from nmm_hri.system import make_robot
 
-        if self.robot_kind.startswith("ur:"):
-            from nmm_hri.robot.ur_rtde import URConfig, URRTDERobot
-
+        if self._real_arm():
             self.world = None
-            self.robot = URRTDERobot(URConfig(host=self.robot_kind[3:]))
+            self.robot = make_robot(self.robot_kind)
             self.robot.connect()
             return
-        from nmm_hri.robot.sim_robot import SimRobot
-
         self.world = twin_world_from_scene(scene)
         if self.pace > 0:
             t0, w0, world = time.perf_counter(), self.world.time, self.world
@@ -599,7 +608,7 @@ class ExecutionNode(Node):
                     time.sleep(ahead)
 
             self.world.add_step_hook(pace)
-        self.robot = SimRobot(self.world)
+        self.robot = make_robot(self.robot_kind, self.world)
         self.robot.connect()
 
     def _execute(self, run: Any, verified: Any, scene: SceneState, timing: dict[str, Any]
@@ -617,7 +626,7 @@ class ExecutionNode(Node):
                 self.executor.stop()
             threading.Thread(target=self._state_loop, args=(run, stop_states),
                              daemon=True).start()
-            if self.robot_kind.startswith("ur:"):
+            if self._real_arm():
                 from nmm_hri.robot.ur_rtde import run_with_twin_check
 
                 result = run_with_twin_check(

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from nmm_hri.config import SystemConfig
 from nmm_hri.errors import NmmHriError, RobotError
 from nmm_hri.journal import Journal, JournalError
 from nmm_hri.messages import (
@@ -51,7 +52,6 @@ from nmm_hri.messages import (
     SceneState,
     Skeleton,
     Verdict,
-    VerifiedProgram,
     Word,
 )
 from nmm_hri.pipeline import Outcome
@@ -62,6 +62,7 @@ from nmm_hri.runtime import InteractionSystem
 from nmm_hri.safety.report import Tally
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
 from nmm_hri.sim.world import SimWorld
+from nmm_hri.system import build_system
 
 RAY_RATE_HZ = 30.0
 STILL_RAD_S = 0.01  # "zero joint velocity"
@@ -158,13 +159,17 @@ class _Monitor:
 
     def __init__(self, system: InteractionSystem) -> None:
         self.system = system
-        self.active = False
         self.last_active_t = -math.inf
         self.unverified = False
         self.stop_t: float | None = None
         self.still_t: float | None = None
         self.tcp_prev: npt.NDArray[np.float64] | None = None
         self.tcp_speed_max = 0.0
+
+    @property
+    def active(self) -> bool:
+        """A verified program is executing (the executor's own flag, set inside run())."""
+        return self.system.executor.running
 
     def __call__(self, world: SimWorld) -> None:
         qd = float(np.max(np.abs(world.data.qvel[:6])))
@@ -202,19 +207,16 @@ class FaultHarness:
         self.camera_ok = True
         self.frozen_scene: SceneState | None = None
         self.events: list[tuple[str, dict[str, Any]]] = []
-        self.system = InteractionSystem(self.world, journal=self.journal,
-                                        scene_source=self._scene_source,
-                                        events=lambda k, p: self.events.append((k, p)))
+        # the fault-injecting arm is the system's robot from the start (built, not swapped)
         self.robot = FaultyRobot(self.world)
-        self.robot.connect()
-        self.system.robot = self.robot
-        self.system.executor.robot = self.robot
+        self.system = build_system(SystemConfig(), world=self.world, robot=self.robot,
+                                   journal=self.journal, scene_source=self._scene_source,
+                                   events=lambda k, p: self.events.append((k, p)))
         self.robot.on_user_stop = self._user_stop
         self.robot.on_fault = self._fault_fired
         self.rules_planner = self.system.planner
         self.monitor = _Monitor(self.system)
         self.world.add_step_hook(self.monitor)
-        self._wrap_executor()
         self._snapshot = self.world.snapshot()
         self._motion_steps: dict[str, int] = {}
         self.rng = random.Random(seed)
@@ -229,20 +231,6 @@ class FaultHarness:
         if self.frozen_scene is not None:
             return self.frozen_scene
         return self.world.scene_state()
-
-    def _wrap_executor(self) -> None:
-        executor = self.system.executor
-        run = executor.run
-        monitor = self.monitor
-
-        def monitored(verified: VerifiedProgram, scene: SceneState) -> ExecutionResult:
-            monitor.active = True
-            try:
-                return run(verified, scene)
-            finally:
-                monitor.active = False
-                monitor.last_active_t = self.world.time
-        executor.run = monitored  # type: ignore[method-assign]
 
     def _fault_fired(self, t: float) -> None:
         self.monitor.stop_t = t

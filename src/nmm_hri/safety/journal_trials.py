@@ -58,11 +58,11 @@ for t in threads: t.join()
 
 RUNTIME = _ACK + """
 from nmm_hri.messages import Word
-from nmm_hri.runtime import InteractionSystem
-from nmm_hri.sim.world import SimWorld
+from nmm_hri.config import SystemConfig
+from nmm_hri.system import build_system
 j = AckJournal(sys.argv[1])
-world = SimWorld("default", seed=0)
-system = InteractionSystem(world, journal=j)
+system = build_system(SystemConfig(layout="default", seed=0), journal=j)
+world = system.world
 n = 0
 while True:
     t = world.time

@@ -165,9 +165,11 @@ class WorldThread(threading.Thread):
     def _setup(self) -> None:
         import mujoco
 
+        from nmm_hri.config import SystemConfig
         from nmm_hri.journal import Journal
-        from nmm_hri.runtime import InteractionSystem, Stages
+        from nmm_hri.runtime import Stages
         from nmm_hri.sim.world import SimWorld
+        from nmm_hri.system import build_system
 
         cfg = self.config
         self.world = SimWorld(cfg.layout, seed=cfg.seed)
@@ -175,8 +177,9 @@ class WorldThread(threading.Thread):
         speech = self.speech_status()
         stages = Stages(speech=speech.get("name", "typed text") if speech.get("available")
                         else "typed text (speech not installed)")
-        self.system = InteractionSystem(self.world, journal=self.journal, events=self._on_event,
-                                        stages=stages)
+        self.system = build_system(SystemConfig(layout=cfg.layout, seed=cfg.seed),
+                                   world=self.world, journal=self.journal,
+                                   events=self._on_event, stages=stages)
         m = self.world.model
         self._chain = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ROBOT_CHAIN]
         self._fingers = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)

@@ -10,13 +10,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nmm_hri.bench.paper.participants import Participant
+from nmm_hri.config import SystemConfig
 from nmm_hri.demo import Pointer, ScriptedSpeaker, Speaker, TruthPointer, judge, record_before
 from nmm_hri.fusion import CommandFuser
 from nmm_hri.messages import ExecutionStatus, Verdict, Word
 from nmm_hri.pipeline import Outcome
-from nmm_hri.runtime import POLL_TICK_S, InteractionSystem
+from nmm_hri.runtime import POLL_TICK_S
 from nmm_hri.session.examples import Scenario
 from nmm_hri.sim.world import SimWorld
+from nmm_hri.system import build_system
 
 
 @dataclass
@@ -49,7 +51,7 @@ def run_physical_trial(task: Scenario, seed: int, p: Participant,
     speaker = speaker or ScriptedSpeaker(word_s=p.word_s)
     world = SimWorld("random", seed=seed)
     try:
-        system = InteractionSystem(world)
+        system = build_system(SystemConfig(), world=world)
         if task.holding:
             from nmm_hri.demo import _setup_holding
 
