@@ -241,3 +241,21 @@ def test_a_cancel_waits_for_what_may_follow_it() -> None:
     for w in words("pour the bottle into the green bowl, no, cancel that -"):
         fuser.add_word(w)
     assert fuser.pause_needed() == fuser.config.pause_s  # not the short pause
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("grab the red cup for me finish", [("pick", "cup_red"), ("pass", None)]),
+    ("lift the red cup for me finish", [("pick", "cup_red")]),  # the lift is the request
+    ("nab me the blue cup, would ya finish", [("pick", "cup_blue"), ("pass", None)]),
+    ("bung it on the plate finish", [("put", "plate")]),
+])
+def test_informal_asking_from_the_data_file(text: str, expect) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got][-len(expect):] == expect
+
+
+def test_left_and_right_before_a_noun_say_which_one() -> None:
+    assert kinds("put the left cup on the plate") == [
+        "action:put", "ordinal:leftmost", "class:cup", "prep:on", "class:plate"]
+    assert kinds("push the cup left") == ["action:push", "class:cup", "control:left"]

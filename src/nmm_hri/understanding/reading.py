@@ -286,7 +286,42 @@ class _Reader:
             elif text not in lex.fillers and not self._harmless(i):
                 self.unknown.append(text)
             i += 1
-        return self._bin_verb(self._light_verbs(out))
+        return self._for_me(self._side_words(self._bin_verb(self._light_verbs(out))))
+
+    @staticmethod
+    def _side_words(tokens: list[Token]) -> list[Token]:
+        """"left cup on the plate, right cup in the small bowl": left / right right before a
+        noun say which one (the leftmost from the person's side), not where to go."""
+        out = list(tokens)
+        for k, tok in enumerate(out[:-1]):
+            if tok.kind == "control" and tok.value in ("left", "right") and not tok.said and \
+                    out[k + 1].kind in ("class", "one") and \
+                    not tok.word.text.rstrip().endswith((",", ".", "!", "?", "-", ";")):
+                out[k] = Token("ordinal", "leftmost" if tok.value == "left" else "rightmost",
+                               tok.word)
+        return out
+
+    def _for_me(self, tokens: list[Token]) -> list[Token]:
+        """"grab the milk for me", "snag the pink cup for me": a pick for the person is a
+        hand-over."""
+        ends = [n for n in range(len(self.texts) - 1)
+                if self.texts[n] == "for" and self.texts[n + 1] == "me"]
+        if not ends:
+            return tokens
+        out = list(tokens)
+        for end in ends:
+            word = self.raw[end].word
+            before = [k for k, t in enumerate(out) if t.kind == "action"
+                      and t.word.t_start <= word.t_start]
+            pick = out[before[-1]] if before else None
+            said = pick.word.text.lower().strip(",.!?") if pick is not None else ""
+            if pick is not None and pick.value == "pick" and \
+                    said not in ("pick", "lift", "raise") and not any(
+                    t.kind == "action" and t.word.t_start > pick.word.t_start
+                    and t.word.t_start <= word.t_start for t in out):
+                out[before[-1]] = Token("action", "pass", pick.word)
+                self.notes.append("a pick 'for me' is a hand-over")
+        return out
 
     @staticmethod
     def _bin_verb(tokens: list[Token]) -> list[Token]:
