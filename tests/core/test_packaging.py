@@ -1,4 +1,5 @@
-"""The licence file matches pyproject.toml; GPL code only in an optional extra that says so."""
+"""Packaging: the licence file matches pyproject.toml; GPL code only in an optional extra that
+says so; classifiers that match the licence and the supported Pythons."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import re
 import tomllib
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 GPL_PACKAGES = ("piper-tts",)  # GPL-3.0: the simulated user's voice, a dev/test tool
@@ -63,3 +66,34 @@ def test_the_piper_hint_names_an_extra_that_exists() -> None:
 def test_the_readme_says_piper_is_gpl_and_optional() -> None:
     readme = (ROOT / "README.md").read_text()
     assert "tts-gpl" in readme and "GPL-3.0" in readme
+
+
+def _supported_minors() -> list[str]:
+    """The 3.x versions requires-python admits (">=3.11,<3.13" -> ["3.11", "3.12"])."""
+    spec = _pyproject()["project"]["requires-python"]
+    low = re.search(r">=\s*3\.(\d+)", spec)
+    high = re.search(r"<\s*3\.(\d+)", spec)
+    assert low and high, spec
+    return [f"3.{m}" for m in range(int(low.group(1)), int(high.group(1)))]
+
+
+def test_the_classifiers_match_the_licence_and_the_supported_pythons() -> None:
+    classifiers = _pyproject()["project"]["classifiers"]
+    assert "License :: OSI Approved :: MIT License" in classifiers
+    listed = sorted(c.rsplit(" :: ", 1)[1] for c in classifiers
+                    if re.fullmatch(r"Programming Language :: Python :: 3\.\d+", c))
+    assert listed == _supported_minors()
+    assert "Typing :: Typed" in classifiers
+    assert (ROOT / "src" / "nmm_hri" / "py.typed").exists()
+
+
+def test_the_classifiers_are_known_to_pypi() -> None:
+    trove = pytest.importorskip("trove_classifiers")  # not a dependency: checked where present
+    unknown = set(_pyproject()["project"]["classifiers"]) - set(trove.classifiers)
+    assert not unknown, unknown
+
+
+def test_make_install_still_uses_python_3_11() -> None:
+    makefile = (ROOT / "Makefile").read_text()
+    assert re.search(r"^PYTHON \?= python3\.11$", makefile, re.M)
+    assert "3.11" in _supported_minors()
