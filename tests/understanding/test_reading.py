@@ -259,3 +259,27 @@ def test_left_and_right_before_a_noun_say_which_one() -> None:
     assert kinds("put the left cup on the plate") == [
         "action:put", "ordinal:leftmost", "class:cup", "prep:on", "class:plate"]
     assert kinds("push the cup left") == ["action:push", "class:cup", "control:left"]
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("move the plate, push it, away from me a bit finish", [("push", "plate")]),
+    ("put the red cup on the plate - no, on the - hmm, I don't know finish", "clarify"),
+    ("um, the cup - no - the red cup, on the plate finish",
+     [("pick", "cup_red"), ("put", "plate")]),
+    ("the plate, stick the red cup on it finish",
+     [("pick", "cup_red"), ("put", "plate")]),
+    ("nudge the plate a little toward me, and the green bowl too finish",
+     [("push", "plate"), ("push", "bowl_green")]),
+    ("sling the rubbish over to me finish", [("pick", "rubbish"), ("pass", None)]),
+    ("throw the box away its empty finish", "clarify"),  # no box here; never an 'empty'
+])
+def test_restarts_places_said_first_and_repeated_steps(text: str, expect) -> None:
+    status, got = steps(text)
+    if expect == "clarify":
+        assert status == "clarify", got
+        assert all(a != "flush" for a, _, _ in got)
+        return
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect
+    if "nudge" in text:  # the repeated step goes the same way, as far
+        assert got[0][2] == got[1][2] and got[1][2]["direction"] == "toward_user"

@@ -110,6 +110,8 @@ class _Draft:
     words: list[str] = field(default_factory=list)
     near: bool = False
     it: bool = False  # "it" was said: the held (or last-named) object takes part
+    place_back: bool = False  # "... stick the red cup on it / in there": a place said before
+    taken_back: str = ""  # "on the plate - no, on the - I don't know": the place is open
     back: bool = False  # "put the bottle back": where it came from
     quantities: list[str] = field(default_factory=list)  # size words, read by the action
     quantity_words: dict[str, str] = field(default_factory=dict)  # ... as said ("a drop")
@@ -152,6 +154,7 @@ class CommandFuser:
         # id() of the slots the draft being resolved used, and of those it left out on purpose
         self._used: set[int] = set()
         self._dropped: set[int] = set()
+        self._previous: _Draft | None = None  # the draft resolved before this one
         self._reset()
 
     def _reset(self) -> None:
@@ -339,6 +342,7 @@ class CommandFuser:
                 opened.slots, opened.metrics = wish.slots, wish.metrics
             self._drafts.append(opened)
             self._after_connector = False
+            self._after_prep = False  # ("it's got dregs in, tip out the cup")
             for group, said in self._pending:
                 self._control(group, said)
             for name, said, text in self._pending_quantities:
@@ -387,8 +391,12 @@ class CommandFuser:
         elif kind == "it":
             if self._drafts:
                 self._drafts[-1].it = True
+                self._drafts[-1].place_back |= self._after_prep
+                self._after_prep = False
         elif kind == "control":
             self._control(value, word)
+        elif kind == "open" and self._drafts:
+            self._drafts[-1].taken_back = value
 
     def _it_is_pointed(self, word: Word) -> bool:
         """"it" said while pointing, with no object named before it and no other word for
@@ -599,8 +607,10 @@ class CommandFuser:
         previous_grasp: str | None = None
         last_step: list[tuple[str, str | None, tuple[tuple[str, ParamValue], ...]]] = []
         self._chosen = []
+        self._previous = None
         for draft in self._drafts:
             resolved = self._accounted(draft, previous_grasp)
+            self._previous = draft
             self._chosen.extend(sub.object_id for sub, _, _ in resolved if sub.object_id)
             step = [(sub.action, sub.object_id, sub.metrics) for sub, _, _ in resolved]
             if (step and last_step and step[-1] == last_step[-1] and not draft.after_connector
@@ -658,6 +668,10 @@ class CommandFuser:
         unused_quantities = [q for q in draft.quantities
                              if not any(m in self._metric_names(draft, out)
                                         for m in self.lexicon.quantities.get(q, {}))]
+        if draft.taken_back and out:
+            sub, _, cands = out[-1]
+            out[-1] = (sub, f"you took the {draft.taken_back} back: where should it go?", cands)
+            return out
         if (left or unused_quantities) and out and not any(problem for _, problem, _ in out):
             quantity = unused_quantities[0] if unused_quantities else ""
             what = (f"the {self._slot_words(left[0])}" if left
@@ -699,6 +713,19 @@ class CommandFuser:
         kept_ids = {id(s) for s in kept}
         self._dropped.update(id(s) for s in slots if id(s) not in kept_ids)
         slots = kept
+        if draft.place_back and draft.pre is not None and len(slots) >= 2 and \
+                slots[0] is draft.pre and action.object_role == "target":
+            # "whatever's in front of the bowl, stick the red cup on it": the place said first
+            slots = [*slots[1:], slots[0]]
+            slots[-1].after_prep = True
+        previous = self._previous
+        if not slots and draft.it and action.object_role in ("grasp", "contact", "area") and \
+                previous is not None and not draft.after_connector:
+            # "pick... that one, pick it up": "it" is what the step before named
+            said_before = [s for s in previous.slots if s.said]
+            if said_before:
+                slots = said_before[-1:]
+                self._dropped.add(id(said_before[-1]))
         tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]
         if tools and len(slots) > len(tools):  # "clean the table with the towel"
             self._dropped.update(id(s) for s in tools)
@@ -709,6 +736,11 @@ class CommandFuser:
             slots = slots[1:]
         out: list[tuple[SubCommand, str, tuple[Candidate, ...]]] = []
         metrics = dict(draft.metrics)
+        if draft.again_of is not None and draft.again_of.action == draft.action:
+            # "nudge the small bowl a little toward me, and the big one too": the same way
+            metrics = {**draft.again_of.metrics, **metrics}
+            if not draft.quantities:
+                draft = dataclasses.replace(draft, quantities=list(draft.again_of.quantities))
         unpointed = [s for s in slots if s.pronoun and not (s.cls or s.colour) and s.t_start
                      is not None and s.t_end is not None
                      and not self._points_at_something(s.t_start, s.t_end)
@@ -789,7 +821,8 @@ class CommandFuser:
             # (an "it" that stands for the object said first is no target: "red cup: empty
             # it in the bin")
             it_is_target = draft.it and not (draft.pre is not None and slots[0] is draft.pre)
-            if takes_target and pour is not None and (len(slots) >= 2 or it_is_target):
+            into = len(slots) == 1 and slots[0].after_prep  # "empty the lot into the bowl"
+            if takes_target and pour is not None and (len(slots) >= 2 or it_is_target or into):
                 draft = dataclasses.replace(draft, action=pour.name)
                 action = pour
             elif (len(slots) >= 2 or draft.it) and slots[-1].after_prep and \

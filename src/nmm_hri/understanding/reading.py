@@ -60,7 +60,7 @@ class Token:
     action/class/colour: a name; control: a vocabulary word group; amount: "<number>" with
     unit (a unit group or None); connector: the word; the rest as in understanding.toml."""
 
-    kind: str
+    kind: str  # ... or "open": a part the speaker took back without saying another
     value: str
     word: Word
     unit: str | None = None
@@ -248,7 +248,7 @@ class _Reader:
                 out.append(Token("it", text, word))  # the held or last-named object
                 i += 1
                 continue
-            if text == "one":
+            if text in ("one", "one's"):  # ("the big one's better")
                 out.append(Token("one", "one", word))
                 i += 1
                 continue
@@ -265,6 +265,11 @@ class _Reader:
                     out.extend(Token(k, v, word) for k, v in found)
                     i += 1
                     continue
+            if typed is not None and typed[0] == "action" and i > 0 and \
+                    texts[i - 1] in ("it's", "its", "is", "was", "looks", "seems", "that's"):
+                self.notes.append(f"'{texts[i - 1]} {text}' describes, it asks for nothing")
+                i += 1
+                continue
             if typed is not None:
                 if typed == ("control", "stop"):
                     self.stopped = True
@@ -455,10 +460,33 @@ def _same(a: Token, b: Token) -> bool:
     return a.kind == b.kind and a.value == b.value
 
 
+_MOVES = frozenset(("put", "push"))
+
+
 def collapse_restarts(tokens: list[Token]) -> list[Token]:
-    """"pick, pick this, this cup" -> "pick this cup"; "put, um, pick this" -> "pick this"."""
+    """"pick, pick this, this cup" -> "pick this cup"; "put, um, pick this" -> "pick this";
+    "move the plate, push it, away" -> "push the plate away"; "sling the box over to me" ->
+    a hand-over; "on... on my left" -> "on my left"."""
     out: list[Token] = []
-    for tok in tokens:
+    for k, tok in enumerate(tokens):
+        if out and out[-1].kind == "prep" and tok.said.split()[:1] == [out[-1].word.text.lower(
+                ).strip(",.!?…-")] and tok.kind in ("ordinal", "superlative", "relation"):
+            out[-1] = tok  # "the one on... on my left"
+            continue
+        if tok.kind == "action" and out:
+            start = max((n for n, t in enumerate(out) if t.kind == "action"), default=None)
+            if start is not None and not any(t.kind == "connector" for t in out[start:]):
+                said = out[start + 1:]
+                nxt = tokens[k + 1] if k + 1 < len(tokens) else None
+                if out[start].value in _MOVES and tok.value in _MOVES and nxt is not None \
+                        and nxt.kind == "it" and said and \
+                        not any(t.kind == "prep" for t in said):
+                    # "move the plate, push it": the second verb says the first again
+                    out[start] = tok
+                    continue
+                if out[start].value == "throw" and tok.value == "pass" and said:
+                    out[start] = tok  # "sling the box over to me": to a person is a hand-over
+                    continue
         if out and _same(out[-1], tok) and tok.kind in ("action", "pronoun", "class", "colour"):
             continue
         if out and out[-1].kind == "action" and tok.kind == "action":
@@ -511,8 +539,17 @@ def _np_spans(tokens: list[Token]) -> list[tuple[int, int]]:
 
 
 def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) -> list[Token]:
-    content = [t for t in repair if t.kind not in ("connector", "prep")]
+    content = [t for t in repair if t.kind not in ("connector", "prep")
+               and (t.kind, t.value) != ("control", "finish")]
     if not content:
+        preps = [k for k, t in enumerate(before) if t.kind == "prep"]
+        if any(t.kind == "prep" for t in repair) and preps:
+            # "on the plate - no, on the - hmm, I don't know": the place is taken back
+            notes.append("the place was taken back")
+            end = next((sp[1] for sp in _np_spans(before) if sp[0] > preps[-1]), len(before))
+            # (an "open" token: the step has lost its place, so the robot asks where)
+            return [*before[:preps[-1]], Token("open", "place", before[preps[-1]].word),
+                    *before[end:]]
         return before
     first = content[0]
     if first.kind == "action":
@@ -543,6 +580,9 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
         return before[:last] + [first] + before[last + 1:] + content[1:]
     if first.kind in NP_KINDS:
         spans = _np_spans(before)
+        content = [t for t in repair if t.kind != "connector"]  # ("the red cup, on the plate")
+        while content and content[0].kind == "prep":
+            content = content[1:]
         new_spans = _np_spans(content)
         if not spans or not new_spans:
             return before + repair
