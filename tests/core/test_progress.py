@@ -136,3 +136,14 @@ def test_a_bench_draws_its_bar_and_prints_only_json(tmp_path: Path) -> None:
     assert proc.returncode == 0, err
     assert json.loads(proc.stdout)["repeats"] == 2
     assert "bench replay" in err, err
+
+
+def test_the_demo_draws_a_bar_over_its_scenarios(tmp_path: Path) -> None:
+    pytest.importorskip("mujoco")
+    proc, err = _run_with_a_terminal_stderr(
+        "demo", "--scenario", "home", "--scenario", "throw", "--no-video", "--speech", "text",
+        "--planner", "rules", "--pointing", "truth", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stdout + err
+    assert "-- home" in proc.stdout and "-- throw" in proc.stdout
+    assert "%|" not in proc.stdout  # the bar is on stderr only
+    assert "demo" in err and "scenario" in err, err
