@@ -147,3 +147,12 @@ def test_the_demo_draws_a_bar_over_its_scenarios(tmp_path: Path) -> None:
     assert "-- home" in proc.stdout and "-- throw" in proc.stdout
     assert "%|" not in proc.stdout  # the bar is on stderr only
     assert "demo" in err and "scenario" in err, err
+
+
+def test_benches_that_report_lines_are_quiet_with_quiet_or_json() -> None:
+    from nmm_hri.cli import _progress_lines, build_parser
+
+    assert _progress_lines(build_parser().parse_args(["bench", "voices"])) is not None
+    assert _progress_lines(build_parser().parse_args(["bench", "voices", "--quiet"])) is None
+    assert _progress_lines(build_parser().parse_args(["-q", "bench", "speech"])) is None
+    assert _progress_lines(build_parser().parse_args(["bench", "voices", "--json"])) is None
