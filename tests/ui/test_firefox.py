@@ -212,7 +212,7 @@ def test_firefox_microphone_streams_audio(firefox: Bidi, served: Served) -> None
     received = served.get("/api/info")["speech"]["samples_received"] - n0
     assert received >= 16000, f"only {received} samples reached the server"
     ff.wait("['idle', 'clarify', 'confirm'].indexOf(nmm.state) >= 0", timeout_s=90)
-    if ff.js("nmm.state") != "idle":
-        ff.click("#cancel")
+    if ff.js("nmm.state") != "idle":  # a question has its own Cancel button
+        ff.click("#cancel" if ff.js("nmm.state") == "confirm" else "#candidates button.cancel")
         ff.wait("nmm.state === 'idle'")
     assert ff.console_errors() == []

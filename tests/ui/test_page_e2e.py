@@ -31,7 +31,10 @@ def test_page_loads_without_console_errors_or_external_requests(ui: PageWatch) -
     page = ui.page
     page.wait_for_function("nmm.info && nmm.info.objects.length > 0", timeout=10000)
     assert page.title().startswith("NMM-HRI")
-    assert page.is_visible("#stop") and page.is_visible("#camera") and page.is_visible("#view3d")
+    assert page.is_visible("#stop") and page.is_visible("#camera")
+    page.click("#techtoggle")  # the 3D view is in the technical view, one click away
+    assert page.is_visible("#view3d")
+    page.click("#techtoggle")
     assert page.evaluate("nmm.header.overlay.objects.length") >= 5
     speech = page.inner_text("#speech")
     assert speech.startswith(("Speech recognition:", "Speech recognition is not installed"))
@@ -132,6 +135,7 @@ def test_phone_screen_and_keyboard_only(ui: PageWatch) -> None:
 def test_live_frames_arrive_while_the_person_points(ui: PageWatch, bench: Bench) -> None:
     # how many per second is measured by `nmm-hri bench ui`, not asserted here
     page = ui.page
+    page.click("#techtoggle")  # the simulated person's examples: in the technical view
     page.select_option("#example", "pick_cup")
     page.click("#act")
     ui.wait_state("acting")
@@ -146,6 +150,7 @@ def test_live_frames_arrive_while_the_person_points(ui: PageWatch, bench: Bench)
     assert state == "confirm", page.inner_text("#status")
     transcript = page.inner_text("#transcript")
     assert "this" in transcript and "cup_red" in transcript  # the pronoun's moment, marked
+    page.click("#techtoggle")
     page.click("#cancel")
     ui.wait_state("idle")
     assert ui.errors == []
@@ -160,7 +165,7 @@ def test_ambiguous_command_shows_the_question_and_a_word_answers_it(ui: PageWatc
     question = page.inner_text("#question")
     assert "which cup" in question.lower()
     buttons = page.inner_text("#candidates")
-    assert "cup_red" in buttons and "cup_blue" in buttons
+    assert "red cup" in buttons and "blue cup" in buttons  # names, never ids
     page.wait_for_function("nmm.header.candidates.length === 2", timeout=5000)
     ui.screenshot("question")
     page.fill("#text", "the blue one")
@@ -244,7 +249,7 @@ def test_tap_cup_and_plate_then_text_runs_the_program(ui: PageWatch, served: Ser
     ui.wait_state("confirm")
     program = page.inner_text("#program")
     assert "pick up the red cup" in program and "plate" in program
-    assert "safe to run" in page.inner_text("#verdict")
+    assert "safe to run" in page.evaluate("nmm.view.verdict")
     ui.screenshot("confirm")
     results = ui.event_count("result_view")
     steps = ui.event_count("step")

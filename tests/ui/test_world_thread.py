@@ -110,3 +110,43 @@ def test_an_unsure_word_is_read_back_even_when_programs_run_unasked() -> None:
     finally:
         wt.shutdown()
         wt.join(10)
+
+
+def _view(hub: Hub) -> dict[str, Any]:
+    return dict(hub.snapshot()[0].get("view") or {})
+
+
+def test_the_page_state_goes_question_confirm_moving_stopped(
+        world: tuple[WorldThread, Hub]) -> None:
+    """One current state for the page: each phase carries only its own command's words."""
+    wt, hub = world
+    wt.submit("text", text="pick the cup")
+    _wait(lambda: _view(hub).get("phase") == "question", 20)
+    v = _view(hub)
+    assert [c["name"] for c in v["question"]["choices"]] == ["red cup", "blue cup"] or \
+        sorted(c["name"] for c in v["question"]["choices"]) == ["blue cup", "red cup"]
+    assert v["heard"] == "pick the cup" and v["steps"] == [] and v["understood"] == ""
+    wt.submit("tap", object_id="cup_red")
+    _wait(lambda: _view(hub).get("phase") == "confirm", 20)
+    v = _view(hub)
+    assert v["understood"] == "I will pick up the red cup." and v["question"] is None
+    assert [s["status"] for s in v["steps"]] == ["pending"]
+    wt.submit("confirm")
+    _wait(lambda: _view(hub).get("phase") == "moving" and _view(hub)["step"] == 1, 30)
+    assert _view(hub)["steps"][0]["status"] == "running"
+    assert _view(hub)["headline"].startswith("Step 1 of 1: pick up the red cup.")
+    time.sleep(0.3)
+    wt.stop_now("test")
+    _wait(lambda: _view(hub).get("phase") == "stopped" and wt.state == "idle", 30)
+    time.sleep(0.3)  # the queued stop request is handled: the halted command's view stays
+    v = _view(hub)
+    assert v["phase"] == "stopped" and v["understood"] == "I will pick up the red cup."
+    assert v["steps"][0]["status"] in ("not done", "failed")
+    command = v["command"]
+    wt.submit("text", text="pick the cup")  # a new command: nothing of the last one
+    _wait(lambda: _view(hub).get("phase") in ("question", "confirm", "refused"), 20)
+    v = _view(hub)
+    assert v["command"] == command + 1
+    assert all(s["status"] == "pending" for s in v["steps"]), v["steps"]
+    wt.submit("cancel")
+    _wait(lambda: wt.state == "idle", 20)

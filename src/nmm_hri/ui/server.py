@@ -15,6 +15,7 @@ import contextlib
 import json
 import logging
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -127,9 +128,11 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
                                            "speech": speech.status(),
                                            "voice": voice_status(),
                                            "examples": _examples(), "error": world.error}))
-        for old in history[-100:]:
+        for old in history[-100:]:  # for the technical view's event log only
             await socket.send_text(json.dumps({**old, "replay": True}, default=str))
-        if state:
+        if state:  # the present: the page renders from this alone
+            if isinstance(state.get("view"), dict):
+                state = {**state, "view": {**state["view"], "now": round(time.time(), 3)}}
             await socket.send_text(json.dumps(state, default=str))
 
         async def sender() -> None:
@@ -218,7 +221,7 @@ def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> N
         def on_error(reason: str) -> None:
             world.hub.publish_event({"type": "event", "kind": "notice",
                                      "payload": {"text": reason}})
-            world.submit("heard", words=[])
+            world.submit("heard", words=[], reason=reason)
 
         speech.finish(on_words, on_error)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -59,3 +60,48 @@ def verdict_words(verdict: str, reason: str) -> str:
     if verdict == "clarify":
         return f"I need to ask: {reason}"
     return f"I will not do this: {reason}"
+
+
+# fusion's and the verifier's sentences say how to answer by pointing and speaking; on the
+# page a tap (or a button) answers
+_POINTING_PHRASES = (
+    ("point at it and say 'this'", "tap it on the camera view or press its button"),
+    ("Point at it and say 'this'", "Tap it on the camera view"),
+    ("or point and say 'this'", "or tap it on the camera view"),
+    ("please point at it", "please tap it on the camera view"),
+)
+
+
+def plain(text: str, scene: SceneState | None) -> str:
+    """A sentence for the simple view: object ids become names ("cup_red" -> "the red cup"),
+    the pointing instructions become tap instructions, the first letter is a capital."""
+    out = str(text)
+    for old, new in _POINTING_PHRASES:
+        out = out.replace(old, new)
+    if scene is not None:
+        for obj in sorted(scene.objects, key=lambda o: -len(o.id)):
+            # "cup_red" is an id; "plate" is a word as well ("the white plate" stays)
+            if obj.id in out and not obj.id.isalpha():
+                name = object_name(obj.id, scene)
+                out = re.sub(rf"(?:\bthe )?\b{re.escape(obj.id)}\b", name, out)
+    out = re.sub(r"\s+", " ", out).strip()
+    return out[:1].upper() + out[1:]
+
+
+def short_name(object_id: str, scene: SceneState | None) -> str:
+    """'red cup' (the name without 'the'), for lists and buttons."""
+    name = object_name(object_id, scene)
+    return name[4:] if name.startswith("the ") else name
+
+
+def sentence(steps: list[str]) -> str:
+    """'I will pick up the red cup and put it on the plate.'"""
+    if not steps:
+        return ""
+    return f"I will {and_list(steps)}."
+
+
+def and_list(items: list[str], word: str = "and") -> str:
+    if len(items) == 1:
+        return items[0]
+    return ", ".join(items[:-1]) + f" {word} " + items[-1]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import queue
+import re
 import threading
 import time
 from collections.abc import Callable
@@ -35,7 +36,15 @@ from nmm_hri.ui.dialogue import (
 from nmm_hri.ui.frames import FrameStreamer
 from nmm_hri.ui.hub import Hub
 from nmm_hri.ui.overlay import Projector, object_at, overlay, pointed_object, ray_end
-from nmm_hri.ui.words import describe_step, object_name, verdict_words
+from nmm_hri.ui.view import PageView, step_status, technical
+from nmm_hri.ui.words import (
+    describe_step,
+    object_name,
+    plain,
+    sentence,
+    short_name,
+    verdict_words,
+)
 from nmm_hri.vocabulary import default_vocabulary, split_tokens
 
 log = logging.getLogger(__name__)
@@ -111,6 +120,7 @@ class WorldThread(threading.Thread):
         self.vocab = default_vocabulary()
         self._stop_words = frozenset(self.vocab.control.get("stop", ("stop",)))
         self.info: dict[str, Any] = {}
+        self._view = PageView()  # what the page shows now (see ui/view.py)
 
     # ------------------------------------------------------------------ any thread
     def submit(self, kind: str, **payload: Any) -> None:
@@ -163,13 +173,14 @@ class WorldThread(threading.Thread):
                 self.journal.close()
 
     def _setup(self) -> None:
+        from dataclasses import replace
+
         import mujoco
 
-        from nmm_hri.config import SystemConfig
         from nmm_hri.journal import Journal
         from nmm_hri.runtime import Stages
         from nmm_hri.sim.world import SimWorld
-        from nmm_hri.system import build_system
+        from nmm_hri.system import active_config, build_system
 
         cfg = self.config
         self.world = SimWorld(cfg.layout, seed=cfg.seed)
@@ -177,7 +188,8 @@ class WorldThread(threading.Thread):
         speech = self.speech_status()
         stages = Stages(speech=speech.get("name", "typed text") if speech.get("available")
                         else "typed text (speech not installed)")
-        self.system = build_system(SystemConfig(layout=cfg.layout, seed=cfg.seed),
+        # the user's config (person limits, planner, data files) on this page's table
+        self.system = build_system(replace(active_config(), layout=cfg.layout, seed=cfg.seed),
                                    world=self.world, journal=self.journal,
                                    events=self._on_event, stages=stages)
         m = self.world.model
@@ -206,14 +218,15 @@ class WorldThread(threading.Thread):
             "confirm": cfg.confirm, "image": [width, height],
             "stages": {"scene": stages.scene, "pointing": stages.pointing,
                        "speech": stages.speech, "planner": stages.planner},
-            "objects": [{"id": o.id, "cls": o.cls, "colour": o.colour}
+            "objects": [{"id": o.id, "cls": o.cls, "colour": o.colour,
+                         "name": short_name(o.id, self.world.scene_state())}
                         for o in self.world.scene_state().objects],
             "pronouns": list(self.vocab.control.get("pronouns", ())),
             "table": {"x": [-0.22, 0.88], "y": [-0.72, 0.72]},
             "camera": {"pos": list(self.world.spec.camera.pos),
                        "target": list(self.world.spec.camera.target)},
         }
-        self._set_state("idle", "Ready. Tap objects, type a command, or act out an example.")
+        self._set_state("idle", READY)
 
     # ------------------------------------------------------------------ hooks
     def _on_step(self, world: Any) -> None:
@@ -298,7 +311,7 @@ class WorldThread(threading.Thread):
         self.frames.offer(world.data, header)
         if self.frames.error is not None and not self._frames_failed:
             self._frames_failed = True  # say it once; the robot and STOP go on regardless
-            self._publish("notice", {"text": f"the camera view stopped: {self.frames.error}"})
+            self._notice(f"the camera view stopped: {self.frames.error}")
 
     def _pace(self, t: float) -> None:
         """Sleep so that simulated time runs at time_scale x wall time (never catch up)."""
@@ -314,6 +327,23 @@ class WorldThread(threading.Thread):
         """Every InteractionSystem event (any thread) goes to the pages."""
         self.hub.publish_event({"type": "event", "kind": kind, "payload": payload,
                                 "t": round(self._sim_t, 3)})
+        if kind == "step" and threading.current_thread() is self:  # the program runs here
+            self._step_started(int(payload.get("index", 0)))
+
+    def _step_started(self, index: int) -> None:
+        v = self._view
+        for i, s in enumerate(v.steps):
+            s["status"] = step_status(i, index)
+        v.step = index + 1
+        what = v.steps[index]["text"] if index < len(v.steps) else "moving"
+        self._set_state("running", f"Step {index + 1} of {len(v.steps)}: {what}. "
+                        "Press STOP to halt the arm.")
+
+    def _notice(self, text: str) -> None:
+        """A short answer to what the person just did ("there is no object there")."""
+        self._publish("notice", {"text": text})
+        self._view.notice = plain(text, self._scene_or_none())
+        self._publish_state()
 
     def _publish(self, kind: str, payload: dict[str, Any]) -> None:
         self.hub.publish_event({"type": "event", "kind": kind, "payload": payload,
@@ -325,15 +355,21 @@ class WorldThread(threading.Thread):
         if self._say_fn is not None:
             self._say_fn(text)
 
-    def _set_state(self, state: str, message: str = "") -> None:
+    def _set_state(self, state: str, message: str = "", phase: str | None = None) -> None:
+        """The system's state (idle, listening, acting, clarify, confirm, running) and the
+        page's phase (ui/view.py; by default the one the state implies)."""
         self.state = state
         self.message = message
+        self._view.enter(phase or _PHASE_OF[state], plain(message, self._scene_or_none()))
         self._publish_state()
 
     def _publish_state(self) -> None:
         q = self._cmd.question
+        scene = self._scene_or_none()
+        selected = [object_name(obj, scene) for _, obj in self._cmd.taps]
         self.hub.publish_event({
             "type": "state", "state": self.state, "message": self.message,
+            "view": self._view.to_json(selected),
             "error": self.error,
             "question": None if q is None else {
                 "text": q.text, "candidates": [
@@ -359,16 +395,17 @@ class WorldThread(threading.Thread):
                 return
             handler = getattr(self, f"_req_{kind}", None)
             if handler is None:
-                self._publish("notice", {"text": f"unknown request {kind!r}"})
+                self._notice(f"unknown request {kind!r}")
                 continue
             try:
                 handler(**payload)
             except Exception as exc:  # one bad request must not kill the world thread
                 log.exception("request %s failed", kind)
-                self._publish("notice", {"text": f"{kind} failed: {exc}"})
+                self._notice(f"{kind} failed: {exc}")
 
     def _begin(self) -> None:
         if not self._open:
+            self._view.new_command()
             self._cmd = _Command()
             self.system.begin()
             self._open = True
@@ -388,19 +425,23 @@ class WorldThread(threading.Thread):
                 clear()  # nothing was moving: the flag must not halt the next program
         self._pending_run = None
         self._reset()
-        self._set_state("idle", "Stopped. Nothing is moving.")
+        if self._view.phase == "stopped":  # a program was halted: its view stays
+            return
+        self._view.new_command()
+        self._set_state("idle", "Stopped. Nothing is moving.", phase="stopped")
 
     def _req_cancel(self) -> None:
         if self.state == "running":
-            self._publish("notice", {"text": "the robot is moving: use STOP"})
+            self._notice("the robot is moving: use STOP")
             return
         self._pending_run = None
         self._reset()
+        self._view.new_command()
         self._set_state("idle", "Cancelled. Nothing will move.")
 
     def _req_confirm(self) -> None:
         if self.state != "confirm" or self._cmd.outcome is None:
-            self._publish("notice", {"text": "there is nothing to confirm"})
+            self._notice("there is nothing to confirm")
             return
         self._pending_run = self._cmd.outcome
 
@@ -409,27 +450,29 @@ class WorldThread(threading.Thread):
         if object_id is None and u is not None and v is not None:
             object_id = object_at(self._boxes, u, v)
         if object_id is None:
-            self._publish("notice", {"text": "there is no object there"})
+            self._notice("there is no object there")
             return
         if object_id not in self.world.objects:
-            self._publish("notice", {"text": f"I see no {object_id}"})
+            self._notice(f"I see no {object_id}")
             return
         if self.state == "clarify" and self._cmd.question is not None:
             self._answer(object_id)
             return
         if self.state in ("running", "acting"):
-            self._publish("notice", {"text": "wait until the robot has finished, or STOP"})
+            self._notice("wait until the robot has finished, or STOP")
             return
         if self.state == "confirm":
-            self._publish("notice", {"text": "confirm or cancel the program first"})
+            self._notice("confirm or cancel the program first")
             return
         self._begin()
         t = self.world.time
         self.system.tap(object_id, t)
         self._cmd.taps.append((t, object_id))
         n = len(self._cmd.taps)
-        self._set_state("listening", f"Selected {object_name(object_id, self.system.scene())}"
-                        f" ({_ordinal(n)} tap). Now say or type the command.")
+        name = object_name(object_id, self.system.scene())
+        self._set_state("listening", f"You chose {name}. Now say or type what to do with it."
+                        if n == 1 else f"You chose {name} as well. Now say or type what to "
+                        "do.")
 
     def _req_text(self, text: str) -> None:
         self._words_in(text, None)
@@ -440,18 +483,24 @@ class WorldThread(threading.Thread):
         self._mic_t0 = self.world.time
         if self.state not in ("clarify", "confirm"):
             self._begin()
-            self._set_state("listening", "Listening...")
+            self._set_state("listening", "I am listening.")
 
-    def _req_heard(self, words: list[tuple[str, float, float, float]], t0: float | None = None
-                   ) -> None:
+    def _req_heard(self, words: list[tuple[str, float, float, float]], t0: float | None = None,
+                   reason: str | None = None) -> None:
         base = self._mic_t0 if self._mic_t0 is not None else self.world.time
         heard = [Word(w, base + a, base + max(a, b), c) for w, a, b, c in words]
         self._mic_t0 = None
         if not heard:
             if self.state == "listening" and not self._cmd.taps:
                 self._reset()
-            self._set_state(self.state if self.state != "listening" else "idle",
-                            "I did not hear any words.")
+            said = "I did not hear any words." if not reason else \
+                f"I did not hear any words ({reason})."
+            if self.state == "listening" and self._cmd.taps:
+                self._view.notice = said
+                self._publish_state()
+            else:
+                self._set_state(self.state if self.state != "listening" else "idle", said,
+                                phase=self._view.phase if self.state != "listening" else None)
             return
         self._words_in(" ".join(w.text for w in heard), heard)
 
@@ -461,10 +510,10 @@ class WorldThread(threading.Thread):
 
         scenario = next((s for s in PAPER_SCENARIOS if s.name == name), None)
         if scenario is None:
-            self._publish("notice", {"text": f"no example {name!r}"})
+            self._notice(f"no example {name!r}")
             return
         if self.state in ("running", "acting", "confirm"):
-            self._publish("notice", {"text": "finish, cancel or STOP the current command"})
+            self._notice("finish, cancel or STOP the current command")
             return
         self._reset()
         self._begin()
@@ -480,14 +529,20 @@ class WorldThread(threading.Thread):
             self._due_words.extend(words)
             t += duration + 0.35
         self._act_end = t + 0.8
-        self._set_state("acting", f"The simulated person acts out '{scenario.name}'.")
+        self._set_state("acting", "Watch the person in the camera view: they speak and "
+                        "point.")
 
     # ------------------------------------------------------------------ the command
     def _hear_due(self, t: float) -> None:
+        heard = False
         while self._due_words and self._due_words[0].t_end <= t:
             w = self._due_words.pop(0)
             self._cmd.words.append(w)
             self.system.hear(w)
+            heard = True
+        if heard:
+            self._view.heard = " ".join(w.text for w in self._cmd.words)
+            self._publish_state()
 
     def _after_tick(self) -> None:
         if self._act_end is not None and self.world.time >= self._act_end \
@@ -504,7 +559,7 @@ class WorldThread(threading.Thread):
             self.stop_now("word")
             return
         if self.state in ("running", "acting"):
-            self._publish("notice", {"text": "the robot is busy: wait, or STOP"})
+            self._notice("the robot is busy: wait, or STOP")
             return
         if self.state == "confirm":
             if is_yes(text):
@@ -523,8 +578,7 @@ class WorldThread(threading.Thread):
                 self._req_cancel()
                 return
             if not any((k := self.vocab.classify(tok)) and k[0] == "action" for tok in tokens):
-                self._publish("notice", {"text": "I still do not know which one: "
-                                                 "tap it, or say its colour"})
+                self._notice("I still do not know which one: tap it, or say its colour")
                 return
         elif is_no(text) and self.state == "listening":
             self._req_cancel()
@@ -543,6 +597,8 @@ class WorldThread(threading.Thread):
         for w in heard:
             self._cmd.words.append(w)
             self.system.hear(w)
+        self._view.heard = " ".join(w.text for w in self._cmd.words)
+        self._set_state(self.state, "Let me think about that.", phase="heard")
         self._close()
 
     def _close(self) -> None:
@@ -583,6 +639,7 @@ class WorldThread(threading.Thread):
             "candidates": list(self._cmd.question.candidates)}
         view["read_back"] = outcome.read_back
         self._publish("outcome_view", view)
+        self._fill_view(outcome, view, j, transcript, scene)
         # a program that rests on a word the recogniser was unsure of is read back and
         # waits for a yes, even where programs otherwise run without asking
         ask = self.config.confirm or outcome.read_back is not None
@@ -593,20 +650,50 @@ class WorldThread(threading.Thread):
         if outcome.verdict is Verdict.OK:
             if ask:
                 self._set_state("confirm", (f"{outcome.read_back} " if outcome.read_back
-                                            else "") + "Press Confirm (or say 'yes') to run "
-                                                       "it, or Cancel.")
+                                            else "") + "Shall I go ahead? Press Go ahead (or "
+                                                       "say 'yes'), or Cancel.")
             else:
                 self._pending_run = outcome
         elif outcome.verdict is Verdict.CLARIFY:
             if self._cmd.question is not None and self._cmd.question.subcommand < 0:
                 self._cmd.question = None
+                self._view.question = None
                 self._reset()
-                self._set_state("idle", outcome.reason)
+                self._set_state("idle", outcome.reason, phase="refused")
                 return
-            self._set_state("clarify", outcome.reason)
+            self._set_state("clarify", "I need to ask you something." if self._view.question
+                            else outcome.reason)
         else:
             self._reset()
-            self._set_state("idle", verdict_words(outcome.verdict.value, outcome.reason))
+            self._set_state("idle", verdict_words(outcome.verdict.value, outcome.reason),
+                            phase="refused")
+
+    def _fill_view(self, outcome: Outcome, view: dict[str, Any], j: dict[str, Any],
+                   transcript: list[dict[str, Any]], scene: SceneState | None) -> None:
+        """The page's view of a fused and checked command, in plain words."""
+        v = self._view
+        ok = outcome.verdict is Verdict.OK
+        v.understood = sentence(list(view["program_words"])) if ok else ""
+        v.verdict = plain(view["verdict_words"], scene) if ok else ""
+        v.steps = [{"text": w, "status": "pending"} for w in view["program_words"]] if ok \
+            else []
+        v.step = 0
+        q = self._cmd.question
+        v.question = None
+        if outcome.verdict is Verdict.CLARIFY and q is not None:
+            choices = [{"id": c, "name": short_name(c, scene),
+                        "colour": getattr(scene.get(c) if scene else None, "colour", "")}
+                       for c in q.candidates]
+            text = re.sub(r"[:,]? *(please )?tap it on the camera view( or press its button)?",
+                          "", plain(q.text, scene)).strip()
+            text = text if text.endswith(("?", ".")) else text + "."
+            if choices and not text.lower().startswith("which"):
+                text = f"{text} Which one do you mean?"
+            v.question = {"text": text, "choices": choices,
+                          "how": "Press its button, tap it on the camera view, or say its "
+                                 "colour." if choices else
+                                 "Tap it on the camera view, or say its name."}
+        v.tech = technical(j, transcript, list(view["program_words"]))
 
     def _answer(self, object_id: str, said: str | None = None) -> None:
         """The question's slot gets object_id (tapped, or named in the words `said`)."""
@@ -615,7 +702,7 @@ class WorldThread(threading.Thread):
         assert q is not None and cmd.outcome is not None
         if q.candidates and object_id not in q.candidates:
             names = ", ".join(object_name(c, self.system.scene()) for c in q.candidates)
-            self._publish("notice", {"text": f"please choose one of: {names}"})
+            self._notice(f"please choose one of: {names}")
             return
         words, taps = resolve_with(cmd.words, cmd.taps, cmd.outcome.sequence, q.subcommand,
                                    object_id, self.vocab)
@@ -636,9 +723,21 @@ class WorldThread(threading.Thread):
 
     # ------------------------------------------------------------------ motion
     def _execute(self, outcome: Outcome) -> None:
-        self._set_state("running", "The robot is moving. Press STOP (or Escape) to halt it.")
+        self._set_state("running", "The arm is about to move. Press STOP to halt it.")
         result = self.system.execute(outcome)
         status = result.status
+        v = self._view
+        for s in result.steps:
+            if s.index < len(v.steps):
+                v.steps[s.index]["status"] = "done" if s.ok else "failed"
+        if status is not ExecutionStatus.SUCCEEDED:
+            for page_step in v.steps:
+                if page_step["status"] in ("pending", "running"):
+                    page_step["status"] = "not done"
+        v.step = 0
+        v.tech = {**v.tech, "result": f"{status.value}: {result.message}", "timings": [
+            f"step {s.index + 1} {s.skill}: {s.duration_s:.2f} s simulated ({s.message})"
+            for s in result.steps]}
         self._publish("result_view", {
             "status": status.value, "message": result.message,
             "steps": [{"index": s.index, "skill": s.skill, "ok": s.ok, "message": s.message}
@@ -648,11 +747,19 @@ class WorldThread(threading.Thread):
                    ExecutionStatus.STOPPED: "I stopped. The arm is holding still."}.get(
                        status, f"It did not work: {result.message}"))
         if status is ExecutionStatus.SUCCEEDED:
-            self._set_state("idle", f"Done: {result.message}.")
+            self._set_state("idle", "Done. Every step went as planned.", phase="done")
         elif status is ExecutionStatus.STOPPED:
-            self._set_state("idle", f"Stopped: {result.message}. The arm is holding still.")
+            why = result.message if result.message.startswith("stopped: your") else ""
+            self._set_state("idle", "Stopped. The arm is holding still."
+                            + (f" ({why.split(';')[0]})" if why else ""), phase="stopped")
         else:
-            self._set_state("idle", f"It did not work: {result.message}")
+            self._set_state("idle", f"It did not work: {result.message}", phase="failed")
+
+
+READY = "Ready. Tap an object, or say or type what to do."
+_PHASE_OF = {"starting": "idle", "idle": "idle", "listening": "listening",
+             "acting": "listening", "clarify": "question", "confirm": "confirm",
+             "running": "moving"}
 
 
 def _spoken_outcome(verdict: Verdict, view: dict[str, Any], confirm: bool,
@@ -678,6 +785,3 @@ def _spoken_outcome(verdict: Verdict, view: dict[str, Any], confirm: bool,
 def _and(items: list[str], word: str = "and") -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + f" {word} " + items[-1]
 
-
-def _ordinal(n: int) -> str:
-    return {1: "1st", 2: "2nd", 3: "3rd"}.get(n, f"{n}th")

@@ -1,5 +1,7 @@
-/* NMM-HRI page: live camera with overlay, tap-to-point, text/microphone commands,
-   confirm / cancel / STOP. Plain JavaScript, no external files. */
+/* NMM-HRI page: live camera view, tap-to-point, typed or spoken commands, Go ahead / Cancel /
+   STOP. The page draws only from the latest state the server sends (msg.view, built in
+   nmm_hri/ui/view.py): nothing of an earlier command stays on screen, and a page opened
+   later shows the present. Plain JavaScript, no external files. */
 "use strict";
 
 (function () {
@@ -7,8 +9,11 @@
   const COLOURS = { red: "#e53935", blue: "#1e88e5", green: "#43a047", yellow: "#fdd835",
     white: "#fafafa", black: "#212121", grey: "#9e9e9e", gray: "#9e9e9e", orange: "#fb8c00",
     purple: "#8e24aa", brown: "#6d4c41", pink: "#ec407a" };
-  const nmm = window.nmm = { frames: 0, fps: 0, state: "", header: null, events: [],
-    connected: false, info: null, stopReports: [], spoken: [] };
+  const MIN_TARGET_PX = 48;  // every object's tap area, in CSS pixels, at the least
+  const TAP_MARGIN_PX = 10;  // the tap area reaches this far beyond the drawn outline
+  const nmm = window.nmm = { frames: 0, fps: 0, state: "", phase: "", view: null,
+    header: null, events: [], connected: false, info: null, stopReports: [], spoken: [],
+    synth: [] };
 
   // ------------------------------------------------------------------ websocket
   let ws = null;
@@ -17,12 +22,13 @@
     ws = new WebSocket(proto + "//" + location.host + "/ws");
     ws.binaryType = "arraybuffer";
     ws.onopen = () => {
-      nmm.connected = true; setStatus("Connected.");
+      nmm.connected = true;
       if (voiceBox.checked) send({ type: "voice", on: true });  // after a reconnect
     };
     ws.onclose = () => {
       nmm.connected = false;
-      setStatus("Connection lost: reconnecting...");
+      $("statebadge").textContent = "Not connected";
+      $("status").textContent = "The connection to the robot was lost: trying again...";
       setTimeout(connect, 1000);
     };
     ws.onmessage = (ev) => {
@@ -32,7 +38,7 @@
   }
   function send(obj) {
     if (ws && ws.readyState === WebSocket.OPEN) { ws.send(JSON.stringify(obj)); return true; }
-    setStatus("Not connected to the robot.");
+    $("status").textContent = "Not connected to the robot.";
     return false;
   }
   nmm.send = send;
@@ -68,51 +74,50 @@
       if (bmp.close) bmp.close();
       nmm.header = p.header;
       drawOverlay(p.header);
-      view3d.draw(p.header.scene3d, p.header);
-      $("fps").textContent = "(" + nmm.fps.toFixed(0) + " frames/s, t = " +
-        p.header.t.toFixed(1) + " s)";
-      $("pointed").textContent = ov.pointed ? nameOf(ov.pointed) : "nothing";
+      if (techOpen()) {
+        view3d.draw(p.header.scene3d, p.header);
+        $("fps").textContent = nmm.fps.toFixed(1) + " frames/s, t = " + p.header.t.toFixed(1) +
+          " s simulated";
+      }
+      showPointed(ov.pointed);
       drawPending();
     }).catch(() => { drawing = false; });
   }
 
-  function nameOf(id) {
-    const o = (nmm.info && nmm.info.objects || []).find((x) => x.id === id);
-    if (!o) return id;
-    return (o.colour && o.colour !== "none" ? o.colour + " " : "") + o.cls + " (" + id + ")";
+  function objectInfo(id) {
+    return (nmm.info && nmm.info.objects || []).find((x) => x.id === id);
+  }
+  function nameOf(id) {  // "red cup": never the id on the simple view
+    const o = objectInfo(id);
+    if (!o) return "an object";
+    return o.name || ((o.colour && o.colour !== "none" ? o.colour + " " : "") + o.cls);
   }
 
   let focusIndex = -1;
+  let highlightId = null;  // an object of the list under the pointer or keyboard focus
   function drawOverlay(h) {
     const ov = h.overlay;
     const lw = Math.max(2, ov.w / 240);
+    const view = nmm.view || {};
+    const cands = (view.question && view.question.choices || []).map((c) => c.id);
     ctx.lineJoin = "round";
-    ctx.font = "bold " + Math.round(ov.w / 42) + "px system-ui, sans-serif";
     ov.objects.forEach((o, i) => {
       const [x0, y0, x1, y1] = o.box;
-      const sel = h.selected.indexOf(o.id);
-      const cand = h.candidates.indexOf(o.id) >= 0;
-      ctx.setLineDash(cand ? [8, 5] : []);
-      ctx.lineWidth = o.pointed ? lw * 2.5 : (sel >= 0 || cand ? lw * 2 : lw);
-      ctx.strokeStyle = o.pointed ? "#ffea00" : (sel >= 0 ? "#00e5ff" : (cand ? "#ff9100"
-        : (COLOURS[o.colour] || "#ffffff")));
-      ctx.strokeRect(x0, y0, x1 - x0, y1 - y0);
-      if (i === focusIndex) {
-        ctx.setLineDash([]); ctx.lineWidth = lw * 1.5; ctx.strokeStyle = "#ff9800";
-        ctx.strokeRect(x0 - 4, y0 - 4, x1 - x0 + 8, y1 - y0 + 8);
-      }
+      const sel = h.selected.indexOf(o.id) >= 0;
+      const cand = cands.indexOf(o.id) >= 0;
+      const hi = o.id === highlightId || i === focusIndex;
+      // a dark edge under every outline keeps it visible on any background
       ctx.setLineDash([]);
-      let label = o.id;
-      if (sel >= 0) label = (sel + 1) + ": " + label;
-      if (o.pointed) label = "\u261B " + label;
-      const tw = ctx.measureText(label).width + 6;
-      const th = ov.w / 34;
-      const ly = Math.max(th, y0 - 2);
-      ctx.fillStyle = "rgba(0,0,0,0.65)";
-      ctx.fillRect(x0, ly - th, tw, th);
-      ctx.fillStyle = o.pointed ? "#ffea00" : "#ffffff";
-      ctx.fillText(label, x0 + 3, ly - th * 0.22);
+      ctx.strokeStyle = "rgba(0,0,0,0.8)";
+      ctx.lineWidth = (o.pointed || sel || cand || hi ? lw * 2.5 : lw) + 2;
+      ctx.strokeRect(x0, y0, x1 - x0, y1 - y0);
+      ctx.setLineDash(cand ? [8, 5] : []);
+      ctx.lineWidth = o.pointed || sel || cand || hi ? lw * 2.5 : lw;
+      ctx.strokeStyle = o.pointed ? "#ffea00" : (sel ? "#00e5ff" : (cand ? "#ff9100"
+        : (hi ? "#ffffff" : (COLOURS[o.colour] || "#ffffff"))));
+      ctx.strokeRect(x0, y0, x1 - x0, y1 - y0);
     });
+    ctx.setLineDash([]);
     // skeleton and pointing ray
     ctx.lineWidth = lw * 1.5;
     ctx.strokeStyle = "#76ff03";
@@ -132,14 +137,84 @@
     }
   }
 
-  function canvasPoint(ev) {
+  // ------------------------------------------------------------------ tapping the view
+  // Each object's tap area is its outline grown by TAP_MARGIN_PX and to at least
+  // MIN_TARGET_PX square (CSS pixels). A tap inside one outline chooses it; a tap in the
+  // grown areas of two objects asks which, with two big buttons.
+  function tapAreas() {
+    if (!nmm.header) return [];
+    const ov = nmm.header.overlay;
     const r = cam.getBoundingClientRect();
-    return [(ev.clientX - r.left) * cam.width / r.width, (ev.clientY - r.top) * cam.height / r.height];
+    const k = r.width / ov.w;
+    return ov.objects.map((o) => {
+      const [x0, y0, x1, y1] = o.box;
+      const box = { left: r.left + x0 * k, top: r.top + y0 * k, right: r.left + x1 * k,
+        bottom: r.top + y1 * k };
+      const cx = (box.left + box.right) / 2, cy = (box.top + box.bottom) / 2;
+      const w = Math.max(box.right - box.left + 2 * TAP_MARGIN_PX, MIN_TARGET_PX);
+      const h = Math.max(box.bottom - box.top + 2 * TAP_MARGIN_PX, MIN_TARGET_PX);
+      return { id: o.id, box: box, area: { left: cx - w / 2, top: cy - h / 2,
+        right: cx + w / 2, bottom: cy + h / 2, width: w, height: h } };
+    });
   }
+  function inside(p, b) { return p[0] >= b.left && p[0] <= b.right && p[1] >= b.top && p[1] <= b.bottom; }
+  function distance(p, b) {
+    const dx = Math.max(b.left - p[0], 0, p[0] - b.right);
+    const dy = Math.max(b.top - p[1], 0, p[1] - b.bottom);
+    return Math.hypot(dx, dy);
+  }
+  function hitTest(x, y) {  // page coordinates (CSS px) -> {kind: one|ask|none, ids}
+    const p = [x, y];
+    const areas = tapAreas();
+    const inBox = areas.filter((a) => inside(p, a.box));
+    if (inBox.length) {  // the smallest outline under the finger
+      inBox.sort((a, b) => (a.box.right - a.box.left) * (a.box.bottom - a.box.top) -
+        (b.box.right - b.box.left) * (b.box.bottom - b.box.top));
+      return { kind: "one", ids: [inBox[0].id] };
+    }
+    const near = areas.filter((a) => inside(p, a.area));
+    if (near.length === 1) return { kind: "one", ids: [near[0].id] };
+    if (near.length > 1) {
+      near.sort((a, b) => distance(p, a.box) - distance(p, b.box));
+      return { kind: "ask", ids: [near[0].id, near[1].id] };
+    }
+    return { kind: "none", ids: [] };
+  }
+  nmm.tapAreas = tapAreas; nmm.hitTest = hitTest;
   cam.addEventListener("click", (ev) => {
-    const [u, v] = canvasPoint(ev);
-    send({ type: "tap", u: u, v: v });
+    const hit = hitTest(ev.clientX, ev.clientY);
+    if (hit.kind === "one") send({ type: "tap", object: hit.ids[0] });
+    else if (hit.kind === "ask") askBetween(hit.ids);
+    else showNotice("There is no object there. Tap on an object, or choose it from the list.");
   });
+  function askBetween(ids) {
+    const box = $("betweenbtns");
+    box.textContent = "";
+    ids.forEach((id) => box.appendChild(objectButton(id, () => {
+      $("between").hidden = true; send({ type: "tap", object: id });
+    })));
+    const no = document.createElement("button");
+    no.type = "button"; no.textContent = "Neither";
+    no.addEventListener("click", () => { $("between").hidden = true; });
+    box.appendChild(no);
+    $("between").hidden = false;
+    box.firstChild.focus();
+  }
+  function objectButton(id, onClick) {
+    const b = document.createElement("button");
+    b.type = "button";
+    const o = objectInfo(id);
+    const sw = document.createElement("span");
+    sw.className = "swatch";
+    sw.style.background = COLOURS[o && o.colour] || "#ffffff";
+    sw.setAttribute("aria-hidden", "true");
+    b.appendChild(sw);
+    const t = document.createElement("span");
+    t.textContent = nameOf(id);
+    b.appendChild(t);
+    b.addEventListener("click", onClick);
+    return b;
+  }
   cam.addEventListener("keydown", (ev) => {
     const objs = nmm.header ? nmm.header.overlay.objects : [];
     if (!objs.length) return;
@@ -153,6 +228,43 @@
     $("focusname").textContent = focusIndex >= 0 ? "Chosen: " + nameOf(objs[focusIndex].id) : "";
   });
 
+  // the objects beside the view: a colour swatch and a name each, never over the image
+  function fillObjects() {
+    const ul = $("objects");
+    ul.textContent = "";
+    (nmm.info && nmm.info.objects || []).forEach((o) => {
+      const li = document.createElement("li");
+      const b = objectButton(o.id, () => send({ type: "tap", object: o.id }));
+      b.dataset.id = o.id;
+      b.addEventListener("pointerenter", () => { highlightId = o.id; });
+      b.addEventListener("pointerleave", () => { highlightId = null; });
+      b.addEventListener("focus", () => { highlightId = o.id; });
+      b.addEventListener("blur", () => { highlightId = null; });
+      li.appendChild(b);
+      ul.appendChild(li);
+    });
+    markObjects();
+  }
+  let pointedNow = null;
+  function showPointed(id) {
+    if (id === pointedNow) return;
+    pointedNow = id || null;
+    $("pointed").textContent = id ? "the " + nameOf(id) : "nothing";
+    markObjects();
+  }
+  function markObjects() {
+    const view = nmm.view || {};
+    const cands = (view.question && view.question.choices || []).map((c) => c.id);
+    const selected = nmm.header ? nmm.header.selected : [];
+    document.querySelectorAll("#objects button").forEach((b) => {
+      const id = b.dataset.id;
+      b.classList.toggle("pointed", id === pointedNow);
+      b.classList.toggle("selected", selected.indexOf(id) >= 0);
+      b.classList.toggle("candidate", cands.indexOf(id) >= 0);
+      b.setAttribute("aria-pressed", selected.indexOf(id) >= 0 ? "true" : "false");
+    });
+  }
+
   // ------------------------------------------------------------------ 3D view
   const view3d = new window.View3D($("view3d"));
   $("rotl").addEventListener("click", () => view3d.turn(-0.3, 0));
@@ -161,11 +273,12 @@
   $("zoomout").addEventListener("click", () => view3d.zoom(1.18));
 
   // ------------------------------------------------------------------ controls
-  $("stop").addEventListener("click", () => { send({ type: "stop", source: "button" });
-    setStatus("STOP sent."); });
-  document.addEventListener("keydown", (ev) => {
-    if (ev.key === "Escape") { send({ type: "stop", source: "key" }); setStatus("STOP sent."); }
-  });
+  function stopNow(source) {
+    send({ type: "stop", source: source });
+    showNotice("STOP sent.");
+  }
+  $("stop").addEventListener("click", () => stopNow("button"));
+  document.addEventListener("keydown", (ev) => { if (ev.key === "Escape") stopNow("key"); });
   $("textform").addEventListener("submit", (ev) => {
     ev.preventDefault();
     const text = $("text").value.trim();
@@ -178,13 +291,23 @@
     const name = $("example").value;
     if (name) send({ type: "act", name: name });
   });
+  function techOpen() { return !$("tech").hidden; }
+  $("techtoggle").addEventListener("click", () => {
+    const open = !techOpen();
+    $("tech").hidden = !open;
+    $("techtoggle").setAttribute("aria-expanded", open ? "true" : "false");
+    $("techtoggle").querySelector(".wide").textContent = open ? "Simple view" : "Technical view";
+    $("techtoggle").querySelector(".narrow").textContent = open ? "Simple" : "Details";
+    if (open) $("tech").scrollIntoView({ block: "start" });
+    else window.scrollTo(0, 0);
+  });
 
   // ------------------------------------------------------------------ microphone
   const mic = { stream: null, ctx: null, node: null, src: null, sink: null, on: false,
     available: false };
   async function micStart() {
     if (mic.on) return;
-    if (!mic.available) { setStatus($("micstatus").textContent); return; }
+    if (!mic.available) return;
     if (!navigator.mediaDevices || !navigator.mediaDevices.getUserMedia) {
       $("micstatus").textContent = "This browser gives no microphone here (it needs https or localhost).";
       return;
@@ -215,9 +338,9 @@
       mic.on = true;
       send({ type: "mic_start" });
       $("mic").setAttribute("aria-pressed", "true");
-      $("mic").textContent = "Listening... release to send";
+      $("mic").textContent = "Listening: let go to send";
     } catch (err) {
-      $("micstatus").textContent = "Microphone unavailable: " + err.message;
+      $("micstatus").textContent = "The microphone does not work here: " + err.message;
       micCleanup();
     }
   }
@@ -240,7 +363,12 @@
   }
   nmm.micStart = micStart; nmm.micStop = micStop;
   const micBtn = $("mic");
-  micBtn.addEventListener("pointerdown", (ev) => { ev.preventDefault(); micStart(); });
+  micBtn.addEventListener("pointerdown", (ev) => {
+    ev.preventDefault();
+    // held, the button keeps the pointer even when the page below it changes
+    if (micBtn.setPointerCapture) micBtn.setPointerCapture(ev.pointerId);
+    micStart();
+  });
   micBtn.addEventListener("pointerup", () => micStop());
   micBtn.addEventListener("pointerleave", () => { if (mic.on) micStop(); });
   micBtn.addEventListener("keydown", (ev) => {
@@ -251,8 +379,10 @@
   });
 
   // ------------------------------------------------------------------ the robot's voice
-  // Opt-in: the server speaks only while a page has this on; the page fetches each WAV,
-  // decodes it and plays it (the click on the toggle lets the page play sound).
+  // "Read questions aloud" (on by default): the browser's own speech synthesis says each
+  // question and each "Shall I go ahead?". "Robot's own voice": the server's offline voice
+  // (Piper or espeak-ng) instead; the page fetches each WAV and plays it.
+  const speakBox = $("speak");
   const voiceBox = $("voice");
   const voice = { ctx: null, playing: Promise.resolve() };
   voiceBox.addEventListener("change", () => {
@@ -262,12 +392,28 @@
     }
     if (voice.ctx && voiceBox.checked) voice.ctx.resume().catch(() => {});
     send({ type: "voice", on: voiceBox.checked });
-    $("voicestatus").textContent = voiceBox.checked ? "The robot will speak." : "";
+    $("voicestatus").textContent = voiceBox.checked ? "The robot will speak with its own voice." : "";
   });
   function showVoice(v) {
     if (!v) return;
     voiceBox.disabled = !v.available;
-    if (!v.available) $("voicestatus").textContent = "No offline voice: " + v.reason;
+  }
+  let lastSpoken = "";
+  function speakAloud(text) {
+    if (!speakBox.checked || voiceBox.checked || !text || text === lastSpoken) return;
+    lastSpoken = text;
+    const rec = { text: text, engine: "speechSynthesis", error: null };
+    try {
+      if (!window.speechSynthesis || !window.SpeechSynthesisUtterance)
+        throw new Error("this browser cannot speak");
+      window.speechSynthesis.cancel();
+      const u = new window.SpeechSynthesisUtterance(text);
+      u.lang = "en";
+      window.speechSynthesis.speak(u);
+    } catch (err) {
+      rec.error = String(err && err.message || err);
+    }
+    nmm.synth.push(rec);
   }
   async function playSpeech(p) {
     const rec = { id: p.id, text: p.text, bytes: 0, duration: 0, rate: 0, played: false };
@@ -295,15 +441,15 @@
   }
 
   // ------------------------------------------------------------------ messages
-  function setStatus(text) { $("status").textContent = text; }
   function onMessage(msg) {
     if (msg.type === "hello") {
       nmm.info = msg.info;
+      fillObjects();
       fillExamples(msg.examples || []);
       showSpeech(msg.speech);
       showVoice(msg.voice);
       showStages(msg.info);
-      if (msg.error) showError(msg.error);
+      showError(msg.error);
       return;
     }
     if (msg.type === "state") { onState(msg); return; }
@@ -325,13 +471,14 @@
     if (!sp) return;
     mic.available = !!sp.available;
     $("speech").textContent = sp.available ? "Speech recognition: " + sp.name
-      : "Speech recognition is not installed (" + sp.reason + "). Type your command instead.";
+      : "Speech recognition is not installed (" + sp.reason + ").";
     if (!sp.available) {
-      $("micstatus").textContent = "Speech recognition is not installed: type your command.";
+      $("micstatus").textContent = "Speech recognition is not installed: type instead.";
       micBtn.disabled = true;
+      micBtn.hidden = true;
     } else {
       micBtn.disabled = false;
-      if (!$("micstatus").textContent.startsWith("Recognising")) $("micstatus").textContent = "";
+      micBtn.hidden = false;
     }
   }
   function fillExamples(list) {
@@ -344,149 +491,150 @@
     });
   }
 
+  // ------------------------------------------------------------------ the present
+  let viewAt = { at: 0, now: 0, received: 0 };
+  function when() {  // how long ago this phase began, in words
+    if (!nmm.view) return "";
+    const age = viewAt.now - viewAt.at + (performance.now() - viewAt.received) / 1000;
+    if (age < 20) return "just now";
+    if (age < 60) return "less than a minute ago";
+    const min = Math.round(age / 60);
+    if (min < 60) return min === 1 ? "a minute ago" : min + " minutes ago";
+    return "more than an hour ago";
+  }
+  function showWhen() {
+    const v = nmm.view;
+    $("when").textContent = v && v.phase !== "idle" ? " (" + when() + ")" : "";
+  }
+  setInterval(showWhen, 5000);
+
+  function showNotice(text) {
+    const n = $("notice");
+    n.hidden = !text; n.textContent = text || "";
+  }
+
   function onState(msg) {
     nmm.state = msg.state;
-    if (msg.info) { nmm.info = msg.info; showStages(msg.info); }
+    if (msg.info && msg.info.objects) {
+      const had = nmm.info && nmm.info.objects && nmm.info.objects.length;
+      nmm.info = msg.info; showStages(msg.info);
+      if (!had) fillObjects();
+    }
     showSpeech(msg.speech);
     showError(msg.error);
-    const badge = $("statebadge");
-    badge.textContent = msg.state;
-    badge.className = "badge " + msg.state;
-    if (msg.message) setStatus(msg.message);
+    if (msg.view) render(msg.view);
     if (msg.state !== "listening" && $("micstatus").textContent === "Recognising...")
       $("micstatus").textContent = "";
-    $("confirm").disabled = msg.state !== "confirm";
-    $("cancel").disabled = ["confirm", "clarify", "listening"].indexOf(msg.state) < 0;
-    $("act").disabled = ["running", "acting", "confirm"].indexOf(msg.state) >= 0;
-    $("selected").textContent = msg.selected && msg.selected.length ?
-      msg.selected.map((x, i) => (i + 1) + ". " + x).join(", ") : "none";
+  }
+
+  function render(v) {
+    const before = nmm.view;
+    nmm.view = v; nmm.phase = v.phase;
+    viewAt = { at: v.at, now: v.now, received: performance.now() };
+    const badge = $("statebadge");
+    badge.textContent = v.title;
+    badge.className = "badge phase-" + v.phase;
+    $("status").textContent = v.headline;
+    showNotice(v.notice);
+    showWhen();
+    $("between").hidden = true;
+    // what was heard and understood (this command only)
+    const up = $("understoodpanel");
+    $("heard").textContent = v.heard ? "You said: \u201C" + v.heard + "\u201D" : "";
+    $("heard").hidden = !v.heard;
+    $("program").textContent = v.understood;
+    $("program").hidden = !v.understood;
+    $("selected").textContent = v.selected.length ? "You chose " +
+      v.selected.join(", then ") + "." : "";
+    $("selected").hidden = !v.selected.length || v.understood !== "";
+    up.hidden = !(v.heard || v.understood || v.selected.length);
+    // the question
     const qp = $("questionpanel");
-    if (msg.state === "clarify" && msg.question) {
+    if (v.question) {
       qp.hidden = false;
-      $("question").textContent = msg.question.text;
+      $("question").textContent = v.question.text;
+      $("questionhow").textContent = v.question.how;
       const box = $("candidates");
       box.textContent = "";
-      msg.question.candidates.forEach((c) => {
-        const b = document.createElement("button");
-        b.type = "button"; b.className = "cand"; b.textContent = c.name + " (" + c.id + ")";
-        b.addEventListener("click", () => send({ type: "tap", object: c.id }));
+      v.question.choices.forEach((c) => {
+        const b = objectButton(c.id, () => send({ type: "tap", object: c.id }));
+        b.classList.add("cand");
         box.appendChild(b);
       });
+      const no = document.createElement("button");
+      no.type = "button"; no.className = "cancel"; no.textContent = "Cancel";
+      no.addEventListener("click", () => send({ type: "cancel" }));
+      box.appendChild(no);
     } else {
       qp.hidden = true;
+      $("candidates").textContent = "";
     }
-    if (msg.state === "confirm") $("confirm").focus();
-  }
-
-  function li(text, cls) {
-    const e = document.createElement("li");
-    e.textContent = text;
-    if (cls) e.className = cls;
-    return e;
-  }
-  let liveWords = [];
-  function renderTranscript(words) {
-    const p = $("transcript");
-    p.textContent = "";
-    const tl = $("timeline");
-    tl.textContent = "";
-    if (!words.length) return;
-    const t0 = words[0].t_start;
-    const t1 = Math.max(words[words.length - 1].t_end, t0 + 0.5);
-    const pron = (nmm.info && nmm.info.pronouns) || [];
-    words.forEach((w) => {
-      const isP = w.pronoun !== undefined ? w.pronoun : pron.indexOf(w.text.toLowerCase()) >= 0;
-      const s = document.createElement("span");
-      s.className = isP ? "word pronoun" : "word";
-      s.textContent = w.text;
-      if (isP) {
-        const m = document.createElement("span");
-        m.className = "mark";
-        m.textContent = " @" + w.t_start.toFixed(1) + "s" + (w.object ? " \u2192 " + w.object : "");
-        s.appendChild(m);
-        const tick = document.createElement("div");
-        tick.className = "tick";
-        tick.style.left = (100 * (w.t_start - t0) / (t1 - t0)).toFixed(1) + "%";
-        const lab = document.createElement("span");
-        lab.textContent = w.text + (w.object ? " = " + w.object : "");
-        tick.appendChild(lab);
-        tl.appendChild(tick);
-      }
-      p.appendChild(s);
-      p.appendChild(document.createTextNode(" "));
+    // go ahead / cancel
+    $("confirmrow").hidden = ["confirm", "listening", "heard"].indexOf(v.phase) < 0;
+    $("confirm").hidden = v.phase !== "confirm";
+    // the steps
+    const pp = $("progresspanel");
+    const steps = v.steps || [];
+    pp.hidden = !steps.length || v.phase === "confirm";  // the sentence says it before
+    const list = $("progress");
+    list.textContent = "";
+    const MARK = { done: "\u2714 ", running: "\u25B6 ", failed: "\u2716 ", "not done": "\u2013 ",
+      pending: "" };
+    steps.forEach((s) => {
+      const li = document.createElement("li");
+      li.className = s.status === "not done" ? "notdone" : s.status;
+      const m = document.createElement("span");
+      m.className = "mark"; m.setAttribute("aria-hidden", "true");
+      m.textContent = MARK[s.status] || "";
+      li.appendChild(m);
+      li.appendChild(document.createTextNode(s.text + (s.status === "running" ? " (now)" : "")));
+      list.appendChild(li);
     });
+    const doneN = steps.filter((s) => s.status === "done").length;
+    let stepnow = "";
+    $("stepnow").textContent = stepnow;
+    $("stepnow").hidden = !stepnow;
+    let outcome = "";
+    if (v.phase === "done") outcome = "Done: " + (v.of === 1 ? "the step is" : "all " + v.of +
+      " steps are") + " finished.";
+    else if (v.phase === "stopped") outcome = "Stopped after " + doneN + " of " + v.of + " steps.";
+    else if (v.phase === "failed") outcome = "Not finished: " + doneN + " of " + v.of +
+      " steps done.";
+    $("outcome").textContent = outcome;
+    $("outcome").hidden = !outcome;
+    markObjects();
+    renderTech(v.tech || {});
+    if (v.phase === "confirm" && (!before || before.phase !== "confirm")) $("confirm").focus();
+    if (v.phase === "question") speakAloud(v.question ? v.question.text : v.headline);
+    else if (v.phase === "confirm") speakAloud(v.understood + " Shall I go ahead?");
+  }
+  nmm.render = render;
+
+  function fillList(id, items) {
+    const ol = $(id);
+    ol.textContent = "";
+    (items || []).forEach((t) => { const li = document.createElement("li"); li.textContent = t; ol.appendChild(li); });
+  }
+  function renderTech(t) {
+    $("transcript").textContent = (t.transcript || []).join("  ");
+    fillList("sequence", t.sequence);
+    fillList("techprogram", t.program);
+    $("verdict").textContent = t.verdict ? "verdict: " + t.verdict + (t.reason ? " (" + t.reason + ")" : "") +
+      (t.planner ? " · planner: " + t.planner : "") + (t.result ? " · result: " + t.result : "") : "";
+    fillList("timings", (t.timings || []).concat(t.checks || []));
   }
 
-  function describeSub(s) {
-    let t = s.action;
-    if (s.object) t += " " + s.object;
-    else if (s.class) t += " " + (s.colour ? s.colour + " " : "") + s.class + "?";
-    if (s.pronoun) t += "   [\u201C" + s.pronoun + "\u201D at " + Number(s.pronoun_t).toFixed(1) + " s]";
-    const m = s.metric || {};
-    Object.keys(m).forEach((k) => { t += "  " + k + "=" + m[k]; });
-    if (!s.object && s.candidates && s.candidates.length)
-      t += "  candidates: " + s.candidates.map((c) => c.object).join(", ");
-    return t;
-  }
-
-  let programSteps = [];
   function onEvent(kind, p, t, replay) {
     const log = $("log");
-    log.insertBefore(li((t !== undefined ? t.toFixed(2) + "  " : "") + kind + "  " +
-      JSON.stringify(p).slice(0, 160)), log.firstChild);
+    const e = document.createElement("li");
+    e.textContent = (t !== undefined ? t.toFixed(2) + "  " : "") + kind + "  " +
+      JSON.stringify(p).slice(0, 160);
+    log.insertBefore(e, log.firstChild);
     while (log.childNodes.length > 200) log.removeChild(log.lastChild);
-    if (kind === "command_start") {
-      liveWords = []; renderTranscript(liveWords);
-      $("sequence").textContent = "";
-    } else if (kind === "word") {
-      liveWords.push({ text: p.text, t_start: p.t_start, t_end: p.t_end });
-      renderTranscript(liveWords);
-    } else if (kind === "outcome_view") {
-      renderTranscript(p.transcript);
-      const seq = $("sequence"); seq.textContent = "";
-      p.sequence.forEach((s, i) => seq.appendChild(li("C" + (i + 1) + ": " + describeSub(s))));
-      seq.appendChild(li("\u03C9 (" + (p.verdict === "ok" ? "complete" : p.verdict) + ")"));
-      const prog = $("program"); prog.textContent = "";
-      programSteps = p.program_words;
-      p.program_words.forEach((w, i) => prog.appendChild(li(w + "   [" + p.program[i].skill + "]")));
-      const v = $("verdict");
-      v.textContent = p.verdict_words;
-      v.className = "verdict " + p.verdict;
-      if (!replay) { $("progress").textContent = ""; $("outcome").textContent = ""; }
-    } else if (kind === "execute") {
-      const pr = $("progress"); pr.textContent = "";
-      p.program.forEach((s, i) => pr.appendChild(li((programSteps[i] || s.skill), "pending")));
-      $("outcome").textContent = "";
-    } else if (kind === "step") {
-      const items = $("progress").children;
-      for (let i = 0; i < items.length; i++) {
-        if (i < p.index) items[i].className = "done";
-        else if (i === p.index) items[i].className = "running";
-      }
-    } else if (kind === "result_view") {
-      const items = $("progress").children;
-      p.steps.forEach((s) => {
-        if (items[s.index]) {
-          items[s.index].className = s.ok ? "done" : "failed";
-          items[s.index].textContent = (programSteps[s.index] || s.skill) + ": " + s.message;
-        }
-      });
-      $("outcome").textContent = (p.status === "succeeded" ? "Done: " : p.status === "stopped"
-        ? "Stopped: " : "Failed: ") + p.message;
-      $("outcome").className = "big " + p.status;
-    } else if (kind === "stop_report") {
-      nmm.stopReports.push(p);
-      $("outcome").textContent += "  (arm halted " + p.latency_ms + " ms after STOP, simulated time)";
-    } else if (kind === "notice") {
-      if (!replay) setStatus(p.text);
-      if (p.text && p.text.indexOf("speech") >= 0) $("micstatus").textContent = p.text;
-    } else if (kind === "robot_says") {
-      if (!replay) $("robotsays").textContent = p.text;
-    } else if (kind === "speech_audio") {
-      if (!replay && voiceBox.checked && voice.ctx) playSpeech(p);
-    } else if (kind === "said") {
-      liveWords = [];
-    }
+    if (replay) return;  // the technical log only: the page shows the present (the state)
+    if (kind === "stop_report") nmm.stopReports.push(p);
+    else if (kind === "robot_says") $("robotsays").textContent = p.text;
+    else if (kind === "speech_audio" && voiceBox.checked && voice.ctx) playSpeech(p);
   }
 
   connect();
