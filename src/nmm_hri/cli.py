@@ -209,7 +209,8 @@ def _bench_speech(args: argparse.Namespace) -> dict[str, Any]:
                                        noise_limit=args.noise_trials or None,
                                        seed=args.seed, progress=_progress_lines(args))}
     # the whole held-out part (156 items); --trials N: N of them, evenly spread
-    result: dict[str, Any] = run_speech_bench(limit=args.trials or None)
+    result: dict[str, Any] = run_speech_bench(limit=args.trials or None,
+                                              progress=_progress_lines(args))
     return result
 
 
@@ -243,7 +244,7 @@ def _bench_perception(args: argparse.Namespace) -> dict[str, Any]:
 def _bench_safety(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.safety import run_safety_bench
 
-    result: dict[str, Any] = run_safety_bench(seed=args.seed)
+    result: dict[str, Any] = run_safety_bench(seed=args.seed, log=_progress_lines(args))
     return result
 
 
