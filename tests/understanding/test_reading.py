@@ -283,3 +283,14 @@ def test_restarts_places_said_first_and_repeated_steps(text: str, expect) -> Non
     assert [(a, o) for a, o, _ in got] == expect
     if "nudge" in text:  # the repeated step goes the same way, as far
         assert got[0][2] == got[1][2] and got[1][2]["direction"] == "toward_user"
+
+
+def test_do_the_same_with_repeats_the_steps_with_the_new_object() -> None:
+    status, got = steps("empty the red cup, put it back, and do the same with the blue one finish")
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == [
+        ("pick", "cup_red"), ("flush", None), ("put_down", None),
+        ("pick", "cup_blue"), ("flush", None)]  # the same main step; it is not put back
+    # nothing to do the same with: asked, never the first part alone
+    status, got = steps("empty the red cup and do the same with finish")
+    assert status == "clarify"

@@ -50,6 +50,10 @@ _ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixt
              "leftmost": 0, "rightmost": 0, "middle": None}
 
 
+# what to ask when the speaker left a part open (understanding's "open" tokens)
+_OPEN_QUESTIONS = {"place": "you took the place back: where should it go?",
+                   "repeat": "the same again with which object?"}
+
 # where the person is assumed to be when no ray says (across the table from the robot)
 PERSON_XY_DEFAULT = (1.05, 0.0)
 RELATION_MARGIN_M = 0.02  # "behind the bottle" must be this much farther
@@ -670,7 +674,7 @@ class CommandFuser:
                                         for m in self.lexicon.quantities.get(q, {}))]
         if draft.taken_back and out:
             sub, _, cands = out[-1]
-            out[-1] = (sub, f"you took the {draft.taken_back} back: where should it go?", cands)
+            out[-1] = (sub, _OPEN_QUESTIONS.get(draft.taken_back, "what did you mean?"), cands)
             return out
         if (left or unused_quantities) and out and not any(problem for _, problem, _ in out):
             quantity = unused_quantities[0] if unused_quantities else ""
@@ -726,6 +730,12 @@ class CommandFuser:
             if said_before:
                 slots = said_before[-1:]
                 self._dropped.add(id(said_before[-1]))
+        if draft.pre is not None and len(slots) >= 2 and slots[0] is draft.pre:
+            # "cereal first: tip some from the box into the bowl": the box, said twice
+            pre_obj = self._resolve_slot(draft.pre, exclude=None).object_id
+            if pre_obj is not None and self._restates(slots[1], draft.pre, {pre_obj}):
+                self._dropped.add(id(slots[0]))
+                slots = slots[1:]
         tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]
         if tools and len(slots) > len(tools):  # "clean the table with the towel"
             self._dropped.update(id(s) for s in tools)

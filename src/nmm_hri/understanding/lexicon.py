@@ -17,7 +17,8 @@ from nmm_hri.errors import ActionDefinitionError
 from nmm_hri.vocabulary import split_tokens
 
 TOKEN_KINDS = frozenset(("action", "class", "colour", "control", "relation", "superlative",
-                         "ordinal", "quantity", "one", "pronoun", "prep", "connector"))
+                         "ordinal", "quantity", "one", "pronoun", "prep", "connector",
+                         "repeat"))
 Phrase = tuple[str, ...]
 
 

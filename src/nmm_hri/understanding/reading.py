@@ -818,6 +818,47 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     return [Token("action", action, first), *tokens]
 
 
+def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"empty the red cup, put it back, and do the same with the green one": the steps said
+    before the repeat, again, with the new object in place of the first step's object. A
+    repeat with no object after it stays open (the robot asks)."""
+    at = next((k for k, t in enumerate(tokens) if t.kind == "repeat"), None)
+    if at is None:
+        return tokens
+    before = tokens[:at]
+    while before and before[-1].kind == "connector":
+        before = before[:-1]
+    rest = tokens[at + 1:]
+    new_spans = _np_spans(rest)
+    old_spans = _np_spans(before)
+    if not new_spans or new_spans[0][0] != 0 or not old_spans or not any(
+            t.kind == "action" for t in before):
+        return [*before, Token("open", "repeat", tokens[at].word), *rest]
+    n1 = new_spans[0][1]
+    first_action = next(k for k, t in enumerate(before) if t.kind == "action")
+    steps = before[first_action:]  # (not "cereal first, love:" said before the action)
+    spans = _np_spans(steps)
+    if not spans:
+        return [*before, Token("open", "repeat", tokens[at].word), *rest]
+    s0, s1 = spans[0]
+    new_np = rest[:n1]
+    old_cls = [t for t in steps[s0:s1] if t.kind == "class"]
+    if old_cls and not any(t.kind == "class" for t in new_np):
+        # "... with the other one": the one is the kind of thing it replaces
+        heads = [k for k, t in enumerate(new_np) if t.kind == "one"]
+        new_np = (new_np[:heads[0]] + old_cls[:1] + new_np[heads[0] + 1:] if heads
+                  else new_np + old_cls[:1])
+    template = [*steps[:s0], *new_np, *steps[s1:]]
+    while len(template) > 2 and template[-1].kind == "action" and \
+            template[-1].value in ("put_down", "home"):
+        template = template[:-1]  # "the same" is the main step, not the putting back
+        while template and template[-1].kind == "connector":
+            template = template[:-1]
+    notes.append("the same steps again with another object")
+    joined = [*before, Token("connector", "then", tokens[at].word), *template, *rest[n1:]]
+    return repeat_steps(joined, notes)
+
+
 def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                vocabulary: Vocabulary | None = None, lexicon: Lexicon | None = None) -> Reading:
     """The structured reading of an utterance (see the module's docstring)."""
@@ -829,6 +870,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
+    tokens = repeat_steps(tokens, reader.notes)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
                    notes=tuple(reader.notes))
