@@ -84,9 +84,9 @@ def _replay_report(path: str, result: dict[str, Any], args: argparse.Namespace,
 def cmd_replay(args: argparse.Namespace) -> int:
     planner = None
     if args.planner != "rules":
-        from nmm_hri.planning.llm.config import make_planner
+        from nmm_hri.system import active_config, make_planner
 
-        planner = make_planner(args.planner)
+        planner = make_planner(args.planner, active_config().data)  # the user's prompt
     all_match = True
     several = len(args.session) > 1
     # a bar only for several files (one file is over in milliseconds)
@@ -365,6 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    _add_data_file_options(parser, default=None)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=LazyParser)
 
     p = sub.add_parser("demo", help="run the paper's scenarios in the simulated scene")
@@ -503,9 +504,33 @@ def _finish_sub_commands(sub: Any) -> None:
             _add_global_options(p)
 
 
+def _add_data_file_options(p: argparse.ArgumentParser, default: Any) -> None:
+    """The user's copies of the packaged data files, over the config file's [data]."""
+    p.add_argument("--actions", metavar="FILE", type=Path, default=default,
+                   help="action definitions to use instead of the packaged actions.toml")
+    p.add_argument("--vocabulary", metavar="FILE", type=Path, default=default,
+                   help="class, colour and control words instead of vocabulary.toml")
+    p.add_argument("--prompt", metavar="DIR", type=Path, default=default,
+                   help="the language model's prompt folder (system.md, examples.toml, "
+                        "lexicon.toml) instead of the packaged data/prompt/")
+
+
+def _use_user_files(args: argparse.Namespace) -> None:
+    """The user's config file (NMM_HRI_CONFIG or ~/.config/nmm-hri/config.toml) and the
+    data file options, checked and installed before the command runs."""
+    from nmm_hri.system import load_user_config, use_config, with_data_files
+
+    use_config(with_data_files(load_user_config(), actions=getattr(args, "actions", None),
+                               vocabulary=getattr(args, "vocabulary", None),
+                               prompt=getattr(args, "prompt", None)))
+
+
 def _add_global_options(p: argparse.ArgumentParser) -> None:
     """-v and -q after the sub-command too (`nmm-hri bench skills -q`), unless it has its
-    own; SUPPRESS keeps a sub-command's absence from overwriting the global value."""
+    own; SUPPRESS keeps a sub-command's absence from overwriting the global value. The
+    data file options too."""
+    if not {"--actions", "--vocabulary", "--prompt"} & set(p._option_string_actions):
+        _add_data_file_options(p, default=argparse.SUPPRESS)
     if not {"-v", "--verbose"} & set(p._option_string_actions):
         p.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
                        help=VERBOSE_HELP)
@@ -562,6 +587,7 @@ def _main(argv: list[str] | None) -> int:
         gl = configure_gl_backend()  # before anything imports mujoco (MUJOCO_GL is read once)
         logging.getLogger("nmm_hri.cli").info("%s", gl.message)
     try:
+        _use_user_files(args)
         code: int = args.func(args)
     except NmmHriError as exc:
         print(f"nmm-hri: error: {exc}", file=sys.stderr)

@@ -18,7 +18,6 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from nmm_hri.config import SystemConfig
 from nmm_hri.journal import Journal
 from nmm_hri.messages import ExecutionStatus, PointingRay, SceneState, Verdict, Word
 from nmm_hri.planning.base import Planner
@@ -27,7 +26,7 @@ from nmm_hri.progress import Bar
 from nmm_hri.runtime import InteractionSystem, Stages
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
 from nmm_hri.sim.world import SimWorld
-from nmm_hri.system import build_system
+from nmm_hri.system import active_config, build_system, make_planner
 
 RAY_RATE_HZ = 30.0
 
@@ -289,7 +288,7 @@ def run_scenario(scenario: Scenario, speaker: Speaker, journal: Journal | None,
                  ) -> ScenarioResult:
     wall0 = time.perf_counter()
     world = SimWorld("default", seed=seed)
-    system = build_system(SystemConfig(), world=world, journal=journal, planner=planner)
+    system = build_system(active_config(), world=world, journal=journal, planner=planner)
     system.stages = Stages(speech=speaker.name, planner=system.planner.name)
     if frames is not None:
         world.add_frame_hook(lambda w: frames.append(_video_frame(w, scenario.name)), 0.25)
@@ -364,10 +363,7 @@ def make_demo_planner(name: str) -> Planner:
     if name == "rules":
         return RulePlanner()
     try:
-        from nmm_hri.planning.llm import make_planner
-
-        planner: Planner = make_planner({"backend": "local", "cache_dir": ".cache/llm"})
-        return planner
+        return make_planner("local", active_config().data, cache_dir=".cache/llm")
     except Exception as exc:
         if name == "local":
             raise

@@ -7,15 +7,22 @@ The demo, ``serve``, the benches that run commands and the fault campaign build 
 InteractionSystem here; the execution node takes its robot and its verifier recipe from
 the same registries. Each registry is a dict from a name to a factory, and an unknown name
 is an error that lists the valid ones.
+
+The command line installs the user's config once, before any command runs
+(:func:`use_config`: the config file, then --actions / --vocabulary / --prompt over its
+[data]); the demo and ``serve`` build from :func:`active_config`. Importing this module is
+cheap (the command line does it for every command): what it builds is imported when built.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeAlias
 
 from nmm_hri.config import (
     CONFIG_ENV,
@@ -25,17 +32,18 @@ from nmm_hri.config import (
     read_config,
     user_config_path,
 )
-from nmm_hri.journal import Journal
-from nmm_hri.messages import SceneState, Skeleton
-from nmm_hri.planning.base import Planner
-from nmm_hri.robot.base import Robot
-from nmm_hri.runtime import EventSink, InteractionSystem, Stages, full_verifier
-from nmm_hri.sim.world import SimWorld
-from nmm_hri.verify import Verifier
-from nmm_hri.verify.plans import PlanCache
+from nmm_hri.errors import ActionDefinitionError
 
 if TYPE_CHECKING:
+    from nmm_hri.journal import Journal
+    from nmm_hri.messages import SceneState, Skeleton
+    from nmm_hri.planning.base import Planner
     from nmm_hri.planning.llm.prompt import PromptData
+    from nmm_hri.robot.base import Robot
+    from nmm_hri.runtime import EventSink, InteractionSystem, Stages
+    from nmm_hri.sim.world import SimWorld
+    from nmm_hri.verify import Verifier
+    from nmm_hri.verify.plans import PlanCache
 
 
 # ---------------------------------------------------------------------- robots
@@ -87,18 +95,23 @@ def make_robot(kind: str, world: SimWorld | None = None) -> Robot:
 
 
 # ---------------------------------------------------------------------- planners
-def _rules_planner(_: DataFiles) -> Planner:
+# (data files, reply cache dir) -> planner
+PlannerFactory: TypeAlias = "Callable[[DataFiles, str | None], Planner]"
+
+
+def _rules_planner(_: DataFiles, __: str | None) -> Planner:
     from nmm_hri.planning.rule_planner import RulePlanner
 
-    return RulePlanner()  # the default vocabulary: the user's files once use_data_files ran
+    return RulePlanner()  # the default vocabulary: the user's files once use_config ran
 
 
-def _llm_planner(backend: str) -> Callable[[DataFiles], Planner]:
-    def make(data: DataFiles) -> Planner:
+def _llm_planner(backend: str) -> PlannerFactory:
+    def make(data: DataFiles, cache_dir: str | None) -> Planner:
         from nmm_hri.planning.llm.config import make_planner
 
         if data.prompt is None:
-            return make_planner(backend)
+            options = {"cache_dir": cache_dir} if cache_dir else {}
+            return make_planner({"backend": backend, **options})
         # the same backend with the user's prompt folder instead of the packaged one
         from nmm_hri.planning.llm.backends import (
             LlamaCppBackend,
@@ -106,38 +119,48 @@ def _llm_planner(backend: str) -> Callable[[DataFiles], Planner]:
             OpenAIBackend,
             OpenAIConfig,
         )
+        from nmm_hri.planning.llm.cache import ReplyCache
         from nmm_hri.planning.llm.planner import LLMPlanner
 
         model = LlamaCppBackend(LocalConfig()) if backend == "local" \
             else OpenAIBackend(OpenAIConfig())
-        return LLMPlanner(model, prompt_data=read_prompt_folder(data.prompt))
+        return LLMPlanner(model, cache=ReplyCache(cache_dir) if cache_dir else None,
+                          prompt_data=read_prompt_folder(data.prompt))
 
     return make
 
 
-PLANNERS: dict[str, Callable[[DataFiles], Planner]] = {
+PLANNERS: dict[str, PlannerFactory] = {
     "rules": _rules_planner,
     "local": _llm_planner("local"),
     "openai": _llm_planner("openai"),
 }
 
 
-def make_planner(name: str, data: DataFiles | None = None) -> Planner:
+def make_planner(name: str, data: DataFiles | None = None, cache_dir: str | None = None
+                 ) -> Planner:
+    """A planner by name, reading data's prompt folder (LLM planners) and keeping the
+    model's replies in cache_dir when given."""
     factory = PLANNERS.get(name)
     if factory is None:
         raise ConfigError(f"no planner {name!r}; planners are: {', '.join(PLANNERS)}")
-    return factory(data or DataFiles())
+    return factory(data or DataFiles(), cache_dir)
 
 
 # ---------------------------------------------------------------------- verifier recipes
-VerifierRecipe = Callable[[SimWorld, Callable[[], Skeleton | None], PlanCache, SystemConfig],
-                          Verifier]
+VerifierRecipe: TypeAlias = \
+    "Callable[[SimWorld, Callable[[], Skeleton | None], PlanCache, SystemConfig], Verifier]"
 
-VERIFIERS: dict[str, VerifierRecipe] = {
-    # program checks, reachability and clearance on the (twin) world, the person checks
-    "full": lambda world, person, plans, config: full_verifier(world, person, plans,
-                                                               config.person),
-}
+def _full_verifier(world: SimWorld, person: Callable[[], Skeleton | None], plans: PlanCache,
+                   config: SystemConfig) -> Verifier:
+    """The program's checks, reachability and clearance on the (twin) world, and the person
+    checks within config.person."""
+    from nmm_hri.runtime import full_verifier
+
+    return full_verifier(world, person, plans, config.person)
+
+
+VERIFIERS: dict[str, VerifierRecipe] = {"full": _full_verifier}
 
 
 def make_verifier(config: SystemConfig, world: SimWorld,
@@ -182,10 +205,63 @@ def load_user_config(path: Path | None = None) -> SystemConfig:
 
 
 # ---------------------------------------------------------------------- user data files
+_active: list[SystemConfig] = [SystemConfig()]  # what use_config installed (one process)
+
+
+def active_config() -> SystemConfig:
+    """The config the command line installed (SystemConfig() until it does)."""
+    return _active[0]
+
+
+def use_config(config: SystemConfig) -> SystemConfig:
+    """Check config's data files and make them the process' own: the vocabulary every
+    stage reads by default comes from its actions and vocabulary files from now on, and
+    the planners made here read its prompt folder. A bad file is a ConfigError that names
+    it and says what was expected; nothing is installed then."""
+    from nmm_hri.vocabulary import use_data_files
+
+    data = config.data
+    for path, what in ((data.actions, "the action definitions (like data/actions.toml)"),
+                       (data.vocabulary, "the vocabulary (like data/vocabulary.toml)")):
+        if path is None:
+            continue
+        if not path.is_file():
+            raise ConfigError(f"{path}: no such file; expected {what}")
+        try:
+            tomllib.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"{path}: not a valid TOML file ({what}): {exc}") from exc
+    try:
+        use_data_files(data.actions, data.vocabulary)
+    except (ActionDefinitionError, AttributeError, TypeError, ValueError) as exc:
+        if isinstance(exc, ActionDefinitionError) and str(exc).startswith(str(data.actions)):
+            raise ConfigError(str(exc)) from exc
+        raise ConfigError(f"{data.vocabulary or data.actions}: not a vocabulary this program "
+                          f"can read: {exc}; expected [classes.NAME] tables, [colours] and "
+                          "[words] as in data/vocabulary.toml") from exc
+    if data.prompt is not None:
+        try:
+            read_prompt_folder(data.prompt)
+        except ConfigError:
+            use_data_files(None, None)  # all or nothing
+            raise
+    _active[0] = config
+    return config
+
+
+def with_data_files(config: SystemConfig, *, actions: Path | None = None,
+                    vocabulary: Path | None = None, prompt: Path | None = None
+                    ) -> SystemConfig:
+    """config with the given files over its [data] ones (the command line's options)."""
+    data = config.data
+    return dataclasses.replace(config, data=DataFiles(
+        actions=actions or data.actions, vocabulary=vocabulary or data.vocabulary,
+        prompt=prompt or data.prompt))
+
+
 def read_prompt_folder(folder: Path) -> PromptData:
     """The LLM prompt data of a user's folder (system.md, examples.toml, lexicon.toml),
     checked against the vocabulary in use; ConfigError naming the file when one is bad."""
-    from nmm_hri.errors import ActionDefinitionError
     from nmm_hri.planning.llm.prompt import load_prompt_data
 
     if not folder.is_dir():
@@ -195,10 +271,17 @@ def read_prompt_folder(folder: Path) -> PromptData:
         if not (folder / name).is_file():
             raise ConfigError(f"{folder / name}: missing; a prompt folder holds system.md, "
                               "examples.toml and lexicon.toml")
+    for name in ("examples.toml", "lexicon.toml"):
+        try:
+            tomllib.loads((folder / name).read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"{folder / name}: not a valid TOML file: {exc}") from exc
     try:
         return load_prompt_data(folder)
-    except ActionDefinitionError as exc:
-        raise ConfigError(f"{folder}: {exc}") from exc
+    except (ActionDefinitionError, OSError, UnicodeDecodeError, AttributeError,
+            TypeError) as exc:
+        raise ConfigError(f"{folder}: not a prompt folder this program can read: {exc}") \
+            from exc
 
 
 # ---------------------------------------------------------------------- the system
@@ -214,6 +297,9 @@ def build_system(config: SystemConfig | None = None, *, world: SimWorld | None =
     made from the config's registries unless given (a test's fault-injecting robot, a
     planner shared by many runs). The other arguments go to InteractionSystem as they are.
     """
+    from nmm_hri.runtime import InteractionSystem
+    from nmm_hri.sim.world import SimWorld
+
     config = check_config(config or SystemConfig())
     choice, _ = robot_choice(config.robot)
     if not choice.simulated and robot is None:

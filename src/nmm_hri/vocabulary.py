@@ -224,6 +224,20 @@ def load_vocabulary(actions_path: Path | None = None, vocabulary_path: Path | No
     )
 
 
+# the files default_vocabulary() reads: (actions, vocabulary), None for the packaged one
+_data_files: list[Path | None] = [None, None]
+
+
+def use_data_files(actions_path: Path | None, vocabulary_path: Path | None) -> Vocabulary:
+    """Make user copies of actions.toml / vocabulary.toml (None: the packaged file) what
+    default_vocabulary() returns from now on, once they load; the command line does it
+    before any stage reads the vocabulary (nmm_hri.system.use_config)."""
+    vocabulary = load_vocabulary(actions_path, vocabulary_path)
+    _data_files[:] = [actions_path, vocabulary_path]
+    default_vocabulary.cache_clear()
+    return vocabulary
+
+
 @cache
 def default_vocabulary() -> Vocabulary:
-    return load_vocabulary()
+    return load_vocabulary(*_data_files)

@@ -481,12 +481,12 @@ class ExecutionNode(Node):
     def __init__(self, bus: Bus, *, robot: str = "sim",
                  require: Sequence[str] = ("ui", "speech"), pace: float = 0.0,
                  state_hz: float = 10.0, config: SystemConfig | None = None) -> None:
-        from nmm_hri.system import check_config, robot_choice
+        from nmm_hri.system import active_config, check_config, robot_choice
 
         super().__init__(bus)
         if robot != "none":
             robot_choice(robot)  # an unknown kind fails here, listing the kinds
-        self.config = check_config(config or SystemConfig())
+        self.config = check_config(config or active_config())  # the user's, once installed
         self.robot_kind, self.require, self.pace = robot, tuple(require), pace
         self.state_hz = state_hz
         self.executor: Any = None
