@@ -294,3 +294,10 @@ def test_do_the_same_with_repeats_the_steps_with_the_new_object() -> None:
     # nothing to do the same with: asked, never the first part alone
     status, got = steps("empty the red cup and do the same with finish")
     assert status == "clarify"
+
+
+def test_a_list_of_objects_each_with_its_place_is_one_step_each() -> None:
+    status, got = steps("the red cup on the plate, the blue cup in the green bowl finish")
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == [
+        ("pick", "cup_red"), ("put", "plate"), ("pick", "cup_blue"), ("put", "bowl_green")]

@@ -50,6 +50,7 @@ _ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixt
              "leftmost": 0, "rightmost": 0, "middle": None}
 
 
+_NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlative"))
 # what to ask when the speaker left a part open (understanding's "open" tokens)
 _OPEN_QUESTIONS = {"place": "you took the place back: where should it go?",
                    "repeat": "the same again with which object?"}
@@ -319,8 +320,9 @@ class CommandFuser:
         np_start = kind in ("pronoun", "colour", "class", "ordinal", "superlative") and (
             self._last_kind not in ("pronoun", "colour", "class", "ordinal", "superlative",
                                     "relation", "one"))
-        if (np_start or kind in ("quantity", "amount")) and self._after_connector \
-                and self._drafts and self._saturated():
+        if ((np_start or kind in ("quantity", "amount")) and self._after_connector
+                and self._drafts and self._saturated()) or (
+                    kind in _NP_KINDS and self._listed_step()):
             # ellipsis: "... and the blue cup in the yellow one" repeats the last action
             previous = self._drafts[-1]
             self._drafts.append(_Draft(action=previous.action, words=["(again)"],
@@ -401,6 +403,21 @@ class CommandFuser:
             self._control(value, word)
         elif kind == "open" and self._drafts:
             self._drafts[-1].taken_back = value
+
+    def _listed_step(self) -> bool:
+        """"left cup on the plate, right cup in the small bowl": after a pause in the words,
+        a new object with a place of its own is the same (complete) action again."""
+        tokens, k = self.reading.tokens, self._index
+        if k == 0 or not self._drafts or not self._saturated() or \
+                self.vocab.actions[self._drafts[-1].action].object_role != "target" or \
+                not tokens[k - 1].word.text.rstrip().endswith((",", ";", ".")):
+            return False
+        ahead = tokens[k:]
+        end = next((n for n, t in enumerate(ahead) if t.kind in ("action", "connector",
+                                                                  "repair")), len(ahead))
+        said = ahead[:end]
+        return any(t.kind == "prep" and n + 1 < len(said) and said[n + 1].kind in _NP_KINDS
+                   for n, t in enumerate(said))
 
     def _it_is_pointed(self, word: Word) -> bool:
         """"it" said while pointing, with no object named before it and no other word for
