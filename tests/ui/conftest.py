@@ -27,8 +27,9 @@ CHROMIUM = os.environ.get("NMM_HRI_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                   "--no-first-run", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync"]
-# screenshots go to a temporary folder; `make screenshots` sets NMM_HRI_SCREENSHOTS to
-# docs/screenshots to regenerate the documentation's (a plain test run writes no tracked file)
+# the tests' screenshots go to a temporary folder (or $NMM_HRI_SCREENSHOTS, to look at
+# them); the documentation's are taken by `make screenshots` (python -m
+# nmm_hri.ui.screenshots), never by a test run: a test run writes no tracked file
 SCREENSHOTS_ENV = "NMM_HRI_SCREENSHOTS"
 BENCH_JSON = Path(__file__).resolve().parents[2] / "out" / "ui" / "bench.json"
 # what the fake microphone says (a real synthesised voice, fed through the browser's

@@ -57,4 +57,4 @@ def test_steps_and_the_technical_view() -> None:
     assert "cup_red (d = 0.012 m)" in tech["sequence"][0]
     assert tech["sequence"][-1] == "omega (complete)"
     assert tech["transcript"] == ["this @27.40s -> cup_red"]
-    assert tech["program"] == ["1. pick(object=cup_red)  = pick up the red cup"]
+    assert tech["program"] == ["pick(object=cup_red)  = pick up the red cup"]

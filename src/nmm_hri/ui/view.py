@@ -21,7 +21,7 @@ from nmm_hri.messages import SceneState
 PHASES = ("idle", "listening", "heard", "question", "confirm", "moving", "done", "stopped",
           "refused", "failed")
 TITLES = {"idle": "Ready", "listening": "Listening", "heard": "I heard you",
-          "question": "Question", "confirm": "Shall I go ahead?", "moving": "Moving",
+          "question": "Question", "confirm": "Go ahead?", "moving": "Moving",
           "done": "Done", "stopped": "Stopped", "refused": "I will not do this",
           "failed": "It did not work"}
 
@@ -105,10 +105,10 @@ def technical(outcome_json: Mapping[str, Any], transcript: Sequence[Mapping[str,
     verdict = str(outcome_json.get("verdict", ""))
     sequence.append(f"omega ({'complete' if verdict == 'ok' else verdict})")
     program = []
-    for i, step in enumerate(outcome_json.get("program") or []):
+    for i, step in enumerate(outcome_json.get("program") or []):  # shown as a numbered list
         args = ", ".join(f"{k}={v}" for k, v in step.items() if k != "skill")
         said = program_words[i] if i < len(program_words) else ""
-        program.append(f"{i + 1}. {step.get('skill')}({args})  = {said}")
+        program.append(f"{step.get('skill')}({args})  = {said}")
     return {"transcript": words, "sequence": sequence, "program": program,
             "verdict": verdict, "reason": str(outcome_json.get("reason", "")),
             "checks": [f"{c['check']} (step {c['step']}): {c['reason']}"
