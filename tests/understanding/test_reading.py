@@ -301,3 +301,11 @@ def test_a_list_of_objects_each_with_its_place_is_one_step_each() -> None:
     assert status == "complete", got
     assert [(a, o) for a, o, _ in got] == [
         ("pick", "cup_red"), ("put", "plate"), ("pick", "cup_blue"), ("put", "bowl_green")]
+
+
+def test_polite_words_inside_a_phrase_and_a_finished_thing() -> None:
+    assert kinds("could I possibly have the red cup")[:1] == ["action:pass"]
+    # "finished" describes the box; it does not end the command
+    status, got = steps("the rubbish is finished, bin it finish")
+    assert status == "complete" and [(a, o) for a, o, _ in got] == [
+        ("pick", "rubbish"), ("throw", None)]

@@ -733,8 +733,10 @@ class CommandFuser:
             k > 0 and self._bare_unpointed(s))]  # "the cup behind the bowl, pick that one up"
         kept_ids = {id(s) for s in kept}
         self._dropped.update(id(s) for s in slots if id(s) not in kept_ids)
+        # ("second bowl from the left - pop the red cup in there": there is the bowl)
+        there = any(s.after_prep and id(s) not in kept_ids for s in slots)
         slots = kept
-        if draft.place_back and draft.pre is not None and len(slots) >= 2 and \
+        if (draft.place_back or there) and draft.pre is not None and len(slots) >= 2 and \
                 slots[0] is draft.pre and action.object_role == "target":
             # "whatever's in front of the bowl, stick the red cup on it": the place said first
             slots = [*slots[1:], slots[0]]

@@ -88,11 +88,38 @@ def _raw_tokens(words: Sequence[Word]) -> list[_Raw]:
     return [_Raw(t, w) for w in words for t in split_tokens(w.text)]
 
 
+# words said inside a phrase that leave it the same phrase ("could I possibly have")
+_INSIDE_PHRASES = frozenset(("possibly", "please", "just", "kindly", "perhaps", "maybe"))
+
+
+def _key(said: list[str], table: Collection[Phrase]) -> Phrase:
+    """The phrase of table that the words said stand for (polite words inside left out)."""
+    exact = tuple(said)
+    if exact in table:
+        return exact
+    return tuple(t for k, t in enumerate(said) if k == 0 or t not in _INSIDE_PHRASES)
+
+
 def _match(texts: list[str], i: int, table: Collection[Phrase], longest: int) -> int:
-    """Length of the longest phrase of table starting at texts[i], 0 if none."""
+    """How many words the longest phrase of table starting at texts[i] takes, 0 if none;
+    a polite word inside it ("could I possibly have") is taken with it."""
     for n in range(min(longest, len(texts) - i), 0, -1):
         if tuple(texts[i:i + n]) in table:
             return n
+    kept: list[str] = []
+    for n in range(i, min(len(texts), i + longest + 2)):
+        if n > i and texts[n] in _INSIDE_PHRASES:
+            continue
+        kept.append(texts[n])
+        if len(kept) > 1 and tuple(kept) in table and n + 1 - i > len(kept):
+            best = n + 1 - i
+            for m in range(n + 1, min(len(texts), i + longest + 2)):  # a longer one
+                if texts[m] in _INSIDE_PHRASES:
+                    continue
+                kept.append(texts[m])
+                if tuple(kept) in table:
+                    best = m + 1 - i
+            return best
     return 0
 
 
@@ -210,7 +237,7 @@ class _Reader:
                                            or _typed(texts[i], self.vocab) is None)):
                 kind = next(k for k in ("cancel", "repair", "negation", "phrase")
                             if sizes[k] == best)
-                phrase = tuple(texts[i:i + best])
+                phrase = _key(texts[i:i + best], lex.phrases)
                 if kind == "phrase":
                     out.extend(Token(k, v, word, said=" ".join(phrase))
                                for k, v in lex.phrases[phrase])
@@ -265,8 +292,9 @@ class _Reader:
                     out.extend(Token(k, v, word) for k, v in found)
                     i += 1
                     continue
-            if typed is not None and typed[0] == "action" and i > 0 and \
-                    texts[i - 1] in ("it's", "its", "is", "was", "looks", "seems", "that's"):
+            if typed is not None and (typed[0] == "action" or typed == ("control", "finish")) \
+                    and i > 0 and texts[i - 1] in ("it's", "its", "is", "was", "looks", "seems",
+                                                   "that's"):
                 self.notes.append(f"'{texts[i - 1]} {text}' describes, it asks for nothing")
                 i += 1
                 continue
@@ -478,8 +506,8 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
             if start is not None and not any(t.kind == "connector" for t in out[start:]):
                 said = out[start + 1:]
                 nxt = tokens[k + 1] if k + 1 < len(tokens) else None
-                if out[start].value in _MOVES and tok.value in _MOVES and nxt is not None \
-                        and nxt.kind == "it" and said and \
+                if out[start].value in _MOVES | {"pass"} and tok.value in _MOVES and \
+                        nxt is not None and nxt.kind == "it" and said and \
                         not any(t.kind == "prep" for t in said):
                     # "move the plate, push it": the second verb says the first again
                     out[start] = tok
