@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,12 +21,12 @@ from nmm_hri.bench.paper.trials import (
     run_interpretation_trial,
     summarise,
 )
+from nmm_hri.progress import Bar
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
 
 if TYPE_CHECKING:
     from nmm_hri.demo import Pointer, Speaker
 
-T = TypeVar("T")
 GROUPS = ("simple", "causal", "sequential")
 REAL_STAGES_PER_GROUP = 8  # trials per group through the real ASR and pose model
 PAPER_CLAIMS = {
@@ -36,17 +35,6 @@ PAPER_CLAIMS = {
     "clutter": "robust with six cups 25 cm apart",
     "lux": "robust from 1 to 600 lux",
 }
-
-
-def _progress(items: Sequence[T], label: str) -> Iterable[T]:
-    n = len(items)
-    t0 = time.perf_counter()
-    for i, item in enumerate(items, 1):
-        yield item
-        if sys.stderr.isatty() or i == n or i % max(1, n // 10) == 0:
-            bar = "#" * int(30 * i / n)
-            print(f"\r{label:<14} [{bar:<30}] {i}/{n} {time.perf_counter() - t0:6.1f}s",
-                  end="" if i < n else "\n", file=sys.stderr, flush=True)
 
 
 def _tasks_by_group() -> dict[str, list[Scenario]]:
@@ -74,7 +62,8 @@ def interpretation(per_group: int, seed: int
                     # ours without visual feedback
                     jobs.append((task, "ours", seed + i, False, condition))
     results = []
-    for task, method, s, feedback, condition in _progress(jobs, "interpretation"):
+    trials = Bar(jobs, desc="bench paper: interpretation", unit="trial")
+    for task, method, s, feedback, condition in trials:
         r = run_interpretation_trial(task, method, s, sample_participant(s, feedback),
                                      condition=condition)
         if not feedback:
@@ -100,8 +89,8 @@ def physical(per_group: int, seed: int, real_stages: bool = False) -> dict[str, 
     jobs = [(task, seed + i) for group in _tasks_by_group().values()
             for task in group for i in range(_trials_per_task(per_group, group))]
     results = [run_physical_trial(t, s, sample_participant(s), speaker, pointer)
-               for t, s in _progress(jobs, "physical, real ASR and pose" if real_stages
-                                     else "physical")]
+               for t, s in Bar(jobs, desc="bench paper: physical, real ASR and pose"
+                               if real_stages else "bench paper: physical", unit="trial")]
     out: dict[str, Any] = {"trials": len(results), "groups": {}}
     for g in GROUPS:
         rs = [r for r in results if r.group == g]
