@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from nmm_hri.progress import Bar
+
 DEFAULT_SESSIONS = ("home", "pick_cup", "pick_cup_put_bowl", "pick_cup_pour_bowl_90",
                     "push_plate_near", "pick_and_throw_rubbish")
 
@@ -98,7 +100,8 @@ def run_nodes_bench(sessions: tuple[str, ...] = DEFAULT_SESSIONS, repeats: int =
         time.sleep(0.3)
         run = 1000
         try:
-            for _ in range(repeats + 1):  # the first round warms caches and is dropped
+            rounds = Bar(range(repeats + 1), desc="bench nodes", unit="round")
+            for _ in rounds:  # the first round warms caches and is dropped
                 for p in paths:
                     run += 1
                     bus.publish(bus.keys.replay_request, {"type": "replay", "session": str(p),
