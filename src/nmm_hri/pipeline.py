@@ -201,7 +201,8 @@ def interpret(
 ) -> Outcome:
     """Fuse a whole recorded command, plan it and verify the program."""
     taps = tuple(taps)
-    sequence = fuse(words, rays, scene.objects, vocabulary, fusion_config, skeletons, taps)
+    sequence = fuse(words, rays, scene.objects, vocabulary, fusion_config, skeletons, taps,
+                    holding=scene.holding)
     outcome = plan_and_verify(sequence, scene, planner=planner, verifier=verifier)
     ignored = unused_taps(sequence, taps)
     return dataclasses.replace(outcome, ignored_taps=ignored) if ignored else outcome

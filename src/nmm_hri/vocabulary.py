@@ -114,6 +114,7 @@ class ClassInfo:
     words: tuple[str, ...]
     container: bool = False
     surface: bool = False
+    poured: bool = False  # its contents are what is moved ("the milk in the bowl" is a pour)
 
 
 @dataclass(frozen=True)
@@ -211,6 +212,7 @@ def load_vocabulary(actions_path: Path | None = None, vocabulary_path: Path | No
             words=tuple(spec.get("words", [name])),
             container=bool(spec.get("container", False)),
             surface=bool(spec.get("surface", False)),
+            poured=bool(spec.get("poured", False)),
         )
         for name, spec in vocab_raw.get("classes", {}).items()
     }

@@ -309,3 +309,15 @@ def test_polite_words_inside_a_phrase_and_a_finished_thing() -> None:
     status, got = steps("the rubbish is finished, bin it finish")
     assert status == "complete" and [(a, o) for a, o, _ in got] == [
         ("pick", "rubbish"), ("throw", None)]
+
+
+def test_the_contents_of_a_bottle_are_poured() -> None:
+    # no verb, the bottle named: its milk goes in; holding it, "into the bowl" is a pour too
+    status, got = steps("the bottle in the green bowl finish")
+    assert status == "complete" and [(a, o) for a, o, _ in got] == [
+        ("pick", "bottle"), ("pour", "bowl_green")]
+    seq = fuse(words("into the yellow bowl finish"), (), SCENE.objects, holding="bottle")
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [("pour", "bowl_yellow")]
+    # a cup is put, not poured
+    status, got = steps("the red cup in the green bowl finish")
+    assert [(a, o) for a, o, _ in got] == [("pick", "cup_red"), ("put", "bowl_green")]

@@ -141,8 +141,10 @@ class CommandFuser:
         vocabulary: Vocabulary | None = None,
         config: FusionConfig | None = None,
         lexicon: Lexicon | None = None,
+        holding: str | None = None,
     ) -> None:
         self.objects = tuple(objects)
+        self.holding = holding  # what the gripper holds when the command starts
         self.vocab = vocabulary or default_vocabulary()
         self.lexicon = lexicon or default_lexicon()
         self.config = config or FusionConfig()
@@ -885,6 +887,15 @@ class CommandFuser:
                 out.append((self._sub(draft.action, None, _Resolved(None, (), ""), metrics,
                                       draft.words), "", ()))
                 return out
+        if action.object_role == "target" and "angle_deg" not in action.defaults and slots \
+                and "pour" in self.vocab.actions:
+            # "the milk in the bowl", holding the bottle "into the cup": its contents go in
+            moved = (self._resolve_slot(slots[0], exclude=None).object_id if len(slots) >= 2
+                     else previous_grasp or self.holding)
+            target = self._resolve_slot(slots[-1], exclude=moved).object_id
+            if self._is(moved, "poured") and self._is(target, "container"):
+                draft = dataclasses.replace(draft, action="pour")
+                action = self.vocab.actions["pour"]
         if action.object_role == "target" and len(slots) >= 2 and action.needs_held and \
                 all(s.after_prep for s in slots):
             # "pour a little into the red cup, a little into the blue cup": one step per target
@@ -1129,6 +1140,12 @@ class CommandFuser:
         obj = next((o for o in self.objects if o.id == found.object_id), None)
         return obj is not None and obj.cls == "bin"
 
+    def _is(self, object_id: str | None, what: str) -> bool:
+        """Whether the object's class is poured / a container (vocabulary.toml)."""
+        obj = next((o for o in self.objects if o.id == object_id), None)
+        info = self.vocab.classes.get(obj.cls) if obj is not None else None
+        return bool(info is not None and getattr(info, what))
+
     def _name(self, object_id: str) -> str:
         obj = next((o for o in self.objects if o.id == object_id), None)
         return object_id if obj is None else f"{obj.colour} {obj.cls}"
@@ -1291,9 +1308,10 @@ def fuse(
     config: FusionConfig | None = None,
     skeletons: Iterable[Skeleton] = (),
     taps: Iterable[tuple[float, str]] = (),
+    holding: str | None = None,
 ) -> CommandSequence:
     """Batch fusion over a whole recorded session, in time order."""
-    fuser = CommandFuser(objects, vocabulary, config)
+    fuser = CommandFuser(objects, vocabulary, config, holding=holding)
     for t, object_id in taps:
         fuser.add_selection(object_id, t)
     for ray in rays:
