@@ -332,6 +332,73 @@ def test_one_screen_big_targets_and_no_serious_axe_violation_in_any_state(
     assert ui.errors == []
 
 
+def test_questions_are_read_aloud_by_default_and_the_switch_turns_it_off(
+        page: PageWatch) -> None:
+    ui = page
+    p = ui.page
+    assert p.is_checked("#speak")  # on by default
+    p.fill("#text", "pick the cup")
+    p.press("#text", "Enter")
+    wait_phase(ui, "question")
+    p.wait_for_function("nmm.synth.length > 0", timeout=5000)
+    said = p.evaluate("nmm.synth.slice(-1)[0]")
+    assert said["text"] == p.inner_text("#question") and said["engine"] == "speechSynthesis"
+    assert said["error"] is None, said  # the browser's speech synthesis took it
+    tap(p, "cup_blue")
+    wait_phase(ui, "confirm")
+    p.wait_for_function("nmm.synth.length > 1", timeout=5000)
+    assert p.evaluate("nmm.synth.slice(-1)[0].text") == \
+        "I will pick up the blue cup. Shall I go ahead?"
+    p.click("#cancel")
+    wait_phase(ui, "idle")
+    p.uncheck("#speak")
+    n = p.evaluate("nmm.synth.length")
+    p.fill("#text", "pick the bowl")
+    p.press("#text", "Enter")
+    wait_phase(ui, "question")
+    p.wait_for_timeout(500)
+    assert p.evaluate("nmm.synth.length") == n  # switched off: nothing said
+    p.click("#candidates button.cancel")
+    wait_phase(ui, "idle")
+    assert ui.errors == []
+
+
+def test_carer_settings_are_saved_for_each_person(page: PageWatch, context: Any,
+                                                  served: Served, screenshots: Path) -> None:
+    ui = page
+    p = ui.page
+    p.set_viewport_size(PHONE)
+    p.click("#settingsbtn")
+    assert p.is_visible("#settings")
+    if AXE.exists():
+        assert axe_check(p, "phone settings") == []
+    p.fill("#setuser", "Mary")
+    p.uncheck("#setspeak")
+    p.select_option("#setrate", "0.8")
+    p.select_option("#settext", "125")
+    p.click("#setsave")
+    assert "Saved for Mary" in p.inner_text("#setstatus")
+    root_px = "parseFloat(getComputedStyle(document.documentElement).fontSize)"
+    assert p.evaluate(root_px) == 20 and not p.is_checked("#speak")
+    later = open_page(context, served, screenshots)  # the same device, later
+    lp = later.page
+    assert lp.evaluate(root_px) == 20 and not lp.is_checked("#speak")
+    assert lp.evaluate("nmm.settings.rate") == 0.8
+    lp.click("#settingsbtn")
+    assert lp.input_value("#setuser") == "Mary"
+    lp.fill("#setuser", "Tom")  # another person starts from the defaults
+    lp.dispatch_event("#setuser", "change")
+    assert lp.is_checked("#setspeak") and lp.input_value("#settext") == "112.5"
+    lp.click("#setsave")
+    assert lp.evaluate(root_px) == 18 and lp.is_checked("#speak")
+    lp.fill("#setuser", "Mary")  # and Mary's are still hers
+    lp.dispatch_event("#setuser", "change")
+    assert not lp.is_checked("#setspeak") and lp.input_value("#setrate") == "0.8"
+    lp.evaluate("localStorage.clear()")
+    later.page.close()
+    assert ui.errors == [] and later.errors == []
+
+
 def test_stop_mid_motion_shows_stopped_everywhere_and_the_next_command_starts_clean(
         page: PageWatch, context: Any, served: Served, screenshots: Path) -> None:
     ui = page

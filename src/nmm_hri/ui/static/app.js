@@ -398,6 +398,68 @@
     if (!v) return;
     voiceBox.disabled = !v.available;
   }
+  // ------------------------------------------------------------------ carer settings
+  // per person, on this device (localStorage): read aloud, speaking speed, text size
+  const SETTINGS_KEY = "nmm-hri.settings";
+  const DEFAULTS = { speak: true, rate: 1, text: 112.5 };
+  function loadAll() {
+    try {
+      const all = JSON.parse(localStorage.getItem(SETTINGS_KEY) || "{}");
+      return { current: all.current || "", users: all.users || {} };
+    } catch (err) { return { current: "", users: {} }; }
+  }
+  function settingsOf(name) {
+    return Object.assign({}, DEFAULTS, loadAll().users[name] || {});
+  }
+  const settings = Object.assign({}, DEFAULTS);
+  nmm.settings = settings;
+  function applySettings(s) {
+    Object.assign(settings, s);
+    speakBox.checked = !!s.speak;
+    document.documentElement.style.fontSize = s.text === DEFAULTS.text ? "" : s.text + "%";
+  }
+  function fillSettingsForm(name) {
+    const s = settingsOf(name);
+    $("setuser").value = name;
+    $("setspeak").checked = !!s.speak;
+    $("setrate").value = String(s.rate);
+    $("settext").value = String(s.text);
+    const list = $("setusers");
+    list.textContent = "";
+    Object.keys(loadAll().users).forEach((u) => {
+      const o = document.createElement("option"); o.value = u; list.appendChild(o);
+    });
+  }
+  function showSettings(open) {
+    $("settings").hidden = !open;
+    $("settingsbtn").setAttribute("aria-expanded", open ? "true" : "false");
+    if (open) { fillSettingsForm(loadAll().current); $("settings").scrollIntoView(); $("setuser").focus(); }
+  }
+  $("settingsbtn").addEventListener("click", () => showSettings($("settings").hidden));
+  $("setclose").addEventListener("click", () => showSettings(false));
+  $("setuser").addEventListener("change", () => {  // another person: their saved settings
+    const name = $("setuser").value.trim();
+    const s = settingsOf(name);
+    $("setspeak").checked = !!s.speak; $("setrate").value = String(s.rate);
+    $("settext").value = String(s.text);
+  });
+  $("setsave").addEventListener("click", () => {
+    const name = $("setuser").value.trim();
+    const s = { speak: $("setspeak").checked, rate: parseFloat($("setrate").value),
+      text: parseFloat($("settext").value) };
+    const all = loadAll();
+    all.users[name] = s; all.current = name;
+    try {
+      localStorage.setItem(SETTINGS_KEY, JSON.stringify(all));
+      $("setstatus").textContent = "Saved" + (name ? " for " + name : "") + ".";
+    } catch (err) {
+      $("setstatus").textContent = "This browser does not keep settings: " + err.message;
+    }
+    applySettings(s);
+  });
+  speakBox.addEventListener("change", () => { settings.speak = speakBox.checked; });
+  applySettings(settingsOf(loadAll().current));
+
   let lastSpoken = "";
   function speakAloud(text) {
     if (!speakBox.checked || voiceBox.checked || !text || text === lastSpoken) return;
@@ -409,6 +471,8 @@
       window.speechSynthesis.cancel();
       const u = new window.SpeechSynthesisUtterance(text);
       u.lang = "en";
+      u.rate = settings.rate || 1;
+      rec.rate = u.rate;
       window.speechSynthesis.speak(u);
     } catch (err) {
       rec.error = String(err && err.message || err);
