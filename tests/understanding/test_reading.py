@@ -321,3 +321,30 @@ def test_the_contents_of_a_bottle_are_poured() -> None:
     # a cup is put, not poured
     status, got = steps("the red cup in the green bowl finish")
     assert [(a, o) for a, o, _ in got] == [("pick", "cup_red"), ("put", "bowl_green")]
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("empty the red cup in the bin but keep hold of it finish", [("pick", "cup_red"),
+                                                                ("flush", None)]),
+    ("lift the red cup and set it down in the green bowl finish",
+     [("pick", "cup_red"), ("put", "bowl_green")]),
+    ("fill the green bowl halfway with the milk finish", [("pick", "bottle"),
+                                                          ("pour", "bowl_green")]),
+    ("four the red cup into the green bowl finish", [("pick", "cup_red"), ("pour", "bowl_green")]),
+    ("give me the red cup, the blue one, sorry", [("pick", "cup_blue"), ("pass", None)]),
+    ("take the red cup - sorry, not the red, the blue - and give it to me finish",
+     [("pick", "cup_blue"), ("pass", None)]),
+    ("throw the towel away, no no, don't, just wipe the plate with it finish",
+     [("clean", "plate")]),
+    ("wipe the table, then the red cup goes on the plate finish",
+     [("clean", None), ("pick", "cup_red"), ("put", "plate")]),
+    ("right, um... put the blue cup in the...", "clarify"),
+    ("wipe the blue one", "clarify"),  # the towel or the cup: never the table instead
+])
+def test_more_ways_people_say_it(text: str, expect) -> None:
+    status, got = steps(text)
+    if expect == "clarify":
+        assert status == "clarify", got
+        return
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect

@@ -32,7 +32,7 @@ from nmm_hri.messages import (
     Word,
 )
 from nmm_hri.understanding import Lexicon, Reading, Token, default_lexicon, understand
-from nmm_hri.vocabulary import Vocabulary, default_vocabulary, split_tokens
+from nmm_hri.vocabulary import ActionDefinition, Vocabulary, default_vocabulary, split_tokens
 
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
@@ -117,6 +117,7 @@ class _Draft:
     it: bool = False  # "it" was said: the held (or last-named) object takes part
     place_back: bool = False  # "... stick the red cup on it / in there": a place said before
     taken_back: str = ""  # "on the plate - no, on the - I don't know": the place is open
+    open_place: bool = False  # the words end on "in the...": where it goes is not said
     back: bool = False  # "put the bottle back": where it came from
     quantities: list[str] = field(default_factory=list)  # size words, read by the action
     quantity_words: dict[str, str] = field(default_factory=dict)  # ... as said ("a drop")
@@ -177,6 +178,7 @@ class CommandFuser:
         self._last_cls: str | None = None
         self._chosen: list[str] = []  # objects earlier steps chose ("the other bowl")
         self._index = 0  # the token being read
+        self._pre_mode = False  # an object said after "then", before its own action
         # said before any action ("twelve centimetres to my left, the rubbish, push it")
         self._pending: list[tuple[str, Word]] = []
         self._pending_quantities: list[tuple[str, Word, str]] = []
@@ -311,18 +313,24 @@ class CommandFuser:
         if kind == "prep":
             self._after_prep = True
             self._last_kind = kind
+            if self._drafts and self._index == len(self.reading.tokens) - 1:
+                self._drafts[-1].open_place = True  # "put the blue cup in the..."
             return
         landmark = self._in_landmark
         if kind not in ("colour", "class", "one", "pronoun"):
             self._in_landmark = None
         if kind == "connector":
             self._after_connector = True
+            self._after_prep = False  # ("pour the milk in after it")
             self._last_kind = kind
             return
         np_start = kind in ("pronoun", "colour", "class", "ordinal", "superlative") and (
             self._last_kind not in ("pronoun", "colour", "class", "ordinal", "superlative",
                                     "relation", "one"))
-        if ((np_start or kind in ("quantity", "amount")) and self._after_connector
+        if (np_start or kind in ("quantity", "amount")) and self._after_connector \
+                and self._drafts and self._action_ahead():
+            self._pre_mode = True  # "..., then the red cup goes on it": not an ellipsis
+        elif ((np_start or kind in ("quantity", "amount")) and self._after_connector
                 and self._drafts and self._saturated()) or (
                     kind in _NP_KINDS and self._listed_step()):
             # ellipsis: "... and the blue cup in the yellow one" repeats the last action
@@ -351,6 +359,7 @@ class CommandFuser:
             self._drafts.append(opened)
             self._after_connector = False
             self._after_prep = False  # ("it's got dregs in, tip out the cup")
+            self._pre_mode = False
             for group, said in self._pending:
                 self._control(group, said)
             for name, said, text in self._pending_quantities:
@@ -405,6 +414,21 @@ class CommandFuser:
             self._control(value, word)
         elif kind == "open" and self._drafts:
             self._drafts[-1].taken_back = value
+
+    @property
+    def _before_step(self) -> bool:
+        """What is said now belongs to an action still to come: nothing has one yet, or
+        after "then" the object comes first ("then the red cup goes on it")."""
+        return not self._drafts or self._pre_mode
+
+    def _action_ahead(self) -> bool:
+        """An action word comes later in this step (before the next "and" / "then")."""
+        for tok in self.reading.tokens[self._index + 1:]:
+            if tok.kind == "connector":
+                return False
+            if tok.kind == "action":
+                return True
+        return False
 
     def _listed_step(self) -> bool:
         """"left cup on the plate, right cup in the small bowl": after a pause in the words,
@@ -463,7 +487,7 @@ class CommandFuser:
         self._in_landmark = landmark
 
     def _relation(self, relation: str, word: Word) -> None:
-        if self._drafts:
+        if not self._before_step:
             draft = self._drafts[-1]
             role = self.vocab.actions[draft.action].object_role
             if role == "contact" and relation == "near" and any(s.said for s in draft.slots):
@@ -472,7 +496,7 @@ class CommandFuser:
                 return
         slots = self._current_slots()
         if not slots or not slots[-1].said:
-            if not self._drafts:
+            if self._before_step:
                 slot = self._pre_slot or _Slot()
                 self._pre_slot = slot
             else:
@@ -486,7 +510,7 @@ class CommandFuser:
         self._note(word.text)
 
     def _quantity(self, name: str, word: Word, said: str = "") -> None:
-        if not self._drafts:
+        if self._before_step:
             self._pending_quantities.append((name, word, said))
             return
         draft = self._drafts[-1]
@@ -495,11 +519,11 @@ class CommandFuser:
         draft.words.append(word.text)
 
     def _note(self, token: str) -> None:
-        if self._drafts:
+        if not self._before_step:
             self._drafts[-1].words.append(token)
 
     def _current_slots(self) -> list[_Slot]:
-        if self._drafts:
+        if not self._before_step:
             return self._drafts[-1].slots
         if self._pre_slot is None:
             self._pre_slot = _Slot()
@@ -533,7 +557,7 @@ class CommandFuser:
                 if what == "pronoun" and last.pronoun is None and last.cls is None \
                         and not last.head:
                     return last
-        if not self._drafts:  # only one slot before an action
+        if self._before_step:  # only one slot before an action
             assert self._pre_slot is not None
             return self._pre_slot
         slot = _Slot(after_prep=after_prep)
@@ -557,7 +581,7 @@ class CommandFuser:
         if group in ("from_left", "from_right") and not self._drafts and self._pre_slot:
             self._pre_slot.from_right = group == "from_right"  # "second thing from the right"
             return
-        if not self._drafts:
+        if self._before_step:
             if group in _DIRECTION_GROUPS or group in ("slow", "fast", "near"):
                 self._pending.append((group, word))  # "to my left, the rubbish, push it"
             else:
@@ -589,7 +613,7 @@ class CommandFuser:
     def _amount(self, tok: Token) -> None:
         """A number: the metric of its unit, or the action's main metric."""
         assert tok.amount is not None
-        if not self._drafts:
+        if self._before_step:
             self._pending_amounts.append(tok)
             return
         draft = self._drafts[-1]
@@ -691,6 +715,10 @@ class CommandFuser:
         unused_quantities = [q for q in draft.quantities
                              if not any(m in self._metric_names(draft, out)
                                         for m in self.lexicon.quantities.get(q, {}))]
+        if draft.open_place and not draft.taken_back and out and \
+                self.vocab.actions[out[-1][0].action].object_role == "target" and \
+                not any(s.after_prep for s in draft.slots):
+            draft = dataclasses.replace(draft, taken_back="place")
         if draft.taken_back and out:
             sub, _, cands = out[-1]
             out[-1] = (sub, _OPEN_QUESTIONS.get(draft.taken_back, "what did you mean?"), cands)
@@ -744,6 +772,13 @@ class CommandFuser:
             slots = [*slots[1:], slots[0]]
             slots[-1].after_prep = True
         previous = self._previous
+        if draft.place_back and len(slots) == 1 and previous is not None \
+                and action.object_role == "target":
+            # "push the plate away and then put the bottle on it": on what the step before moved
+            said_before = [s for s in previous.slots if s.said]
+            if said_before:
+                slots = [slots[0], said_before[-1]]
+                self._dropped.add(id(said_before[-1]))
         if not slots and draft.it and action.object_role in ("grasp", "contact", "area") and \
                 previous is not None and not draft.after_connector:
             # "pick... that one, pick it up": "it" is what the step before named
@@ -757,6 +792,16 @@ class CommandFuser:
             if pre_obj is not None and self._restates(slots[1], draft.pre, {pre_obj}):
                 self._dropped.add(id(slots[0]))
                 slots = slots[1:]
+        if draft.action == "put_down" and slots and slots[-1].after_prep and \
+                "put" in self.vocab.actions:
+            # "set it down in the yellow bowl": down somewhere is a put
+            draft = dataclasses.replace(draft, action="put")
+            action = self.vocab.actions["put"]
+        if draft.words and draft.words[0].lower().strip(",.!?") in ("fill", "fills") and \
+                len(slots) == 2 and not slots[1].after_prep:
+            # "fill the bowl halfway with the milk": the milk goes into the bowl
+            slots = [slots[1], slots[0]]
+            slots[1].after_prep = True
         tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]
         if tools and len(slots) > len(tools):  # "clean the table with the towel"
             self._dropped.update(id(s) for s in tools)
@@ -814,11 +859,7 @@ class CommandFuser:
                 action = other
                 if draft.back:
                     metrics.pop("direction", None)
-        for name in draft.quantities:  # "a little": 30 degrees for a pour, 5 cm for a push
-            for metric, value in self.lexicon.quantities.get(name, {}).items():
-                if metric in action.defaults:
-                    metrics[metric] = value
-                    break
+        self._apply_quantities(draft, action, metrics)
         if draft.action == "pass" and len(slots) >= 2 and slots[-1].after_prep and \
                 (slots[-1].cls or slots[-1].colour) and \
                 self.vocab.actions.get("put") is not None:
@@ -896,6 +937,7 @@ class CommandFuser:
             if self._is(moved, "poured") and self._is(target, "container"):
                 draft = dataclasses.replace(draft, action="pour")
                 action = self.vocab.actions["pour"]
+                self._apply_quantities(draft, action, metrics)
         if action.object_role == "target" and len(slots) >= 2 and action.needs_held and \
                 all(s.after_prep for s in slots):
             # "pour a little into the red cup, a little into the blue cup": one step per target
@@ -944,7 +986,8 @@ class CommandFuser:
             return out
         exclude = previous_grasp if action.object_role == "target" else None
         res = self._resolve_slot(main, exclude=exclude)
-        if action.object_role == "area" and res.problem and main.cls in (None, "table"):
+        if action.object_role == "area" and res.problem and main.cls in (None, "table") and \
+                main.colour is None and main.superlative is None and main.order is None:
             res = _Resolved(None, res.candidates, "")  # "clean here": the table itself
         out.append((self._sub(draft.action, main, res, metrics, draft.words), res.problem,
                     res.candidates))
@@ -1139,6 +1182,15 @@ class CommandFuser:
         found = self._resolve_slot(slot, exclude=None)
         obj = next((o for o in self.objects if o.id == found.object_id), None)
         return obj is not None and obj.cls == "bin"
+
+    def _apply_quantities(self, draft: _Draft, action: ActionDefinition,
+                          metrics: dict[str, ParamValue]) -> None:
+        """"a little": 30 degrees for a pour, 5 cm for a push (the action decides)."""
+        for name in draft.quantities:
+            for metric, value in self.lexicon.quantities.get(name, {}).items():
+                if metric in action.defaults:
+                    metrics[metric] = value
+                    break
 
     def _is(self, object_id: str | None, what: str) -> bool:
         """Whether the object's class is poured / a container (vocabulary.toml)."""

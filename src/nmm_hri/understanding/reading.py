@@ -174,9 +174,12 @@ class _Reader:
         said_actions = {i for i, t in enumerate(self.texts)
                         if (_typed(t, self.vocab) or ("", ""))[0] == "action"}
         for i, text in enumerate(self.texts):
+            nxt = self.texts[i + 1] if i + 1 < len(self.texts) else ""
+            verb_place = (i == 0 or self.texts[i - 1] in CONNECTORS) and nxt in _DETERMINERS
             if _typed(text, self.vocab) is not None or text in lex.fillers \
                     or text in phrase_words or text in CONNECTORS or text in PREPOSITIONS \
-                    or is_number_word(text) or text in lex.soundalike.values():
+                    or (is_number_word(text) and not (verb_place and text in lex.soundalike)) \
+                    or text in lex.soundalike.values():
                 continue
             target = lex.soundalike.get(text) or self._one_letter_off(text)
             if target is None:
@@ -215,6 +218,10 @@ class _Reader:
         i = 0
         while i < len(texts):
             word = self.raw[i].word
+            if i == 0 and texts[i] in ("right", "ok", "okay", "alright", "now") and \
+                    word.text.rstrip().endswith((",", "...", "…", "-")):
+                i += 1  # "right, um... put the blue cup": a start, not a direction
+                continue
             if texts[i] in _DROPPED_CLAUSES and i > 0:
                 # "wipe the bowl before I put my cereal in": a reason or a time, not a step
                 end = i
@@ -319,7 +326,17 @@ class _Reader:
             elif text not in lex.fillers and not self._harmless(i):
                 self.unknown.append(text)
             i += 1
-        return self._for_me(self._side_words(self._bin_verb(self._light_verbs(out))))
+        return self._keep_hold(self._for_me(self._side_words(self._bin_verb(
+            self._light_verbs(out)))))
+
+    def _keep_hold(self, tokens: list[Token]) -> list[Token]:
+        """"dump out the blue cup in the bin, but hang on to it": only the contents go, the
+        cup stays in the gripper (an empty, not a throw)."""
+        if not any(t.kind == "control" and t.value == "keep" for t in tokens):
+            return tokens
+        self.notes.append("the object is kept: its contents go")
+        return [Token("action", "flush", t.word) if (t.kind, t.value) == ("action", "throw")
+                else t for t in tokens if (t.kind, t.value) != ("control", "keep")]
 
     @staticmethod
     def _side_words(tokens: list[Token]) -> list[Token]:
@@ -548,6 +565,8 @@ def np_end(tokens: Sequence[Token], i: int) -> int:
             break
         elif kind in ("class", "one"):
             head = True
+        elif kind == "colour" and j > i and tokens[j - 1].kind == "colour":
+            break  # "not the blue, the green": two colours are two phrases
         j += 1
     return max(j, i + 1)
 
@@ -585,7 +604,11 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
         if last is None:
             return before + repair
         dropped = before[last + 1:]
-        kept_np = [t for t in dropped if t.kind in NP_KINDS]
+        # the objects said with the old action carry over, not its place ("put it on the
+        # plate, no, give it here": the plate was where, not what)
+        targets = {k for sp in _np_spans(dropped) if sp[0] > 0 and dropped[sp[0] - 1].kind
+                   == "prep" for k in range(*sp)} if first.value != before[last].value else set()
+        kept_np = [t for k, t in enumerate(dropped) if t.kind in NP_KINDS and k not in targets]
         notes.append(f"the action was corrected to {first.value!r}")
         rest = list(repair)
         if not any(t.kind in NP_KINDS for t in rest) and kept_np:
@@ -714,6 +737,13 @@ def apply_structure(tokens: list[Token], notes: list[str],
             continue
         if tok.kind == "negation":
             nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+            if tok.value != "not" and out and tok.word.text.rstrip().endswith(
+                    (",", "-", ".", "!")) and any(t.kind == "action" for t in tokens[i + 1:]):
+                # "throw the towel away - no no, don't, just wipe the bowl": that step is off
+                notes.append(f"{tok.value!r}: what came before was called off")
+                out = []
+                i += 1
+                continue
             if nxt is not None and nxt.kind == "action":
                 skip_until_break = True
                 notes.append(f"not {nxt.value}: that step was left out")
@@ -760,6 +790,12 @@ def apply_structure(tokens: list[Token], notes: list[str],
     if not any(t.kind != "repair" for t in out) and not cancelled and any(
             t.kind == "negation" for t in tokens) and not any(t.kind == "action" for t in out):
         cancelled = "don't"
+    if len(out) >= 2 and out[-1].kind == "repair" and out[-1].value != "not":
+        spans = _np_spans(out[:-1])
+        if len(spans) >= 2 and spans[-1][1] == len(out) - 1 and spans[-2][1] == spans[-1][0]:
+            # "give me the small bowl, the big one, sorry": the marker said after the fix
+            s0 = spans[-1][0]
+            out = [*out[:s0], out[-1], *out[s0:-1]]
     # repairs, left to right
     result: list[Token] = []
     segment: list[Token] | None = None
@@ -787,6 +823,14 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
         first, second = tokens[a0:a1], tokens[b0:b1]
         if a0 > 0 and tokens[a0 - 1].kind == "negation":
             continue  # "not the bottle, the white one": the second is another thing
+        if any(t.kind == "one" for t in first) and not any(
+                t.kind in ("class", "pronoun") for t in first) and [
+                t.kind for t in second] == ["class"]:
+            # "wipe the one on the right, the cup": the noun said after names the one
+            notes.append("a second description of the same object")
+            merged = [*tokens[:a0], *(t if t.kind != "one" else second[0] for t in first),
+                      *tokens[b1:]]
+            return merge_appositions(merged, notes)
         heads = [t for t in second if t.kind in ("class", "pronoun", "relation")]
         if heads or not any(t.kind == "one" for t in second) or not any(
                 t.kind == "class" for t in first):
