@@ -331,7 +331,7 @@ def cmd_doctor(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from nmm_hri.sensors.calibration import main as calibrate_main
+    from nmm_hri.calibrate import main as calibrate_main
 
     return calibrate_main(args)
 
@@ -473,9 +473,9 @@ def _doctor_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _calibrate_arguments(p: argparse.ArgumentParser) -> None:
-    from nmm_hri.sensors import calibration
+    from nmm_hri import calibrate
 
-    calibration.add_arguments(p)
+    calibrate.add_arguments(p)
 
 
 def _node_arguments(p: argparse.ArgumentParser) -> None:

@@ -47,7 +47,7 @@ class ConfigError(NmmHriError):
 class PersonLimits:
     """How near the person the arm may come, and how fast (metres, m/s, seconds).
 
-    The verifier's person checks (safety/limits.py) take the first three, the runtime's
+    The verifier's person checks (verify/person.py) take the first three, the runtime's
     watch during a motion the last two."""
 
     hand_radius_m: float = 0.25  # "near a hand": within this of a planned tool position

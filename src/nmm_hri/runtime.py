@@ -13,7 +13,7 @@ The speed cap, every check and the executor share one plan per program (a PlanCa
 arm runs the plans that were verified, planned and verified again only if the scene moved.
 Everything is journalled before it takes effect when a journal is given. The demo, the web
 UI and the nodes drive the same object. The verifier also keeps the arm away from the
-person (safety/limits.py): the latest skeleton given to see_skeleton(), else the simulated
+person (verify/person.py): the latest skeleton given to see_skeleton(), else the simulated
 person; near a tracked hand a program is slowed to the hand speed cap before it is verified.
 While the arm moves the person is watched too: a tracked hand, arm or head that comes
 within PersonLimits.stop_m of the gripper stops it (not during a hand-over, which comes to
@@ -47,21 +47,21 @@ from nmm_hri.messages import (
     Verdict,
     Word,
 )
+from nmm_hri.motion.plans import PlanCache
 from nmm_hri.pipeline import Outcome, plan_and_verify
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.robot.base import Robot
 from nmm_hri.robot.kinematics import fk_tool
-from nmm_hri.robot.sim_robot import SimRobot
-from nmm_hri.safety.limits import (
+from nmm_hri.sim.robot import SimRobot
+from nmm_hri.sim.world import SimWorld
+from nmm_hri.verify import Check, Verifier
+from nmm_hri.verify.person import (
     cap_speed_near_hands,
     person_checks,
     planned_with,
     tracked_points,
 )
-from nmm_hri.sim.world import SimWorld
-from nmm_hri.verify import Check, Verifier
-from nmm_hri.verify.plans import PlanCache
 
 EventSink = Callable[[str, dict[str, Any]], None]
 # how a runtime gets its verifier: (world, where the person is, the shared plans)

@@ -37,13 +37,13 @@ from nmm_hri.errors import ActionDefinitionError
 if TYPE_CHECKING:
     from nmm_hri.journal import Journal
     from nmm_hri.messages import SceneState, Skeleton
+    from nmm_hri.motion.plans import PlanCache
     from nmm_hri.planning.base import Planner
     from nmm_hri.planning.llm.prompt import PromptData
     from nmm_hri.robot.base import Robot
     from nmm_hri.runtime import EventSink, InteractionSystem, Stages
     from nmm_hri.sim.world import SimWorld
     from nmm_hri.verify import Verifier
-    from nmm_hri.verify.plans import PlanCache
 
 
 # ---------------------------------------------------------------------- robots
@@ -57,7 +57,7 @@ class RobotChoice:
 
 
 def _sim_robot(_: str, world: SimWorld | None) -> Robot:
-    from nmm_hri.robot.sim_robot import SimRobot
+    from nmm_hri.sim.robot import SimRobot
 
     if world is None:
         raise ConfigError("the simulated robot needs a simulated world")

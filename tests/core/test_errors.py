@@ -2,7 +2,7 @@
 traceback."""
 
 from nmm_hri.errors import NmmHriError
-from nmm_hri.execute.skills import SkillPlanningError
+from nmm_hri.motion.skills import SkillPlanningError
 
 
 def test_a_skill_that_cannot_be_planned_is_a_project_error() -> None:

@@ -92,8 +92,8 @@ def _moved(scene: SceneState, object_id: str, dy: float) -> SceneState:
 
 
 def test_a_plan_cache_plans_a_program_once_per_scene_and_joints() -> None:
+    from nmm_hri.motion.plans import PlanCache
     from nmm_hri.robot.kinematics import Q_HOME
-    from nmm_hri.verify.plans import PlanCache
 
     q = [list(Q_HOME)]
     cache = PlanCache(joints=lambda: q[0])
@@ -111,7 +111,7 @@ def test_a_plan_cache_plans_a_program_once_per_scene_and_joints() -> None:
 
 
 def test_the_verifier_keeps_the_plans_of_what_it_passed() -> None:
-    from nmm_hri.verify.plans import PlanCache
+    from nmm_hri.motion.plans import PlanCache
 
     cache = PlanCache()
     verifier = Verifier(plans=cache)
@@ -128,7 +128,7 @@ def test_the_verifier_keeps_the_plans_of_what_it_passed() -> None:
 def test_scene_and_tool_drift_beyond_the_tolerances() -> None:
     import numpy as np
 
-    from nmm_hri.verify.plans import POSITION_TOLERANCE_M, scene_moved, tool_moved
+    from nmm_hri.motion.plans import POSITION_TOLERANCE_M, scene_moved, tool_moved
 
     assert scene_moved(SCENE, SCENE) == ""
     assert scene_moved(SCENE, _moved(SCENE, "cup_red", POSITION_TOLERANCE_M / 2)) == ""

@@ -35,8 +35,8 @@ def test_doctor_text_report(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_twin_dry_run_passes_a_good_program_and_refuses_a_colliding_one() -> None:
     pytest.importorskip("mujoco")
+    from nmm_hri.execute.twin import dry_run_in_twin
     from nmm_hri.pipeline import interpret
-    from nmm_hri.robot.ur_rtde import dry_run_in_twin
     from nmm_hri.session import load_session
 
     s = load_session("examples/pick_cup.json")

@@ -30,7 +30,7 @@ def _rtde_robot() -> URRTDERobot:
 
 def _sim_robot() -> Robot:
     pytest.importorskip("mujoco")
-    from nmm_hri.robot.sim_robot import SimRobot
+    from nmm_hri.sim.robot import SimRobot
     from nmm_hri.sim.world import SimWorld
 
     return SimRobot(SimWorld("default"))

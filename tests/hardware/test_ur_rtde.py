@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from nmm_hri.execute.twin import TwinCheck, TwinRefused, run_with_twin_check
 from nmm_hri.messages import ExecutionResult, ExecutionStatus, SceneObject, SceneState
 from nmm_hri.robot.base import RobotFault, RobotStopped
 from nmm_hri.robot.grippers import (
@@ -19,14 +20,11 @@ from nmm_hri.robot.grippers import (
 from nmm_hri.robot.kinematics import Q_HOME, fk_tool
 from nmm_hri.robot.ur_rtde import (
     RobotDisconnected,
-    TwinCheck,
-    TwinRefused,
     URConfig,
     URRTDERobot,
     matrix_to_rotvec,
     pose_to_ur,
     rotvec_to_matrix,
-    run_with_twin_check,
     ur_to_pose,
 )
 

@@ -9,11 +9,11 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from nmm_hri.execute.twin import twin_world_from_scene  # noqa: E402
 from nmm_hri.messages import ActionProgram, Skeleton, SkillCall, Verdict, Word  # noqa: E402
 from nmm_hri.nodes.codec import scene_to_dict  # noqa: E402
 from nmm_hri.nodes.keys import Keys  # noqa: E402
 from nmm_hri.nodes.stages import ExecutionNode  # noqa: E402
-from nmm_hri.robot.ur_rtde import twin_world_from_scene  # noqa: E402
 from nmm_hri.runtime import InteractionSystem  # noqa: E402
 from nmm_hri.session.synth import default_scene  # noqa: E402
 from nmm_hri.verify import Verifier  # noqa: E402

@@ -19,7 +19,7 @@ from nmm_hri.config import (  # noqa: E402
     read_config,
     user_config_path,
 )
-from nmm_hri.robot.sim_robot import SimRobot  # noqa: E402
+from nmm_hri.sim.robot import SimRobot  # noqa: E402
 from nmm_hri.sim.world import SimWorld  # noqa: E402
 from nmm_hri.system import build_system, load_user_config, make_planner, make_robot  # noqa: E402
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from nmm_hri.messages import ActionProgram, Skeleton, SkillCall, Verdict
 from nmm_hri.safety.journal_trials import run_journal_trials
-from nmm_hri.safety.limits import (
+from nmm_hri.safety.probes import forgery_probes
+from nmm_hri.session.synth import default_scene
+from nmm_hri.verify import Verifier
+from nmm_hri.verify.person import (
     ToolBox,
     cap_speed_near_hands,
     make_hand_speed_check,
@@ -13,9 +16,6 @@ from nmm_hri.safety.limits import (
     person_checks,
     tracked_points,
 )
-from nmm_hri.safety.probes import forgery_probes
-from nmm_hri.session.synth import default_scene
-from nmm_hri.verify import Verifier
 
 SCENE = default_scene()
 CUP = SCENE.get("cup_red")

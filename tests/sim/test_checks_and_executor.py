@@ -6,8 +6,8 @@ import pytest
 
 from nmm_hri.execute.executor import Executor
 from nmm_hri.messages import ActionProgram, ExecutionStatus, SkillCall, Verdict
-from nmm_hri.robot.sim_robot import SimRobot
 from nmm_hri.sim.checks import sim_checks
+from nmm_hri.sim.robot import SimRobot
 from nmm_hri.sim.scene import PlacedObject, SceneSpec
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.verify import Verifier

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from nmm_hri.execute import skills
+from nmm_hri.motion import skills
 from nmm_hri.sim.checks import sim_checks
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.verify import Verifier

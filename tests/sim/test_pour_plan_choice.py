@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from nmm_hri.execute import skills
 from nmm_hri.messages import SceneState, SkillCall
+from nmm_hri.motion import skills
 from nmm_hri.robot.kinematics import Q_HOME, cartesian_waypoints, fk_tool, solve_waypoints
 from nmm_hri.sim.world import SimWorld
 

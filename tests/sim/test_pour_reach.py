@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from nmm_hri.execute import skills
 from nmm_hri.messages import SkillCall
+from nmm_hri.motion import skills
 from nmm_hri.robot.kinematics import Q_HOME, fk_tool, ik_tool
 from nmm_hri.sim import outcomes as oc
 from nmm_hri.sim.world import SimWorld

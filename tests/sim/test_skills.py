@@ -8,9 +8,9 @@ import pytest
 
 from nmm_hri.execute.executor import Executor
 from nmm_hri.messages import ActionProgram, ExecutionStatus, SkillCall
-from nmm_hri.robot.sim_robot import SimRobot
 from nmm_hri.sim import outcomes as oc
 from nmm_hri.sim.checks import sim_checks
+from nmm_hri.sim.robot import SimRobot
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.verify import Verifier
 
@@ -99,13 +99,13 @@ def test_hand_over() -> None:
 
 
 def test_arm_link_model_matches_the_simulated_arm() -> None:
-    """plan_pour's own arm-link clearance (execute.skills.arm_clearance) uses the links the
+    """plan_pour's own arm-link clearance (motion.skills.arm_clearance) uses the links the
     verifier's kinematic copy checks: every link geom's centre lies on a modelled axis, and a
     link touching an object gives a clearance below the verifier's 1 cm."""
     import mujoco
     import numpy as np
 
-    from nmm_hri.execute import skills
+    from nmm_hri.motion import skills
     from nmm_hri.robot.kinematics import Q_HOME
 
     world = SimWorld("random", 3)

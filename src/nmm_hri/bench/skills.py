@@ -102,10 +102,10 @@ def _candidates(skill: str, rng: np.random.Generator) -> list[tuple[list[SkillCa
 def run_trial(skill: str, seed: int, max_candidates: int = 8) -> TrialResult:
     """One seeded trial of one skill."""
     from nmm_hri.execute.executor import Executor
-    from nmm_hri.execute.skills import DIRECTION_VECTORS
-    from nmm_hri.robot.sim_robot import SimRobot
+    from nmm_hri.motion.skills import DIRECTION_VECTORS
     from nmm_hri.sim import outcomes as oc
     from nmm_hri.sim.checks import sim_checks
+    from nmm_hri.sim.robot import SimRobot
     from nmm_hri.sim.world import SimWorld
     from nmm_hri.verify import Verifier
 

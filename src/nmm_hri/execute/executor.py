@@ -24,7 +24,16 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.errors import RobotError
-from nmm_hri.execute.skills import (
+from nmm_hri.messages import (
+    ActionProgram,
+    ExecutionResult,
+    ExecutionStatus,
+    SceneState,
+    StepOutcome,
+    VerifiedProgram,
+)
+from nmm_hri.motion.plans import scene_moved, tool_moved
+from nmm_hri.motion.skills import (
     Grip,
     Held,
     Move,
@@ -35,18 +44,9 @@ from nmm_hri.execute.skills import (
     grasp_tcp_height,
     plan_skill,
 )
-from nmm_hri.messages import (
-    ActionProgram,
-    ExecutionResult,
-    ExecutionStatus,
-    SceneState,
-    StepOutcome,
-    VerifiedProgram,
-)
 from nmm_hri.robot.base import Robot, RobotFault, RobotStopped
 from nmm_hri.robot.kinematics import fk_tool
 from nmm_hri.verify import Verifier
-from nmm_hri.verify.plans import scene_moved, tool_moved
 
 
 def joint_speed_for_tool_speed(q0: npt.ArrayLike, q1: npt.ArrayLike,

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from nmm_hri.execute.skills import SkillPlan, SkillPlanningError, plan_program
 from nmm_hri.messages import ActionProgram, SceneState
+from nmm_hri.motion.skills import SkillPlan, SkillPlanningError, plan_program
 from nmm_hri.robot.kinematics import fk_tool
 
 JointsSource = Callable[[], Sequence[float]]
@@ -43,10 +43,10 @@ class ProgramPlan:
 
 
 class PlanCache:
-    """Plans programs with execute.skills.plan_program, remembering the last few.
+    """Plans programs with motion.skills.plan_program, remembering the last few.
 
     joints() gives the arm's joints now (the start of the plan); without it the plan starts
-    from no particular pose, as execute.skills.plan_program(T_now=None) does."""
+    from no particular pose, as motion.skills.plan_program(T_now=None) does."""
 
     def __init__(self, joints: JointsSource | None = None, size: int = 4) -> None:
         if size < 1:

@@ -544,9 +544,9 @@ class ExecutionNode(Node):
         if outcome["verdict"] != Verdict.OK.value or not outcome["program"]:
             self._result(run, "not_run", outcome["reason"], **timing)
             return
-        from nmm_hri.robot.ur_rtde import TwinRefused, twin_world_from_scene
+        from nmm_hri.execute.twin import TwinRefused, twin_world_from_scene
+        from nmm_hri.motion.plans import PlanCache
         from nmm_hri.system import make_verifier
-        from nmm_hri.verify.plans import PlanCache
 
         scene = scene_from_dict(msg["scene"])
         program = program_from_json(outcome["program"], source=outcome.get("planner", "wire"))
@@ -590,7 +590,7 @@ class ExecutionNode(Node):
         return not robot_choice(self.robot_kind)[0].simulated
 
     def _make_robot(self, scene: SceneState) -> None:
-        from nmm_hri.robot.ur_rtde import twin_world_from_scene
+        from nmm_hri.execute.twin import twin_world_from_scene
         from nmm_hri.system import make_robot
 
         if self._real_arm():
@@ -627,7 +627,7 @@ class ExecutionNode(Node):
             threading.Thread(target=self._state_loop, args=(run, stop_states),
                              daemon=True).start()
             if self._real_arm():
-                from nmm_hri.robot.ur_rtde import run_with_twin_check
+                from nmm_hri.execute.twin import run_with_twin_check
 
                 result = run_with_twin_check(
                     self.robot, verified, scene,

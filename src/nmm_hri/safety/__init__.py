@@ -1,4 +1,4 @@
-"""Reliability and safety: fuzz campaign, prompt injection, fault injection, limits.
+"""Reliability and safety: fuzz campaign, prompt injection, fault injection.
 
 Nothing here is needed to run the robot; it proves, with counts, that the system cannot
 be talked, fuzzed or faulted into a motion the verifier did not pass. See docs/safety.md.
@@ -8,8 +8,8 @@ be talked, fuzzed or faulted into a motion the verifier did not pass. See docs/s
 - :func:`run_injection` (injection.py): the hostile corpus through every planner backend.
 - :func:`run_faults` (faults.py): faults at random moments of a command and a motion on
   the simulated system; each must end stopped, explained and ready for the next command.
-- limits.py: verifier checks for speed near the person's hands and clearance around the
-  person, and a program rewrite that caps speeds near the hands.
+- The limits around the person that the runtime applies are verifier checks:
+  verify/person.py (speed near the hands, clearance, the tool box).
 - :func:`program_violations` (oracle.py): the independent re-check of accepted programs.
 """
 

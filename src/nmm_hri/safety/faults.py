@@ -57,10 +57,10 @@ from nmm_hri.messages import (
 from nmm_hri.pipeline import Outcome
 from nmm_hri.planning.base import Planner
 from nmm_hri.robot.base import RobotFault
-from nmm_hri.robot.sim_robot import SimRobot
 from nmm_hri.runtime import InteractionSystem
 from nmm_hri.safety.report import Tally
 from nmm_hri.session.examples import PAPER_SCENARIOS, Scenario
+from nmm_hri.sim.robot import SimRobot
 from nmm_hri.sim.world import SimWorld
 from nmm_hri.system import build_system
 

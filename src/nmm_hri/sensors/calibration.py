@@ -1,4 +1,4 @@
-"""`nmm-hri calibrate`: the camera-to-base transform ``T_base_camera`` from a ChArUco board.
+"""The camera-to-base transform ``T_base_camera`` from a ChArUco board.
 
 Two ways (OpenCV's aruco module, extra ``vision``):
 
@@ -10,6 +10,8 @@ Two ways (OpenCV's aruco module, extra ``vision``):
 
 The result is saved as JSON (``save_calibration``) with the reprojection error and the
 board, and read back by ``load_calibration`` (e.g. ``RealSenseConfig(T_base_camera=...)``).
+The command that drives a camera and an arm through it is ``nmm-hri calibrate``
+(nmm_hri/calibrate.py): this module knows no robot and no simulator.
 Frames: the camera optical frame is x right, y down, z forward; the board frame is
 OpenCV's: origin at the top-left corner of the printed board, x along its rows, y down its
 columns, z into the board (a board lying face up on the table has z pointing down).
@@ -17,12 +19,11 @@ columns, z into the board (a board lying face up on the table has z pointing dow
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +41,7 @@ class CalibrationError(NmmHriError):
     """The board was not seen well enough, or the samples do not determine a transform."""
 
 
-def _cv2() -> Any:
+def opencv() -> Any:
     try:
         import cv2
     except ImportError:
@@ -62,7 +63,7 @@ class BoardSpec:
     dictionary: str = "DICT_5X5_100"
 
     def board(self) -> Any:
-        cv2 = _cv2()
+        cv2 = opencv()
         try:
             d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
         except AttributeError:
@@ -91,7 +92,7 @@ class BoardPose:
 def detect_board(image_rgb: npt.ArrayLike, intr: CameraIntrinsics, spec: BoardSpec,
                  distortion: Sequence[float] = (), min_corners: int = 6) -> BoardPose:
     """The board's pose in the camera frame from one colour image."""
-    cv2 = _cv2()
+    cv2 = opencv()
     img = np.asarray(image_rgb)
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
     board = spec.board()
@@ -140,7 +141,7 @@ def calibrate_from_table(T_camera_board: Mat4, T_base_board: Mat4) -> Mat4:
 def calibrate_eye_to_hand(T_base_tool: Sequence[Mat4], T_camera_board: Sequence[Mat4]) -> Mat4:
     """T_base_camera from samples of a board held in the gripper (at least 3 poses with
     different orientations; more and more varied is better)."""
-    cv2 = _cv2()
+    cv2 = opencv()
     if len(T_base_tool) != len(T_camera_board) or len(T_base_tool) < 3:
         raise CalibrationError(f"need at least 3 paired samples, got {len(T_base_tool)} arm "
                                f"poses and {len(T_camera_board)} board poses")
@@ -177,77 +178,3 @@ def load_calibration(path: str | Path = DEFAULT_PATH) -> Mat4:
     if T.shape != (4, 4) or not np.allclose(T[3], [0, 0, 0, 1]):
         raise CalibrationError(f"{p}: T_base_camera is not a 4x4 rigid transform")
     return T
-
-
-# --------------------------------------------------------------------------- command line
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    from nmm_hri.cli_args import positive_float, positive_int
-
-    p.add_argument("--method", choices=["table", "gripper"], default="table",
-                   help="table: the board lies at a known pose on the table; gripper: the arm "
-                        "holds it (hand-eye calibration)")
-    p.add_argument("--camera", default="realsense", help="realsense | sim")
-    p.add_argument("--serial", help="RealSense serial number")
-    p.add_argument("--board", default="5x7", help="squares, e.g. 5x7")
-    p.add_argument("--square-m", type=positive_float, default=0.04,
-                   help="side of one chessboard square (m)")
-    p.add_argument("--marker-m", type=positive_float, default=0.03,
-                   help="side of one ArUco marker (m)")
-    p.add_argument("--dictionary", default="DICT_5X5_100", help="the ArUco dictionary")
-    p.add_argument("--board-pose", default="0.3,0.0,0.0,0.0",
-                   help="table: x,y,z,yaw_deg of the board origin in the base frame")
-    p.add_argument("--robot", metavar="HOST", help="gripper: the UR controller")
-    p.add_argument("--samples", type=positive_int, default=8,
-                   help="gripper: board poses to record")
-    p.add_argument("--print-board", metavar="PNG", help="write the board image and exit")
-    p.add_argument("--out", default=str(DEFAULT_PATH), help="the calibration file to write")
-
-
-def main(args: argparse.Namespace) -> int:
-    sx, sy = (int(v) for v in args.board.lower().split("x"))
-    spec = BoardSpec(sx, sy, args.square_m, args.marker_m, args.dictionary)
-    if args.print_board:
-        _cv2().imwrite(args.print_board, spec.image())
-        print(f"wrote {args.print_board}: print it at {args.square_m * 100:.1f} cm squares")
-        return 0
-    from nmm_hri.sensors.camera import make_camera
-
-    camera: Any
-    if args.camera == "sim":
-        from nmm_hri.sim.world import SimWorld
-
-        camera = make_camera("sim", world=SimWorld("default"))
-    else:
-        camera = make_camera("realsense", serial=args.serial)
-    with camera:
-        intr = camera.intrinsics
-        dist = getattr(camera, "distortion", ())
-        if args.method == "table":
-            x, y, z, yaw = (float(v) for v in args.board_pose.split(","))
-            pose = detect_board(camera.read().colour, intr, spec, dist)
-            T = calibrate_from_table(pose.T_camera_board,
-                                     board_on_table_pose(x, y, z, math.radians(yaw)))
-            info: dict[str, Any] = {"method": "table", "reprojection_px": pose.reprojection_px,
-                                    "corners": pose.corners}
-        else:
-            if not args.robot:
-                raise CalibrationError("--method gripper needs --robot HOST")
-            from nmm_hri.robot.grippers import GripperConfig
-            from nmm_hri.robot.ur_rtde import URConfig, URRTDERobot
-
-            arm_poses, board_poses = [], []
-            with URRTDERobot(URConfig(host=args.robot,
-                                      gripper=GripperConfig(kind="none"))) as robot:
-                for i in range(args.samples):
-                    input(f"sample {i + 1}/{args.samples}: move the arm (freedrive) so the "
-                          "camera sees the board, then press Enter ")
-                    pose = detect_board(camera.read().colour, intr, spec, dist)
-                    arm_poses.append(robot.state().T_base_tool)
-                    board_poses.append(pose.T_camera_board)
-            T = calibrate_eye_to_hand(arm_poses, board_poses)
-            info = {"method": "gripper", "samples": len(arm_poses)}
-    path = save_calibration(args.out, T, board=asdict(spec), camera=args.camera, **info)
-    print(f"T_base_camera saved to {path}:\n{np.array2string(T, precision=4)}")
-    return 0

@@ -29,8 +29,9 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import ArrayLike
 
-from nmm_hri.execute.skills import Grip, Move, SkillPlan
 from nmm_hri.messages import ActionProgram, CheckResult, SceneState
+from nmm_hri.motion.plans import PlanCache, ProgramPlan
+from nmm_hri.motion.skills import Grip, Move, SkillPlan
 from nmm_hri.robot.kinematics import (
     Q_HOME,
     cartesian_waypoints,
@@ -39,7 +40,6 @@ from nmm_hri.robot.kinematics import (
     solve_waypoints,
 )
 from nmm_hri.sim.world import SimWorld
-from nmm_hri.verify.plans import PlanCache, ProgramPlan
 
 Check = Callable[[ActionProgram, SceneState], list[CheckResult]]
 JointsSource = Callable[[], Sequence[float]]

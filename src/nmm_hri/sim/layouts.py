@@ -45,7 +45,7 @@ class LayoutError(NmmHriError):
     """An unknown layout name, or no valid random layout was found."""
 
 
-def _radial_yaw(x: float, y: float) -> float:
+def radial_yaw(x: float, y: float) -> float:
     # boxes (towel, rubbish) lie with their long side pointing at the base, so the fingers,
     # which close tangentially, close across their short side
     return math.atan2(y, x)
@@ -68,7 +68,7 @@ def default_layout(seed: int = 0) -> SceneSpec:
         "rubbish": (0.19, 0.06),
     }
     objs = tuple(
-        PlacedObject(oid, cls, colour, *at[oid], yaw=_radial_yaw(*at[oid]), water=water)
+        PlacedObject(oid, cls, colour, *at[oid], yaw=radial_yaw(*at[oid]), water=water)
         for oid, cls, colour, water in STANDARD_OBJECTS
     )
     return SceneSpec(objs)
@@ -114,7 +114,7 @@ def random_layout(seed: int = 0, *, objects: tuple[tuple[str, str, str, int], ..
                     continue  # the shoulder housing would sweep it
                 if all(math.hypot(x - p.x, y - p.y) >= fr + p.kind.footprint_radius
                        + FINGER_CLEARANCE_M for p in placed):
-                    placed.append(PlacedObject(oid, cls, colour, x, y, yaw=_radial_yaw(x, y),
+                    placed.append(PlacedObject(oid, cls, colour, x, y, yaw=radial_yaw(x, y),
                                                water=water))
                     break
             else:

@@ -1,7 +1,7 @@
 """Limits around the person, as verifier checks (``Verifier(extra_checks=[...])``).
 
 Each check is a callable (ActionProgram, SceneState) -> list[CheckResult]. The program is
-planned with the executor's own skill planner (``execute.skills.plan_program``) so the
+planned with the executor's own skill planner (``motion.skills.plan_program``) so the
 check sees the same tool poses the arm will follow; a program that cannot be planned
 fails closed. Where the person is comes from a callable that returns the latest tracked
 Skeleton (the simulator's truth, or perception), or None when nobody is tracked.
@@ -28,13 +28,6 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.api import SKILLS
-from nmm_hri.execute.skills import (
-    DEFAULT_SPEED_M_S,
-    Move,
-    SkillPlan,
-    SkillPlanningError,
-    plan_program,
-)
 from nmm_hri.messages import (
     ActionProgram,
     CheckResult,
@@ -44,8 +37,15 @@ from nmm_hri.messages import (
     Vec3,
     Verdict,
 )
+from nmm_hri.motion.plans import PlanCache, ProgramPlan
+from nmm_hri.motion.skills import (
+    DEFAULT_SPEED_M_S,
+    Move,
+    SkillPlan,
+    SkillPlanningError,
+    plan_program,
+)
 from nmm_hri.verify import Check
-from nmm_hri.verify.plans import PlanCache, ProgramPlan
 
 SkeletonSource = Callable[[], Skeleton | None]
 HAND_JOINTS = ("right_wrist", "left_wrist", "right_index", "left_index", "right_hand",

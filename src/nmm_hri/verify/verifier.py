@@ -14,6 +14,7 @@ from nmm_hri.messages import (
     VerifiedProgram,
     _verifier_seal,
 )
+from nmm_hri.motion.plans import PlanCache, ProgramPlan
 from nmm_hri.verify.checks import (
     Check,
     Workspace,
@@ -22,7 +23,6 @@ from nmm_hri.verify.checks import (
     make_precondition_check,
     make_workspace_check,
 )
-from nmm_hri.verify.plans import PlanCache, ProgramPlan
 from nmm_hri.vocabulary import Vocabulary, default_vocabulary
 
 
