@@ -348,3 +348,12 @@ def test_more_ways_people_say_it(text: str, expect) -> None:
         return
     assert status == "complete", got
     assert [(a, o) for a, o, _ in got] == expect
+
+
+def test_a_misheard_word_becomes_the_command_word_it_sounds_like_where_one_goes() -> None:
+    assert kinds("pig up the read cup") == ["action:pick", "colour:red", "class:cup"]
+    assert kinds("pour it into the grin bowl") == [
+        "action:pour", "it:it", "prep:into", "colour:green", "class:bowl"]
+    # a marker or a word where no command word goes is never repaired
+    assert "colour:white" not in kinds("hand me the cup, wait, not the cup, the bowl")
+    assert kinds("pause, pause") == []

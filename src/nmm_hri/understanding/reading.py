@@ -19,6 +19,7 @@ import itertools
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
+import jellyfish
 from rapidfuzz.distance import Levenshtein
 
 from nmm_hri.messages import SceneObject, Word
@@ -152,6 +153,18 @@ def _command_words(vocab: Vocabulary) -> tuple[str, ...]:
     return cached[1]
 
 
+_METAPHONES: dict[int, tuple[Vocabulary, tuple[tuple[str, str], ...]]] = {}
+
+
+def _metaphones(vocab: Vocabulary) -> tuple[tuple[str, str], ...]:
+    """(word, Metaphone key) of the command words, worked out once per vocabulary."""
+    cached = _METAPHONES.get(id(vocab))
+    if cached is None or cached[0] is not vocab:
+        keys = tuple((w, jellyfish.metaphone(w)) for w in _command_words(vocab) if w.isalpha())
+        cached = _METAPHONES[id(vocab)] = (vocab, keys)
+    return cached[1]
+
+
 class _Reader:
     def __init__(self, words: Sequence[Word], objects: Sequence[SceneObject],
                  vocab: Vocabulary, lexicon: Lexicon) -> None:
@@ -181,7 +194,8 @@ class _Reader:
                     or (is_number_word(text) and not (verb_place and text in lex.soundalike)) \
                     or text in lex.soundalike.values():
                 continue
-            target = lex.soundalike.get(text) or self._one_letter_off(text)
+            target = (lex.soundalike.get(text) or self._one_letter_off(text)
+                      or self._sounds_like(i))
             if target is None:
                 continue
             clause_start = i == 0 or self.texts[i - 1] in CONNECTORS  # "... and poor it"
@@ -198,6 +212,33 @@ class _Reader:
                 self.notes.append(f"heard {text!r} as {target!r}")
                 self.texts[i] = target
                 self.raw[i].text = target
+
+    def _sounds_like(self, i: int) -> str | None:
+        """The one action, class or colour word the misheard word texts[i] sounds like (the
+        same Metaphone key: "pig up" -> pick up, "the grin bowl" -> the green bowl, "the
+        cereal bocks" -> box), or None. Only where such a word goes: a noun or colour after
+        "the" or before a noun, an action where a step starts ("pause, pause" stays)."""
+        text = self.texts[i]
+        lex = self.lex
+        if len(text) < 3 or not text.isalpha() or any(
+                text in phrase for table in (lex.repair, lex.cancel, lex.negation)
+                for phrase in table):
+            return None  # ("the cup, wait, ...": a marker, not "white")
+        prev = self.texts[i - 1] if i > 0 else ""
+        nxt = self.texts[i + 1] if i + 1 < len(self.texts) else ""
+        noun_place = prev in _DETERMINERS or (_typed(nxt, self.vocab) or ("", ""))[0] == "class" \
+            or (_typed(prev, self.vocab) or ("", ""))[0] in ("class", "colour")  # "cereal bocks"
+        verb_place = (i == 0 or prev in CONNECTORS or self.raw[i - 1].word.text.rstrip(
+            ).endswith((",", ".", "!", "?", "-"))) and nxt in _DETERMINERS | {"up", "it", "me"}
+        key = jellyfish.metaphone(text)
+        same = set()
+        for word, k in _metaphones(self.vocab):
+            if k != key:
+                continue
+            kind = (_typed(word, self.vocab) or ("", ""))[0]
+            if (kind in ("class", "colour") and noun_place) or (kind == "action" and verb_place):
+                same.add(word)
+        return same.pop() if len(same) == 1 else None
 
     def _one_letter_off(self, text: str) -> str | None:
         """The one action, class or colour word a misheard word is one edit away from
