@@ -110,9 +110,7 @@ class Executor:
         if not isinstance(verified, VerifiedProgram) or not verified.intact():
             raise TypeError("Executor.run takes only a VerifiedProgram (from the Verifier)")
         self._stop.clear()
-        clear_stop = getattr(self.robot, "clear_stop", None)
-        if callable(clear_stop):
-            clear_stop()  # a STOP pressed while idle must not abort the next command
+        self.robot.clear_stop()  # a STOP pressed while idle must not abort the next command
         outcomes: list[StepOutcome] = []
         connected_here = False
         if not self.robot.connected:
@@ -250,9 +248,7 @@ class Executor:
         robot = self.robot
         if self.first_motion_t is None and isinstance(prim, Move | Grip):
             self.first_motion_t = time.perf_counter()
-        if hasattr(robot, "allowed_contacts"):
-            allowed = prim.allowed if isinstance(prim, Move | Grip) else frozenset()
-            robot.allowed_contacts = allowed
+        robot.allowed_contacts = prim.allowed if isinstance(prim, Move | Grip) else frozenset()
         if isinstance(prim, Move):
             if prim.kind == "joint":
                 res = robot.inverse_kinematics(prim.poses[-1], keep_configuration=True)
@@ -297,8 +293,7 @@ class Executor:
     def _safe_halt(self) -> None:
         try:
             self.robot.stop()
-            if hasattr(self.robot, "clear_stop"):
-                self.robot.clear_stop()  # the halt already happened inside the fault
+            self.robot.clear_stop()  # the halt already happened inside the fault
         except RobotError:
             pass
 

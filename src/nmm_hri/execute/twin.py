@@ -15,6 +15,7 @@ import numpy as np
 
 from nmm_hri.errors import RobotError
 from nmm_hri.messages import ExecutionResult, ExecutionStatus, SceneState, VerifiedProgram
+from nmm_hri.motion.skills import radial_yaw
 from nmm_hri.robot.base import Robot
 from nmm_hri.robot.ur_rtde import URRTDERobot
 
@@ -48,7 +49,6 @@ def executor_runner(robot: Robot, verified: VerifiedProgram, scene: SceneState
 
 def twin_world_from_scene(scene: SceneState) -> Any:
     """A SimWorld whose objects stand where the scene (perception) says they are."""
-    from nmm_hri.sim.layouts import radial_yaw
     from nmm_hri.sim.scene import KINDS, PlacedObject, SceneSpec
     from nmm_hri.sim.world import SimWorld
 

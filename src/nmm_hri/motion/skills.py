@@ -161,7 +161,10 @@ def _obj(state: PlanState, call: SkillCall, name: str) -> SceneObject:
     return o
 
 
-def _radial_yaw(x: float, y: float) -> float:
+def radial_yaw(x: float, y: float) -> float:
+    """The yaw (rad) of the ray from the base through (x, y): grasps approach along it, and
+    boxes (towel, rubbish) lie with their long side on it, so the fingers, which close
+    tangentially, close across their short side."""
     return math.atan2(y, x)
 
 
@@ -288,7 +291,7 @@ def plan_pick(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
                                  "gripper opens")
     speed = _speed(call)
     x, y = o.position[0], o.position[1]
-    yaw = _radial_yaw(x, y)
+    yaw = radial_yaw(x, y)
     z_grasp = grasp_tcp_height(o)
     z_pre = o.top_z + APPROACH_ABOVE_M + TIP_BELOW_TCP
     opening = min(GRIPPER_MAX_OPENING_M, o.width_m + OPENING_MARGIN_M)
@@ -315,7 +318,7 @@ def _release_at(state: PlanState, T_now: Mat4 | None, xy: Sequence[float], botto
                 drop_m: float = 0.004) -> SkillPlan:
     assert state.held is not None
     held = state.held
-    yaw = _radial_yaw(xy[0], xy[1])
+    yaw = radial_yaw(xy[0], xy[1])
     prims, z_t = _transit(state, T_now, xy, yaw, speed, exclude=tuple(targets))
     z_release = bottom_z + drop_m + held.tcp_above_bottom_m
     allowed = targets | {held.obj.id}
@@ -381,7 +384,7 @@ def plan_throw(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPl
     bin_ = _obj(state, call, "bin")
     held = state.held
     xy = (bin_.position[0], bin_.position[1])
-    yaw = _radial_yaw(*xy)
+    yaw = radial_yaw(*xy)
     speed = _speed(call)
     prims, z_t = _transit(state, T_now, xy, yaw, speed)
     z_drop = max(bin_.top_z + 0.03 + held.tcp_above_bottom_m, z_t - 0.05)
@@ -415,7 +418,7 @@ def pour_poses(held: Held, target: SceneObject, angle_rad: float, beta_rad: floa
     rim_tool_z = held.tcp_above_bottom_m - o.height_m  # rim height in the tool frame (z down)
     lip_local = np.array([radius, 0.0, rim_tool_z])
     tx, ty = target.position[0], target.position[1]
-    psi = _radial_yaw(tx, ty)
+    psi = radial_yaw(tx, ty)
     R0 = top_down_rotation(psi + beta_rad)
     x_dir = R0[:, 0]
     lip_xy = np.array([tx, ty]) - 0.012 * x_dir[:2]  # a little short of the centre
@@ -790,7 +793,7 @@ def plan_push(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
     z = max(o.bottom_z + TIP_BELOW_TCP + 0.003, min(o.position[2], o.bottom_z + 0.03))
     # the closed pads' front faces push: tool x along u (or -u: the gripper is symmetric)
     yaw_a = math.atan2(u[1], u[0])
-    radial = _radial_yaw(*start)
+    radial = radial_yaw(*start)
     yaw = min((yaw_a, yaw_a + math.pi, yaw_a - math.pi),
               key=lambda a: abs(math.remainder(a - radial, 2 * math.pi)))
     prims, z_t = _transit(state, T_now, start, yaw, speed)
@@ -840,7 +843,7 @@ def plan_wipe(call: SkillCall, state: PlanState, T_now: Mat4 | None) -> SkillPla
         exclude = ()
         targets = frozenset()
     speed = min(_speed(call), 0.12)
-    yaw = _radial_yaw(*centre)
+    yaw = radial_yaw(*centre)
     radial = np.array([math.cos(yaw), math.sin(yaw)])  # strokes along the towel's long side
     z = surface + held.tcp_above_bottom_m
     prims, z_t = _transit(state, T_now, centre, yaw, speed, exclude=exclude)

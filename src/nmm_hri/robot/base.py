@@ -70,6 +70,9 @@ class Robot(Device, abc.ABC):
     """connect, act, read state, disconnect. Use as a context manager."""
 
     home_joints: tuple[float, ...] = Q_HOME
+    # the objects the running primitive is meant to touch (the executor sets it before each
+    # one); a robot that watches its contacts (the simulated arm) flags any other
+    allowed_contacts: frozenset[str] = frozenset()
 
 
     # kinematics (shared by every UR3e)
@@ -120,6 +123,10 @@ class Robot(Device, abc.ABC):
     @abc.abstractmethod
     def stop(self) -> None:
         """Halt at once (safe to call from another thread or a callback)."""
+
+    def clear_stop(self) -> None:
+        """Forget a stop() that came while idle, so the next program is not aborted by it
+        (the executor calls it when a program starts); nothing to forget by default."""
 
     def move_home(self, speed: float = 1.0) -> None:
         self.move_joints(self.home_joints, speed=speed)

@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from nmm_hri.errors import NmmHriError
+from nmm_hri.motion.skills import radial_yaw  # objects lie as the grasps approach them
 from nmm_hri.sim.scene import KINDS, PlacedObject, SceneSpec
 
 MIN_RADIUS_M = 0.20
@@ -45,10 +46,6 @@ class LayoutError(NmmHriError):
     """An unknown layout name, or no valid random layout was found."""
 
 
-def radial_yaw(x: float, y: float) -> float:
-    # boxes (towel, rubbish) lie with their long side pointing at the base, so the fingers,
-    # which close tangentially, close across their short side
-    return math.atan2(y, x)
 
 
 def default_layout(seed: int = 0) -> SceneSpec:

@@ -420,9 +420,8 @@ class WorldThread(threading.Thread):
 
     def _req_stop(self, source: str = "button") -> None:
         if not self.system.busy:
-            clear = getattr(self.system.robot, "clear_stop", None)
-            if clear is not None:
-                clear()  # nothing was moving: the flag must not halt the next program
+            # nothing was moving: the flag must not halt the next program
+            self.system.robot.clear_stop()
         self._pending_run = None
         self._reset()
         if self._view.phase == "stopped":  # a program was halted: its view stays
