@@ -357,3 +357,26 @@ def test_a_misheard_word_becomes_the_command_word_it_sounds_like_where_one_goes(
     # a marker or a word where no command word goes is never repaired
     assert "colour:white" not in kinds("hand me the cup, wait, not the cup, the bowl")
     assert kinds("pause, pause") == []
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("pour the bottle in the green bowl, and then pour the red cup in too finish",
+     [("pick", "bottle"), ("pour", "bowl_green"), ("pick", "cup_red"), ("pour", "bowl_green")]),
+    ("clean the plate, no, don't do that. push it towards me finish", [("push", "plate")]),
+    ("never mind the cups, just chuck the rubbish away finish", [("pick", "rubbish"),
+                                                                ("throw", None)]),
+    ("it would be lovely if you could wipe the table when you get a moment finish",
+     [("clean", None)]),
+    ("pour it into the green bowl, tilt it about seventy degrees finish",
+     [("pour", "bowl_green")]),
+])
+def test_places_and_objects_carried_over(text: str, expect) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect
+    if "seventy" in text:
+        assert got[0][2]["angle_deg"] == 70
+
+
+def test_doing_it_oneself_is_a_cancel() -> None:
+    assert steps("give me the red cup. oh, don't bother, I'll get it myself")[0] == "cancelled"

@@ -53,6 +53,7 @@ _ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixt
 _NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlative"))
 # what to ask when the speaker left a part open (understanding's "open" tokens)
 _OPEN_QUESTIONS = {"place": "you took the place back: where should it go?",
+                   "where": "where should it go?",
                    "repeat": "the same again with which object?"}
 
 # where the person is assumed to be when no ray says (across the table from the robot)
@@ -163,6 +164,8 @@ class CommandFuser:
         self._used: set[int] = set()
         self._dropped: set[int] = set()
         self._previous: _Draft | None = None  # the draft resolved before this one
+        self._last_place: _Slot | None = None  # ... and the last place a step named
+        self._place_filled = False  # the draft being resolved took that place
         self._reset()
 
     def _reset(self) -> None:
@@ -313,7 +316,8 @@ class CommandFuser:
         if kind == "prep":
             self._after_prep = True
             self._last_kind = kind
-            if self._drafts and self._index == len(self.reading.tokens) - 1:
+            ahead = self.reading.tokens[self._index + 1:self._index + 2]
+            if self._drafts and (not ahead or ahead[0].kind not in _NP_KINDS | {"it"}):
                 self._drafts[-1].open_place = True  # "put the blue cup in the..."
             return
         landmark = self._in_landmark
@@ -655,13 +659,18 @@ class CommandFuser:
         last_step: list[tuple[str, str | None, tuple[tuple[str, ParamValue], ...]]] = []
         self._chosen = []
         self._previous = None
+        self._last_place = None
         for draft in self._drafts:
             resolved = self._accounted(draft, previous_grasp)
             self._previous = draft
+            self._last_place = next((s for s in reversed(draft.slots) if s.after_prep and
+                                     s.said), self._last_place)
             self._chosen.extend(sub.object_id for sub, _, _ in resolved if sub.object_id)
             step = [(sub.action, sub.object_id, sub.metrics) for sub, _, _ in resolved]
+            picked_before = {s[1] for s in last_step if s[0] == "pick"}
             if (step and last_step and step[-1] == last_step[-1] and not draft.after_connector
-                    and not draft.again_of and all(s[0] == "pick" for s in step[:-1])):
+                    and not draft.again_of and all(s[0] == "pick" and s[1] in picked_before
+                                                   for s in step[:-1])):
                 continue  # said twice ("throw the rubbish, throw the rubbish away")
             last_step = step
             for sub, problem, cands in resolved:
@@ -706,6 +715,7 @@ class CommandFuser:
         the small bowl silently). Slots left out on purpose (the bin of a throw, "that"
         meaning the held object) are marked as dropped by _resolve_draft."""
         self._used, self._dropped = set(), set()
+        self._place_filled = False
         out = self._resolve_draft(draft, previous_grasp)
         used = [s for s in draft.slots if id(s) in self._used]
         objects = {sub.object_id for sub, _, _ in out if sub.object_id}
@@ -715,10 +725,10 @@ class CommandFuser:
         unused_quantities = [q for q in draft.quantities
                              if not any(m in self._metric_names(draft, out)
                                         for m in self.lexicon.quantities.get(q, {}))]
-        if draft.open_place and not draft.taken_back and out and \
+        if draft.open_place and not draft.taken_back and out and not self._place_filled and \
                 self.vocab.actions[out[-1][0].action].object_role == "target" and \
                 not any(s.after_prep for s in draft.slots):
-            draft = dataclasses.replace(draft, taken_back="place")
+            draft = dataclasses.replace(draft, taken_back="where")
         if draft.taken_back and out:
             sub, _, cands = out[-1]
             out[-1] = (sub, _OPEN_QUESTIONS.get(draft.taken_back, "what did you mean?"), cands)
@@ -772,6 +782,12 @@ class CommandFuser:
             slots = [*slots[1:], slots[0]]
             slots[-1].after_prep = True
         previous = self._previous
+        if draft.open_place and len(slots) == 1 and not slots[0].after_prep and \
+                self._last_place is not None and action.object_role == "target":
+            # "pour some cereal in the bowl, ... then pour the milk in": in the same place
+            slots = [slots[0], self._last_place]
+            self._dropped.add(id(self._last_place))
+            self._place_filled = True
         if draft.place_back and len(slots) == 1 and previous is not None \
                 and action.object_role == "target":
             # "push the plate away and then put the bottle on it": on what the step before moved

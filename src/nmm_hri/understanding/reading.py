@@ -37,10 +37,10 @@ CONNECTORS = frozenset(("and", "then", "after", "afterwards", "also", "plus"))
 PREPOSITIONS = frozenset(("in", "into", "onto", "on", "inside", "over"))
 _SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "before", "while",
                            "whilst", "as", "so", "though", "although", "unless", "until",
-                           "where"))
+                           "where", "when"))
 _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take"))
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
-                             "unless", "although", "though", "where"))
+                             "unless", "although", "though", "where", "when"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
@@ -52,7 +52,7 @@ _DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
 # cancels that, with a new object or place after them, correct instead ("actually no, in the
 # green bowl")
 _CORRECTING_CANCELS = frozenset(("actually no", "no actually"))
-_FORGET = frozenset(("forget", "forget about"))
+_FORGET = frozenset(("forget", "forget about", "never mind", "never you mind"))
 
 
 @dataclass(frozen=True)
@@ -561,7 +561,8 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
             continue
         if tok.kind == "action" and out:
             start = max((n for n, t in enumerate(out) if t.kind == "action"), default=None)
-            if start is not None and not any(t.kind == "connector" for t in out[start:]):
+            if start is not None and not any(t.kind in ("connector", "repair", "cancel")
+                                             for t in out[start:]):
                 said = out[start + 1:]
                 nxt = tokens[k + 1] if k + 1 < len(tokens) else None
                 if out[start].value in _MOVES | {"pass"} and tok.value in _MOVES and \
@@ -570,6 +571,9 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
                     # "move the plate, push it": the second verb says the first again
                     out[start] = tok
                     continue
+                if out[start].value == tok.value and nxt is not None and nxt.kind == "it" \
+                        and said:
+                    continue  # "pour it into the white cup, tilt it about seventy degrees"
                 if out[start].value == "throw" and tok.value == "pass" and said:
                     out[start] = tok  # "sling the box over to me": to a person is a hand-over
                     continue
@@ -752,12 +756,20 @@ def apply_structure(tokens: list[Token], notes: list[str],
     for i in range(len(tokens) - 1, -1, -1):
         if tokens[i].kind == "cancel":
             after = tokens[i + 1:]
-            if any(t.kind == "action" for t in after):
-                notes.append(f"{tokens[i].value!r}: what came before was called off")
-                tokens = after
-            elif after and after[0].kind in NP_KINDS and tokens[i].value in _FORGET:
+            if after and after[0].kind in NP_KINDS and tokens[i].value in _FORGET:
                 # "and the blue one... no, forget the blue one": that object is taken back
                 tokens = tokens[:i] + [Token("negation", "not", tokens[i].word)] + after
+            elif any(t.kind == "action" for t in after):
+                notes.append(f"{tokens[i].value!r}: what came before was called off")
+                before = tokens[:i]
+                if any(t.kind == "it" for t in after) and not any(
+                        t.kind in NP_KINDS for t in after):
+                    # "clean the big bowl, no, don't do that. push it towards me": it = the bowl
+                    last = max((k for k, t in enumerate(before) if t.kind == "action"),
+                               default=None)
+                    if last is not None:
+                        after = _apply_repair(before[last:], after, notes)
+                tokens = after
             elif any(t.kind in NP_KINDS for t in after) and (
                     not tokens[i].word.text.rstrip().endswith((",", ".", "!", "?", "-", "…"))
                     or tokens[i].value in _CORRECTING_CANCELS):
