@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -66,6 +66,31 @@ class HeardFragment:
 
     samples: npt.NDArray[np.float32]
     text: str
+
+
+@runtime_checkable
+class StreamingBackend(Protocol):
+    """The methods of a backend that decodes while the person speaks (pocketsphinx);
+    end_stream() only finishes the search, so the final words come just after the segment
+    closes."""
+
+    def start_stream(self, context: SpeechContext) -> None: ...
+
+    def feed_stream(self, samples: npt.NDArray[np.float32]) -> str:
+        """Feed 16 kHz mono float32 samples; the current best hypothesis (partial text)."""
+        ...
+
+    def end_stream(self) -> list[RawWord]: ...
+
+
+@runtime_checkable
+class HearingBackend(Protocol):
+    """The method of a backend that hears the utterance's earlier fragments again as context
+    (Whisper with audio_context) and returns its free reading of each clip."""
+
+    def recognise_heard(self, samples: npt.NDArray[np.float32], context: SpeechContext,
+                        previous: str = "", before: tuple[HeardFragment, ...] = ()
+                        ) -> tuple[list[RawWord], str]: ...
 
 
 # --------------------------------------------------------------------------- whisper

@@ -25,7 +25,14 @@ import numpy.typing as npt
 from nmm_hri.messages import AudioChunk, Word
 from nmm_hri.speech.align import get_aligner, spoken_tokens
 from nmm_hri.speech.audio import SAMPLE_RATE_HZ, AudioError, resample, to_mono
-from nmm_hri.speech.backends import Backend, HeardFragment, RawWord, get_backend
+from nmm_hri.speech.backends import (
+    Backend,
+    HeardFragment,
+    HearingBackend,
+    RawWord,
+    StreamingBackend,
+    get_backend,
+)
 from nmm_hri.speech.context import SpeechContext
 from nmm_hri.speech.repair import VocabularyRepair
 from nmm_hri.speech.vad import VadConfig, VadEvent, VoiceActivityDetector
@@ -91,11 +98,17 @@ class StreamingRecogniser:
         self._buffer_t = 0.0  # stream time of _buffer[0]
         self._segment = 0
         self._last_partial = 0.0
-        self._streaming = self.config.incremental and hasattr(self.backend, "start_stream")
+        # the backend's optional capabilities, typed (None: it has not got them)
+        self._stream: StreamingBackend | None = self.backend \
+            if self.config.incremental and isinstance(self.backend, StreamingBackend) else None
+        self._streaming = self._stream is not None
         self._history: list[Word] = []  # final words of the current utterance (context)
         # the current utterance's fragments, for a backend that hears them again as context
         self._heard: list[HeardFragment] = []
-        self._audio_context = bool(getattr(self.backend, "audio_context", False))
+        self._hearing: HearingBackend | None = self.backend \
+            if getattr(self.backend, "audio_context", False) \
+            and isinstance(self.backend, HearingBackend) else None
+        self._audio_context = self._hearing is not None
         self._stream_t0: float | None = None  # stream time the open backend stream began
         self._fed_until = 0.0
         self._prev_end = -1e9  # stream time where the last decoded segment's audio ended
@@ -141,7 +154,8 @@ class StreamingRecogniser:
         return events
 
     def _abort_stream(self) -> None:
-        self.backend.end_stream()  # type: ignore[attr-defined]
+        assert self._stream is not None  # a stream is open only on a streaming backend
+        self._stream.end_stream()
         self._stream_t0 = None
 
     def run(self, chunks: Iterable[AudioChunk]) -> Iterator[WordEvent]:
@@ -172,9 +186,9 @@ class StreamingRecogniser:
             self._heard.clear()
         previous = " ".join(w.raw or w.text for w in self._history[-12:])
         heard: HeardFragment | None = None
-        if self._audio_context:
-            raw, free = self.backend.recognise_heard(  # type: ignore[attr-defined]
-                audio, self.context, previous, tuple(self._heard))
+        if self._hearing is not None:
+            raw, free = self._hearing.recognise_heard(audio, self.context, previous,
+                                                      tuple(self._heard))
             heard = HeardFragment(audio.copy(), free) if raw and free else None
         else:
             raw = self.backend.recognise(audio, self.context, previous)
@@ -193,15 +207,16 @@ class StreamingRecogniser:
 
     def _feed_stream(self) -> list[WordEvent]:
         """Push new audio of the open segment into a streaming backend; partial words."""
-        backend = self.backend
+        backend = self._stream
+        assert backend is not None
         now = self._buffer_t + len(self._buffer) / SAMPLE_RATE_HZ
         if self._stream_t0 is None:
             self._stream_t0 = max(self._buffer_t, self._segment_start(self.vad.speech_start))
             self._fed_until = self._stream_t0
-            backend.start_stream(self.context)  # type: ignore[attr-defined]
+            backend.start_stream(self.context)
         audio, _ = self._slice(self._fed_until, now)
         self._fed_until = now
-        text = backend.feed_stream(audio) if len(audio) else ""  # type: ignore[attr-defined]
+        text = backend.feed_stream(audio) if len(audio) else ""
         every = self.config.partial_every_s
         if not every or not text or now - self._last_partial < every:
             return []
@@ -217,9 +232,10 @@ class StreamingRecogniser:
         assert self._stream_t0 is not None and self._t0 is not None
         end = seg.t_speech_end + self.config.vad.pad_s
         audio, _ = self._slice(self._fed_until, end)
+        assert self._stream is not None
         if len(audio):
-            self.backend.feed_stream(audio)  # type: ignore[attr-defined]
-        raw = self.backend.end_stream()  # type: ignore[attr-defined]
+            self._stream.feed_stream(audio)
+        raw = self._stream.end_stream()
         offset = self._t0 + self._stream_t0
         self._stream_t0 = None
         words = [Word(r.text, offset + r.t_start, offset + max(r.t_end, r.t_start),
