@@ -350,9 +350,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from nmm_hri.demo import run_demo
+    from nmm_hri.system import active_config
 
     ok: bool = run_demo(Path(args.out), scenarios=args.scenario, video=not args.no_video,
-                        speech=args.speech, planner=args.planner, pointing=args.pointing)
+                        speech=args.speech or active_config().speech, planner=args.planner,
+                        pointing=args.pointing)
     return 0 if ok else 1
 
 
@@ -372,8 +374,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="folder for the video and JSON log")
     p.add_argument("--scenario", action="append", help="run only this scenario (repeatable)")
     p.add_argument("--no-video", action="store_true", help="skip rendering the video")
-    p.add_argument("--speech", choices=["auto", "asr", "text"], default="auto",
-                   help="asr: a synthesised voice through the real ASR; text: scripted words")
+    p.add_argument("--speech", choices=["auto", "asr", "text"], default=None,
+                   help="asr: a synthesised voice through the real ASR; text: scripted words "
+                        "(default: the config file's speech, else auto)")
     p.add_argument("--planner", choices=["auto", "local", "rules"], default="auto",
                    help="local: the bundled language model; rules: the rule compiler")
     p.add_argument("--pointing", choices=["auto", "perception", "truth"], default="auto",
