@@ -435,3 +435,34 @@ def test_stop_mid_motion_shows_stopped_everywhere_and_the_next_command_starts_cl
     p.click("#candidates button.cancel")
     wait_phase(ui, "idle")
     assert ui.errors == []
+
+
+def test_a_spoken_stop_halts_the_arm_mid_motion_with_no_button_held(
+        page_hearing: Any, served: Served) -> None:
+    """"Listen for stop" on, mid-motion: Chromium's fake microphone says "stop" (Piper's
+    voice) and the keyword spotter halts the arm; the level meter moved."""
+    spotter = served.get("/api/info")["stop_words"]
+    if not spotter["available"]:
+        pytest.skip(f"no stop-word spotter: {spotter['reason']}")
+    ui, _ = page_hearing("stop")
+    p = ui.page
+    assert p.is_visible("#always") and not p.is_checked("#always")
+    wait_phase(ui, "idle", "done", "stopped")
+    tap(p, "cup_red")
+    wait_phase(ui, "listening")
+    tap(p, "plate")
+    p.wait_for_function("nmm.view.selected.length === 2")
+    p.fill("#text", "pick this and put it there")
+    p.press("#text", "Enter")
+    wait_phase(ui, "confirm")
+    heard = len(spotter["heard"])
+    p.click("#confirm")
+    p.wait_for_function("nmm.phase === 'moving' && nmm.header.arm_speed > 0.2",
+                        timeout=60000)
+    p.check("#always")  # the microphone opens; its file says "stop" after a second
+    wait_phase(ui, "stopped", timeout_s=30)
+    assert served.get("/api/info")["stop_words"]["heard"][heard:] == ["stop"]
+    assert "Stopped" in p.inner_text("#outcome")
+    assert p.evaluate("nmm.levelMax") > 0.02, "the level meter never moved"
+    p.uncheck("#always")
+    assert ui.errors == []

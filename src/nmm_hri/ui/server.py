@@ -23,6 +23,7 @@ from nmm_hri.cli_args import UsageError, check_port_free, port, positive_float, 
 from nmm_hri.errors import NmmHriError
 from nmm_hri.ui.hub import FRAME, Hub
 from nmm_hri.ui.speech_service import SpeechService, detect
+from nmm_hri.ui.stop_words import StopSpotter
 from nmm_hri.ui.voice import SpokenFeedback
 from nmm_hri.ui.world_thread import UiConfig, WorldThread
 
@@ -50,7 +51,8 @@ def _require() -> None:
 
 
 def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
-               voice: SpokenFeedback | None = None) -> Any:
+               voice: SpokenFeedback | None = None,
+               stop_words: StopSpotter | None = None) -> Any:
     """The FastAPI application for a running world thread."""
     from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
     from fastapi.responses import FileResponse, JSONResponse, Response
@@ -85,11 +87,18 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
         return voice.status() if voice is not None else {
             "available": False, "voice": None, "reason": "not configured"}
 
+    def stop_words_status() -> dict[str, Any]:
+        if stop_words is None:
+            return {"available": False, "reason": "not configured", "heard": []}
+        return {"available": stop_words.running, "reason": stop_words.reason,
+                "heard": [w for _, w in stop_words.heard], "samples": stop_words.samples}
+
     @app.get("/api/info")
     async def info() -> Any:
         return JSONResponse({"ready": world.ready.is_set(), "error": world.error,
                              "info": world.info, "speech": speech.status(),
-                             "voice": voice_status(), "examples": _examples()})
+                             "voice": voice_status(), "stop_words": stop_words_status(),
+                             "examples": _examples()})
 
     @app.get("/api/stats")
     async def stats() -> Any:
@@ -127,6 +136,7 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
         await socket.send_text(json.dumps({"type": "hello", "info": world.info,
                                            "speech": speech.status(),
                                            "voice": voice_status(),
+                                           "stop_words": stop_words_status(),
                                            "examples": _examples(), "error": world.error}))
         for old in history[-100:]:  # for the technical view's event log only
             await socket.send_text(json.dumps({**old, "replay": True}, default=str))
@@ -154,6 +164,8 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
                     break
                 if msg.get("bytes") is not None:
                     speech.add_pcm16(msg["bytes"])
+                    if stop_words is not None:  # "stop" at any time, not only at the end
+                        stop_words.feed(msg["bytes"])
                 elif msg.get("text") is not None:
                     request = _parse(msg["text"])
                     if request.get("type") == "voice":
@@ -244,11 +256,19 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
     if world.error:
         raise UiError(f"the simulated world did not start: {world.error}")
     speech.warm_up()
-    app = create_app(world, hub, speech, feedback)
+
+    def spoken_stop(word: str) -> None:
+        world.stop_now("word")
+        hub.publish_event({"type": "event", "kind": "notice",
+                           "payload": {"text": f"heard '{word}': STOP"}})
+
+    stop_words = StopSpotter(spoken_stop)
+    app = create_app(world, hub, speech, feedback, stop_words)
     print(f"NMM-HRI web interface: http://{host}:{port}/  (Ctrl-C to quit)", flush=True)
     try:
         uvicorn.run(app, host=host, port=port, log_level=log_level, ws="websockets-sansio")
     finally:
+        stop_words.close()
         feedback.close()
         world.shutdown()
         world.join(5)

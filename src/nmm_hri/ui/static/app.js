@@ -303,64 +303,104 @@
   });
 
   // ------------------------------------------------------------------ microphone
+  // The microphone is open while the talk button is held, and all the time when "Listen
+  // for stop" is on: every chunk goes to the server, whose keyword spotter halts the arm
+  // on "stop" / "freeze" / "halt" at once; only what is said while the button is held is a
+  // command. The meter shows the level of each ~100 ms chunk.
   const mic = { stream: null, ctx: null, node: null, src: null, sink: null, on: false,
-    available: false };
-  async function micStart() {
-    if (mic.on) return;
-    if (!mic.available) return;
+    open: false, opening: null, available: false };
+  nmm.level = 0; nmm.levelMax = 0;
+  function showLevel(pcm) {
+    let sum = 0;
+    for (let i = 0; i < pcm.length; i++) sum += pcm[i] * pcm[i];
+    const rms = Math.sqrt(sum / Math.max(1, pcm.length)) / 32768;
+    nmm.level = Math.min(1, rms * 4);
+    nmm.levelMax = Math.max(nmm.levelMax, nmm.level);
+    $("level").value = nmm.level;
+  }
+  async function openMic() {
+    if (mic.open) return true;
+    if (mic.opening) return mic.opening;
     if (!navigator.mediaDevices || !navigator.mediaDevices.getUserMedia) {
       $("micstatus").textContent = "This browser gives no microphone here (it needs https or localhost).";
-      return;
+      return false;
     }
-    try {
-      // no automatic gain: it over-amplified and clipped the first word of a command
-      // (the recogniser copes with level); echo cancellation keeps the robot's own voice out
-      mic.stream = await navigator.mediaDevices.getUserMedia({ audio: { channelCount: 1,
-        echoCancellation: true, noiseSuppression: false, autoGainControl: false } });
-      mic.ctx = new (window.AudioContext || window.webkitAudioContext)();
-      await mic.ctx.audioWorklet.addModule("/static/mic-worklet.js");
-      mic.src = mic.ctx.createMediaStreamSource(mic.stream);
-      mic.node = new AudioWorkletNode(mic.ctx, "pcm16-capture",
-        { processorOptions: { targetRate: 16000 } });
-      mic.node.port.onmessage = (e) => {
-        if (ws && ws.readyState === WebSocket.OPEN) { ws.send(e.data); nmm.audioChunks = (nmm.audioChunks || 0) + 1; }
-      };
-      mic.src.connect(mic.node);
-      // Firefox renders only what reaches the output: a silent path keeps the node pulled
-      mic.sink = mic.ctx.createGain();
-      mic.sink.gain.value = 0;
-      mic.node.connect(mic.sink).connect(mic.ctx.destination);
-      if (mic.ctx.state !== "running") {  // it never runs without a sound device
-        await Promise.race([mic.ctx.resume(), new Promise((ok) => setTimeout(ok, 2000))]);
-        if (mic.ctx.state !== "running")
-          throw new Error("the browser's audio does not start (is there a sound device?)");
+    mic.opening = (async () => {
+      try {
+        // no automatic gain: it over-amplified and clipped the first word of a command
+        // (the recogniser copes with level); echo cancellation keeps the robot's voice out
+        mic.stream = await navigator.mediaDevices.getUserMedia({ audio: { channelCount: 1,
+          echoCancellation: true, noiseSuppression: false, autoGainControl: false } });
+        mic.ctx = new (window.AudioContext || window.webkitAudioContext)();
+        await mic.ctx.audioWorklet.addModule("/static/mic-worklet.js");
+        mic.src = mic.ctx.createMediaStreamSource(mic.stream);
+        mic.node = new AudioWorkletNode(mic.ctx, "pcm16-capture",
+          { processorOptions: { targetRate: 16000 } });
+        mic.node.port.onmessage = (e) => {
+          showLevel(new Int16Array(e.data));
+          if (ws && ws.readyState === WebSocket.OPEN) { ws.send(e.data); nmm.audioChunks = (nmm.audioChunks || 0) + 1; }
+        };
+        mic.src.connect(mic.node);
+        // Firefox renders only what reaches the output: a silent path keeps the node pulled
+        mic.sink = mic.ctx.createGain();
+        mic.sink.gain.value = 0;
+        mic.node.connect(mic.sink).connect(mic.ctx.destination);
+        if (mic.ctx.state !== "running") {  // it never runs without a sound device
+          await Promise.race([mic.ctx.resume(), new Promise((ok) => setTimeout(ok, 2000))]);
+          if (mic.ctx.state !== "running")
+            throw new Error("the browser's audio does not start (is there a sound device?)");
+        }
+        mic.open = true;
+        return true;
+      } catch (err) {
+        $("micstatus").textContent = "The microphone does not work here: " + err.message;
+        closeMic();
+        return false;
+      } finally {
+        mic.opening = null;
       }
-      mic.on = true;
-      send({ type: "mic_start" });
-      $("mic").setAttribute("aria-pressed", "true");
-      $("mic").textContent = "Listening: let go to send";
-    } catch (err) {
-      $("micstatus").textContent = "The microphone does not work here: " + err.message;
-      micCleanup();
-    }
+    })();
+    return mic.opening;
   }
-  function micCleanup() {
+  function closeMic() {
     if (mic.src) mic.src.disconnect();
     if (mic.node) mic.node.disconnect();
     if (mic.sink) mic.sink.disconnect();
     if (mic.stream) mic.stream.getTracks().forEach((t) => t.stop());
     if (mic.ctx) mic.ctx.close();
     mic.stream = mic.ctx = mic.node = mic.src = mic.sink = null;
+    mic.open = false;
+    $("level").value = 0;
+  }
+  async function micStart() {
+    if (mic.on || !mic.available) return;
+    if (!(await openMic())) { micReleased(); return; }
+    mic.on = true;
+    send({ type: "mic_start" });
+    $("mic").setAttribute("aria-pressed", "true");
+    $("mic").textContent = "Listening: let go to send";
+  }
+  function micReleased() {
     mic.on = false;
     $("mic").setAttribute("aria-pressed", "false");
     $("mic").textContent = "Hold to talk";
+    if (!$("always").checked) closeMic();
   }
   function micStop() {
     if (!mic.on) return;
-    micCleanup();
+    micReleased();
     send({ type: "mic_stop" });
     $("micstatus").textContent = "Recognising...";
   }
+  $("always").addEventListener("change", async () => {
+    if ($("always").checked) {
+      if (await openMic()) $("micstatus").textContent = "Listening for “stop”.";
+      else $("always").checked = false;
+    } else {
+      if (!mic.on) closeMic();
+      $("micstatus").textContent = "";
+    }
+  });
   nmm.micStart = micStart; nmm.micStop = micStop;
   const micBtn = $("mic");
   micBtn.addEventListener("pointerdown", (ev) => {
@@ -512,6 +552,7 @@
       fillExamples(msg.examples || []);
       showSpeech(msg.speech);
       showVoice(msg.voice);
+      showStopWords(msg.stop_words);
       showStages(msg.info);
       showError(msg.error);
       return;
@@ -544,6 +585,10 @@
       micBtn.disabled = false;
       micBtn.hidden = false;
     }
+  }
+  function showStopWords(sw) {
+    if (!sw) return;
+    $("alwaysrow").hidden = !sw.available;
   }
   function fillExamples(list) {
     const sel = $("example");
