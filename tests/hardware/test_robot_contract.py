@@ -111,3 +111,12 @@ def test_gripper_opens_and_closes(robot: Robot) -> None:
     with robot:
         assert robot.set_gripper(0.06) == pytest.approx(0.06, abs=0.004)
         assert robot.set_gripper(0.0) <= 0.004
+
+
+def test_every_registered_robot_is_under_this_contract() -> None:
+    """The composition root's robot registry offers only kinds this contract covers."""
+    from nmm_hri.system import ROBOTS, make_robot
+
+    covered = {"sim": "sim", "ur": "rtde-fake"}  # registry name -> the fixture's param
+    assert set(ROBOTS) == set(covered), "a new robot kind: add it to the robot fixture"
+    assert isinstance(make_robot("ur:10.0.0.2"), URRTDERobot)  # nothing connects yet
