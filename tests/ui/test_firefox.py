@@ -216,3 +216,54 @@ def test_firefox_microphone_streams_audio(firefox: Bidi, served: Served) -> None
         ff.click("#cancel" if ff.js("nmm.state") == "confirm" else "#candidates button.cancel")
         ff.wait("nmm.state === 'idle'")
     assert ff.console_errors() == []
+
+
+class _FirefoxPage:
+    """The few Playwright page calls the simple-view checks use, over WebDriver BiDi."""
+
+    def __init__(self, bidi: Bidi, width: int, height: int) -> None:
+        self.bidi = bidi
+        self.viewport_size = {"width": width, "height": height}
+
+    def evaluate(self, expression: str) -> Any:
+        return self.bidi.js(expression)
+
+    def add_script_tag(self, content: str) -> None:  # evaluated as a script, not a tag
+        res = self.bidi.cmd("script.evaluate", {"expression": content, "awaitPromise": False,
+                                                "target": {"context": self.bidi.context}})
+        assert res.get("type") != "exception", res
+
+    def wait_for_timeout(self, ms: float) -> None:
+        time.sleep(ms / 1000)
+
+
+@pytest.mark.parametrize("size", [(1280, 800), (390, 844)])
+def test_firefox_one_screen_plain_words_and_axe_at_both_sizes(firefox: Bidi,
+                                                              size: tuple[int, int]) -> None:
+    from .test_simple_view import AXE, assert_plain, axe_check, one_screen
+
+    if not AXE.exists():
+        pytest.skip(f"axe-core is not installed at {AXE}: `make test` installs it")
+    ff = firefox
+    width, height = size
+    ff.cmd("browsingContext.setViewport", {"context": ff.context,
+                                           "viewport": {"width": width, "height": height}})
+    page = _FirefoxPage(ff, width, height)
+    ff.wait("['idle', 'done', 'stopped'].indexOf(nmm.phase) >= 0")
+    time.sleep(0.3)
+    where = f"firefox {width}x{height}"
+    one_screen(page, f"{where} idle")
+    assert_plain(page, f"{where} idle")
+    violations = axe_check(page, f"{where} idle")
+    ff.js("nmm.send({type: 'text', text: 'pick the cup'})")
+    ff.wait("nmm.phase === 'question'")
+    time.sleep(0.3)
+    one_screen(page, f"{where} question")
+    assert_plain(page, f"{where} question")
+    violations += axe_check(page, f"{where} question")
+    ff.click("#candidates button.cancel")
+    ff.wait("nmm.phase === 'idle'")
+    ff.cmd("browsingContext.setViewport", {"context": ff.context,
+                                           "viewport": {"width": 1280, "height": 980}})
+    assert violations == [], "\n".join(violations)
+    assert ff.console_errors() == []
