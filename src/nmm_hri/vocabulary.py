@@ -124,6 +124,8 @@ class Vocabulary:
     colours: dict[str, tuple[str, ...]]
     control: dict[str, tuple[str, ...]]
     speeds_m_s: dict[str, float]
+    # the answers to a yes/no question ("yes", "no"): words of the dialogue, not commands
+    answers: dict[str, tuple[str, ...]] = field(default_factory=dict)
     _lookup: dict[str, tuple[str, str]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -217,11 +219,15 @@ def load_vocabulary(actions_path: Path | None = None, vocabulary_path: Path | No
         for name, spec in vocab_raw.get("classes", {}).items()
     }
     speeds = {k: float(v) for k, v in actions_raw.get("speeds", {}).items()}
+    # a user's vocabulary written before [answers] existed keeps the packaged yes/no words
+    answers_raw = vocab_raw.get("answers") or \
+        tomllib.loads(_data_text("vocabulary.toml")).get("answers", {})
     return Vocabulary(
         actions=_parse_actions(actions_raw, str(actions_path or "actions.toml")),
         classes=classes,
         colours={k: tuple(v) for k, v in vocab_raw.get("colours", {}).items()},
         control={k: tuple(v) for k, v in vocab_raw.get("words", {}).items()},
+        answers={k: tuple(str(w).lower() for w in v) for k, v in answers_raw.items()},
         speeds_m_s=speeds,
     )
 

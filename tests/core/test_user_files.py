@@ -120,3 +120,19 @@ def test_a_bad_user_file_is_exit_2_naming_the_file(tmp_path: Path, args: list[st
                     env={k: v.format(tmp=tmp) for k, v in env.items()})
     assert proc.returncode == 2, proc.stdout[-300:] + proc.stderr
     assert says.format(tmp=tmp) in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_the_yes_and_no_words_are_the_vocabulary_s(tmp_path: Path) -> None:
+    from nmm_hri.ui.dialogue import is_no, is_yes
+
+    assert is_yes("okay go ahead") and is_no("no, don't") and not is_yes("yes no")
+    text = (DATA / "vocabulary.toml").read_text(encoding="utf-8")
+    assert "[answers]" in text
+    mine = tmp_path / "vocabulary.toml"
+    mine.write_text(text.replace('yes = ["yes",', 'yes = ["ja", "yes",'))
+    use_config(with_data_files(SystemConfig(), vocabulary=mine))
+    assert is_yes("ja bitte")
+    older = tmp_path / "older.toml"  # a copy made before [answers]: the packaged words stay
+    older.write_text(text[:text.index("[answers]")])
+    use_config(with_data_files(SystemConfig(), vocabulary=older))
+    assert is_yes("yes please") and is_no("nope") and not is_yes("ja")

@@ -13,9 +13,6 @@ from dataclasses import dataclass
 from nmm_hri.messages import CommandSequence, SceneState, SubCommand, Word
 from nmm_hri.vocabulary import Vocabulary, default_vocabulary, split_tokens
 
-YES_WORDS = frozenset({"yes", "yeah", "yep", "ok", "okay", "confirm", "go", "sure", "do"})
-NO_WORDS = frozenset({"no", "nope", "cancel", "don't", "abort"})
-
 
 @dataclass(frozen=True)
 class Question:
@@ -59,13 +56,18 @@ def answer_object(text: str, candidates: Sequence[str], scene: SceneState,
     return pool[0].id if len(pool) == 1 else None
 
 
+def _answers(kind: str) -> frozenset[str]:
+    """The yes or no words of the vocabulary in use (vocabulary.toml's [answers])."""
+    return frozenset(default_vocabulary().answers.get(kind, ()))
+
+
 def is_yes(text: str) -> bool:
     tokens = split_tokens(text)
-    return bool(tokens) and tokens[0] in YES_WORDS and not (set(tokens) & NO_WORDS)
+    return bool(tokens) and tokens[0] in _answers("yes") and not (set(tokens) & _answers("no"))
 
 
 def is_no(text: str) -> bool:
-    return bool(set(split_tokens(text)) & NO_WORDS)
+    return bool(set(split_tokens(text)) & _answers("no"))
 
 
 def _pronouns(vocab: Vocabulary) -> frozenset[str]:
