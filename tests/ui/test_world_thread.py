@@ -150,3 +150,29 @@ def test_the_page_state_goes_question_confirm_moving_stopped(
     assert all(s["status"] == "pending" for s in v["steps"]), v["steps"]
     wt.submit("cancel")
     _wait(lambda: wt.state == "idle", 20)
+
+
+def test_the_carer_can_have_only_risky_motions_asked_about(
+        world: tuple[WorldThread, Hub]) -> None:
+    wt, hub = world
+    _wait(lambda: wt.state == "idle", 20)
+    wt.submit("confirm_mode", mode="risky")
+    _wait(lambda: wt.confirm_mode == "risky", 10)
+    wt.submit("text", text="pick the red cup and pour it into the green bowl")
+    _wait(lambda: _view(hub).get("phase") in ("confirm", "question", "refused"), 30)
+    assert _view(hub)["phase"] == "confirm", _view(hub)["headline"]  # a pour: asked
+    wt.submit("cancel")
+    _wait(lambda: wt.state == "idle", 20)
+    results = len(_events(hub, "result_view"))
+    wt.submit("text", text="home")  # no risk: it runs without a question
+    _wait(lambda: len(_events(hub, "result_view")) > results, 60)
+    assert _events(hub, "result_view")[-1]["status"] == "succeeded"
+    _wait(lambda: wt.state == "idle", 20)
+    wt.submit("confirm_mode", mode="always")
+    wt.submit("text", text="home")
+    _wait(lambda: _view(hub).get("phase") == "confirm", 30)  # asked again
+    wt.submit("cancel")
+    _wait(lambda: wt.state == "idle", 20)
+    wt.submit("confirm_mode", mode="sometimes")  # not a mode: said, and nothing changes
+    _wait(lambda: "unknown confirm mode" in _view(hub).get("notice", "").lower(), 10)
+    assert wt.confirm_mode == "always"

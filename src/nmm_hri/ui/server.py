@@ -219,6 +219,8 @@ def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> N
             world.submit("tap", u=float(msg.get("u", -1)), v=float(msg.get("v", -1)))
     elif kind in ("confirm", "cancel"):
         world.submit(kind)
+    elif kind == "confirm_mode":
+        world.submit("confirm_mode", mode=str(msg.get("mode", "")))
     elif kind == "act":
         world.submit("act", name=str(msg.get("name", "")))
     elif kind == "mic_start":

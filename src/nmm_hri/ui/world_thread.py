@@ -121,6 +121,8 @@ class WorldThread(threading.Thread):
         self._stop_words = frozenset(self.vocab.control.get("stop", ("stop",)))
         self.info: dict[str, Any] = {}
         self._view = PageView()  # what the page shows now (see ui/view.py)
+        # ask before every motion (always), only before a risky one (risky), or never
+        self.confirm_mode = "always" if config.confirm else "never"
 
     # ------------------------------------------------------------------ any thread
     def submit(self, kind: str, **payload: Any) -> None:
@@ -473,6 +475,22 @@ class WorldThread(threading.Thread):
                         if n == 1 else f"You chose {name} as well. Now say or type what to "
                         "do.")
 
+    def _req_confirm_mode(self, mode: str) -> None:
+        """The carer's choice: ask before every motion, or only before a risky one."""
+        if mode not in CONFIRM_MODES:
+            self._notice(f"unknown confirm mode {mode!r}")
+            return
+        self.confirm_mode = mode
+        self.info = {**self.info, "confirm_mode": mode}
+        self._publish_state()
+
+    def _asks_first(self, program: list[dict[str, Any]]) -> bool:
+        if self.confirm_mode == "always":
+            return True
+        if self.confirm_mode == "risky":
+            return any(step.get("skill") in RISKY_SKILLS for step in program)
+        return False
+
     def _req_text(self, text: str) -> None:
         self._words_in(text, None)
 
@@ -641,7 +659,7 @@ class WorldThread(threading.Thread):
         self._fill_view(outcome, view, j, transcript, scene)
         # a program that rests on a word the recogniser was unsure of is read back and
         # waits for a yes, even where programs otherwise run without asking
-        ask = self.config.confirm or outcome.read_back is not None
+        ask = self._asks_first(j["program"] or []) or outcome.read_back is not None
         said = _spoken_outcome(outcome.verdict, view, ask, scene)
         if outcome.verdict is Verdict.OK and outcome.read_back is not None:
             said = f"{outcome.read_back} {said}"
@@ -755,6 +773,10 @@ class WorldThread(threading.Thread):
             self._set_state("idle", f"It did not work: {result.message}", phase="failed")
 
 
+CONFIRM_MODES = ("always", "risky", "never")
+# what "only before risky motions" asks about: liquid poured, things thrown, the arm
+# reaching to the person (a read-back of an unsure word is asked in every mode)
+RISKY_SKILLS = frozenset({"pour", "throw", "hand_over"})
 READY = "Ready. Tap an object, or say or type what to do."
 _PHASE_OF = {"starting": "idle", "idle": "idle", "listening": "listening",
              "acting": "listening", "clarify": "question", "confirm": "confirm",

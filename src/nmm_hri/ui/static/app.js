@@ -24,6 +24,7 @@
     ws.onopen = () => {
       nmm.connected = true;
       if (voiceBox.checked) send({ type: "voice", on: true });  // after a reconnect
+      sendConfirmMode();
     };
     ws.onclose = () => {
       nmm.connected = false;
@@ -441,7 +442,7 @@
   // ------------------------------------------------------------------ carer settings
   // per person, on this device (localStorage): read aloud, speaking speed, text size
   const SETTINGS_KEY = "nmm-hri.settings";
-  const DEFAULTS = { speak: true, rate: 1, text: 112.5 };
+  const DEFAULTS = { speak: true, rate: 1, text: 112.5, confirm: "" };
   function loadAll() {
     try {
       const all = JSON.parse(localStorage.getItem(SETTINGS_KEY) || "{}");
@@ -457,6 +458,11 @@
     Object.assign(settings, s);
     speakBox.checked = !!s.speak;
     document.documentElement.style.fontSize = s.text === DEFAULTS.text ? "" : s.text + "%";
+    sendConfirmMode();
+  }
+  function sendConfirmMode() {  // the robot asks before every motion, or only risky ones
+    if (settings.confirm && ws && ws.readyState === WebSocket.OPEN)
+      send({ type: "confirm_mode", mode: settings.confirm });
   }
   function fillSettingsForm(name) {
     const s = settingsOf(name);
@@ -464,6 +470,7 @@
     $("setspeak").checked = !!s.speak;
     $("setrate").value = String(s.rate);
     $("settext").value = String(s.text);
+    $("setconfirm").value = s.confirm || "";
     const list = $("setusers");
     list.textContent = "";
     Object.keys(loadAll().users).forEach((u) => {
@@ -482,11 +489,12 @@
     const s = settingsOf(name);
     $("setspeak").checked = !!s.speak; $("setrate").value = String(s.rate);
     $("settext").value = String(s.text);
+    $("setconfirm").value = s.confirm || "";
   });
   $("setsave").addEventListener("click", () => {
     const name = $("setuser").value.trim();
     const s = { speak: $("setspeak").checked, rate: parseFloat($("setrate").value),
-      text: parseFloat($("settext").value) };
+      text: parseFloat($("settext").value), confirm: $("setconfirm").value };
     const all = loadAll();
     all.users[name] = s; all.current = name;
     try {
