@@ -380,3 +380,31 @@ def test_places_and_objects_carried_over(text: str, expect) -> None:
 
 def test_doing_it_oneself_is_a_cancel() -> None:
     assert steps("give me the red cup. oh, don't bother, I'll get it myself")[0] == "cancelled"
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("gie's the wee bowl, pet finish", None),  # (no small bowl here: only the reading)
+    ("pit the red cup intae the green bowl, would ye finish",
+     [("pick", "cup_red"), ("put", "bowl_green")]),
+    ("push the red cup to the left side, little bit finish", [("push", "cup_red")]),
+    ("put the red cup on the plate. then back home finish",
+     [("pick", "cup_red"), ("put", "plate"), ("home", None)]),
+    ("give me the red cup... no, I don't want it anymore", "cancelled"),
+    ("pour the bottle in the green bowl, put the bottle back, then the red cup, just a bit "
+     "finish", [("pick", "bottle"), ("pour", "bowl_green"), ("put_down", None),
+                ("pick", "cup_red"), ("pour", "bowl_green")]),
+])
+def test_dialect_fragments_and_what_a_step_repeats(text: str, expect) -> None:
+    status, got = steps(text)
+    if expect is None:
+        assert kinds(text)[:2] == ["action:pass", "superlative:smallest"]
+        return
+    if expect == "cancelled":
+        assert status == "cancelled", got
+        return
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect
+    if "left side" in text:
+        assert got[0][2] == {"direction": "left", "distance_m": 0.05}
+    if "just a bit" in text:
+        assert got[-1][2].get("angle_deg") == 30

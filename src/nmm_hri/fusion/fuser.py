@@ -337,8 +337,9 @@ class CommandFuser:
         elif ((np_start or kind in ("quantity", "amount")) and self._after_connector
                 and self._drafts and self._saturated()) or (
                     kind in _NP_KINDS and self._listed_step()):
-            # ellipsis: "... and the blue cup in the yellow one" repeats the last action
-            previous = self._drafts[-1]
+            # ellipsis: "... and the blue cup in the yellow one" repeats the last action (not
+            # a putting back: "pour the cereal in, put the box back, then the milk")
+            previous = next((d for d in reversed(self._drafts) if not d.back), self._drafts[-1])
             self._drafts.append(_Draft(action=previous.action, words=["(again)"],
                                        again_of=previous, after_connector=True))
             self._after_connector = False
@@ -472,7 +473,8 @@ class CommandFuser:
         said = [s for s in draft.slots if s.said]
         if role == "target":  # (a repeated step takes the target of the one it repeats)
             return len(said) >= 2 or (len(said) >= 1 and (draft.it or said[-1].after_prep
-                                                          or draft.again_of is not None))
+                                                          or draft.again_of is not None
+                                                          or draft.back))
         return len(said) >= 1 and (role in ("grasp", "contact", "area")
                                    or self.vocab.actions[draft.action].needs_held)
 

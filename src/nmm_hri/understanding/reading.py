@@ -38,7 +38,7 @@ PREPOSITIONS = frozenset(("in", "into", "onto", "on", "inside", "over"))
 _SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "before", "while",
                            "whilst", "as", "so", "though", "although", "unless", "until",
                            "where", "when"))
-_LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take"))
+_LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"))
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
                              "unless", "although", "though", "where", "when"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
