@@ -357,6 +357,7 @@ def test_a_misheard_word_becomes_the_command_word_it_sounds_like_where_one_goes(
     # a marker or a word where no command word goes is never repaired
     assert "colour:white" not in kinds("hand me the cup, wait, not the cup, the bowl")
     assert kinds("pause, pause") == []
+    assert "class:plate" not in kinds("move to the door")  # sounds like "tray", starts unlike it
 
 
 @pytest.mark.parametrize("text,expect", [

@@ -233,8 +233,8 @@ class _Reader:
         key = jellyfish.metaphone(text)
         same = set()
         for word, k in _metaphones(self.vocab):
-            if k != key:
-                continue
+            if k != key or word[0] != text[0]:
+                continue  # (the same first letter too: "the door" is no "tray")
             kind = (_typed(word, self.vocab) or ("", ""))[0]
             if (kind in ("class", "colour") and noun_place) or (kind == "action" and verb_place):
                 same.add(word)
