@@ -188,7 +188,8 @@ class InteractionSystem:
     def begin(self) -> SceneState:
         """Start listening for a new command with the scene as it is now."""
         self._scene = self.scene()
-        self._fuser = CommandFuser(self._scene.objects, config=self.fusion_config)
+        self._fuser = CommandFuser(self._scene.objects, config=self.fusion_config,
+                                   holding=self._scene.holding)
         self._emit("command_start", {"objects": [o.id for o in self._scene.objects],
                                      "holding": self._scene.holding})
         return self._scene

@@ -291,7 +291,8 @@ class FusionNode(Node):
 
         self.run = run
         self.scene = scene
-        self.fuser = CommandFuser(scene.objects) if scene is not None else None
+        self.fuser = (CommandFuser(scene.objects, holding=scene.holding) if scene is not None
+                      else None)
         self.pending: deque[Word] = deque()
         self.watermark = float("-inf")
         self.eos: dict[str, dict[str, Any]] = {}
