@@ -409,3 +409,35 @@ def test_dialect_fragments_and_what_a_step_repeats(text: str, expect) -> None:
         assert got[0][2] == {"direction": "left", "distance_m": 0.05}
     if "just a bit" in text:
         assert got[-1][2].get("angle_deg") == 30
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("Rubbish. Bin.", [("pick", "rubbish"), ("throw", None)]),
+    ("Red cup. Plate.", [("pick", "cup_red"), ("put", "plate")]),
+    ("Cup. Red one. Here.", [("pick", "cup_red"), ("pass", None)]),
+    ("Right. Red cup on the plate. Go.", [("pick", "cup_red"), ("put", "plate")]),
+    ("pick up the rubbish, bin it finish", [("pick", "rubbish"), ("throw", None)]),
+    ("the green bowl, not the yellow one, put the red cup in the green bowl finish",
+     [("pick", "cup_red"), ("put", "bowl_green")]),
+    ("the rubbish there, would you throw it away finish", [("pick", "rubbish"),
+                                                          ("throw", None)]),
+])
+def test_terse_fragments_and_things_said_first(text: str, expect) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect
+
+
+def test_a_measure_the_step_cannot_use_is_asked_about() -> None:
+    status, got = steps("the rubbish, about 16 cm from the plate. Bin it.")
+    assert status == "clarify"
+
+
+def test_a_noun_said_after_pointing_at_another_thing_is_no_disagreement() -> None:
+    # the arm still on the red cup as "plate" starts: the plate is the only plate
+    ws = words("put the red cup on the plate finish")
+    rays = rays_at("cup_red", 0.2, 2.3)  # from "the" to just after "on"
+    seq = fuse(ws, rays, SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [
+        ("pick", "cup_red"), ("put", "plate")]

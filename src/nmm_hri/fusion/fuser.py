@@ -315,6 +315,7 @@ class CommandFuser:
             kind, value = "pronoun", "it"  # "slide it towards me" while pointing at it
         if kind == "prep":
             self._after_prep = True
+            self._in_landmark = None  # "the cup next to the towel, on the plate"
             self._last_kind = kind
             ahead = self.reading.tokens[self._index + 1:self._index + 2]
             if self._drafts and (not ahead or ahead[0].kind not in _NP_KINDS | {"it"}):
@@ -571,6 +572,14 @@ class CommandFuser:
         return slot
 
     def _pronoun(self, token: str, word: Word) -> None:
+        pre = self._pre_slot
+        if token in ("there", "here") and self._before_step and pre is not None and (
+                pre.cls or pre.colour) and self._prev_kind in ("class", "colour", "one"):
+            # "the rubbish there, would you throw it away": where it is, not where it goes
+            if pre.pronoun is None:
+                pre.pronoun, pre.t_start, pre.t_end = token, word.t_start, word.t_end
+                self._pronouns.append((token, word.t_start, word.t_end))
+            return
         slot = self._slot_for("pronoun")
         slot.pronoun, slot.t_start, slot.t_end = token, word.t_start, word.t_end
         if token in ("there", "here"):
@@ -633,6 +642,11 @@ class CommandFuser:
             self._ignored.append(tok.value)
             return
         metric = _UNIT_METRIC[unit_group]
+        if metric not in self.vocab.actions[draft.action].defaults and draft.action not in (
+                "put", "pick"):  # (a put may become a push, a pick a hand-over)
+            draft.quantities.append("amount")
+            draft.quantity_words.setdefault("amount", f"{tok.value} {tok.unit or ''}".strip())
+            return
         value = tok.amount
         draft.metrics[metric] = value / 100.0 if metric == "distance_m" else value
         if metric == "passes":
@@ -805,9 +819,11 @@ class CommandFuser:
                 slots = said_before[-1:]
                 self._dropped.add(id(said_before[-1]))
         if draft.pre is not None and len(slots) >= 2 and slots[0] is draft.pre:
-            # "cereal first: tip some from the box into the bowl": the box, said twice
+            # "cereal first: tip some from the box into the bowl", "the yellow bowl, put the
+            # red cup in the yellow bowl": the thing said first is said again in the step
             pre_obj = self._resolve_slot(draft.pre, exclude=None).object_id
-            if pre_obj is not None and self._restates(slots[1], draft.pre, {pre_obj}):
+            if pre_obj is not None and any(self._restates(s, draft.pre, {pre_obj})
+                                           and s.pronoun is None for s in slots[1:]):
                 self._dropped.add(id(slots[0]))
                 slots = slots[1:]
         if draft.action == "put_down" and slots and slots[-1].after_prep and \
@@ -1056,6 +1072,12 @@ class CommandFuser:
                     f"which do you mean?")
         return ""
 
+    def _rays_during(self, t_start: float, t_end: float) -> list[PointingRay]:
+        """Rays while a word is said, no margin."""
+        lo = bisect.bisect_left(self._ray_times, t_start)
+        hi = bisect.bisect_right(self._ray_times, t_end)
+        return self._rays[lo:hi]
+
     def _rays_at(self, t_start: float, t_end: float) -> list[PointingRay]:
         """Rays of the pointing gesture around a pronoun: the window at the word, grown to
         the steady hold around it (more frames average out more noise)."""
@@ -1115,11 +1137,15 @@ class CommandFuser:
             if len(cands) == 1:
                 only = Candidate(cands[0].id, 0.0)
                 conflict = ""
-                if rays and described is None:
-                    near = resolve_deictic(rays, cands, max_distance_m=math.inf,
+                # the words name one object: only an arm on another *while* the noun is said
+                # disagrees ("put the cup@cup_red in the bowl": the arm still on the cup as
+                # "bowl" starts is the gesture before, not another bowl)
+                during = self._rays_during(*slot.noun_t) if slot.noun_t is not None else []
+                if during and described is None:
+                    near = resolve_deictic(during, cands, max_distance_m=math.inf,
                                            min_separation=0.0)
                     if near.candidates:
-                        conflict = self._conflict(rays, near.candidates[0], what)
+                        conflict = self._conflict(during, near.candidates[0], what)
                 if conflict:  # "the red cup" while pointing at the blue one
                     return _Resolved(None, (only,), conflict)
                 return _Resolved(cands[0].id, (only,), "")
@@ -1136,7 +1162,8 @@ class CommandFuser:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
         tapped = self._tap_for.get(id(slot))
-        if tapped is None and slot.pronoun in ("that", "those") and (slot.cls or slot.colour) \
+        if tapped is None and slot.pronoun in ("that", "those", "there") and (
+                slot.cls or slot.colour) \
                 and slot.t_start is not None and \
                 slot.t_end is not None and not self._points_at_something(slot.t_start, slot.t_end):
             # "would you set that cup down": not pointing, "that" is only "the"

@@ -260,7 +260,7 @@ class _Reader:
         while i < len(texts):
             word = self.raw[i].word
             if i == 0 and texts[i] in ("right", "ok", "okay", "alright", "now") and \
-                    word.text.rstrip().endswith((",", "...", "…", "-")):
+                    word.text.rstrip().endswith((",", "...", "…", "-", ".", "!")):
                 i += 1  # "right, um... put the blue cup": a start, not a direction
                 continue
             if texts[i] in _DROPPED_CLAUSES and i > 0:
@@ -278,7 +278,7 @@ class _Reader:
                 "cancel": _match(texts, i, lex.cancel, longest),
                 "repair": _match(texts, i, lex.repair, longest),
                 "negation": _match(texts, i, lex.negation, longest),
-                "phrase": _match(texts, i, lex.phrases, longest),
+                "phrase": _match(texts[:self._phrase_end(i)], i, lex.phrases, longest),
             }
             best = max(sizes.values())
             if best > 1 or (best == 1 and (sizes["phrase"] == 1
@@ -420,7 +420,8 @@ class _Reader:
         starts, before the thing, as a verb, is a throw."""
         out = list(tokens)
         for k, tok in enumerate(out[:-1]):
-            starts = k == 0 or out[k - 1].kind in ("connector", "repair")
+            starts = k == 0 or out[k - 1].kind in ("connector", "repair") or out[
+                k - 1].word.text.rstrip().endswith((",", ".", ";", "!"))  # "..., bin it"
             if tok.kind == "class" and tok.value == "bin" and starts and \
                     out[k + 1].kind in ("pronoun", "colour", "class", "one", "it"):
                 out[k] = Token("action", "throw", tok.word)
@@ -443,6 +444,17 @@ class _Reader:
                 return self._light_verbs(tokens[:light] + [moved] + tokens[light + 1:k]
                                          + tokens[k + 1:])
         return tokens
+
+    def _phrase_end(self, i: int) -> int:
+        """Where a phrase starting at raw token i must end: at the first word the recogniser
+        closed with punctuation ("the rubbish, bin it" holds no "rubbish bin"; the markers
+        "no, don't" and "wait, no" may run over a comma)."""
+        for n in range(i, len(self.raw)):
+            last_of_word = n + 1 == len(self.raw) or self.raw[n + 1].word is not self.raw[n].word
+            if last_of_word and self.raw[n].word.text.rstrip().endswith(
+                    (",", ".", ";", ":", "!", "?", "…", "-")):
+                return n + 1
+        return len(self.raw)
 
     def _clauses(self) -> list[int]:
         """The clause of each raw token: a clause ends at punctuation (the recogniser's
@@ -933,10 +945,23 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     to_me = any(t.kind == "control" and t.value == "toward_user"
                 and t.word.text.lower().strip(",.!?") != "me" for t in segment)  # "to me"
     first = tokens[0].word
+    spans = _np_spans(segment)
+    last = segment[spans[-1][0]:spans[-1][1]] if spans else []
+    here = bool(segment) and (segment[-1].kind, segment[-1].value) == ("pronoun", "here")
     if has_np and target:
         action = "pour" if amount else "put"
     elif has_np and to_me:
         action = "pass"
+    elif first_action is None and len(spans) >= 2 and here:
+        action = "pass"  # "Cup. Blue one. Here.": bring it here
+        tokens = tokens[:-1]
+    elif first_action is None and len(spans) == 2 and [t.kind for t in last] == ["class"] \
+            and last[0].word.text.rstrip().endswith((".", "!")) and \
+            segment[spans[0][1] - 1].word.text.rstrip().endswith((".", ",", "!")):
+        # "Rubbish. Bin." / "Cup by the bottle. Plate.": the thing, then where it goes
+        a1 = spans[1][0]
+        tokens = [*tokens[:a1], Token("prep", "in", last[0].word), *tokens[a1:]]
+        action = "put"
     else:
         return tokens
     notes.append(f"no action said: read as {action}")
