@@ -441,3 +441,15 @@ def test_a_noun_said_after_pointing_at_another_thing_is_no_disagreement() -> Non
     assert seq.status is FusionStatus.COMPLETE, seq.reason
     assert [(s.action, s.object_id) for s in seq.subcommands] == [
         ("pick", "cup_red"), ("put", "plate")]
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("Bottle. Back a bit.", [("push", "bottle")]),
+    ("pass me the red cup, then the blue cup, then home finish",
+     [("pick", "cup_red"), ("pass", None), ("pick", "cup_blue"), ("pass", None),
+      ("home", None)]),
+])
+def test_a_direction_alone_is_a_push_and_a_hand_over_is_no_wish_after_then(text, expect) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect

@@ -311,6 +311,7 @@ class CommandFuser:
     def _token(self, tok: Token) -> None:
         kind, value, word = tok.kind, tok.value, tok.word
         self._prev_kind = self._last_kind
+        after_connector = self._after_connector  # (as it was before this token)
         if kind == "it" and self._it_is_pointed(word):
             kind, value = "pronoun", "it"  # "slide it towards me" while pointing at it
         if kind == "prep":
@@ -357,7 +358,7 @@ class CommandFuser:
             wish = self._drafts[-1] if self._drafts else None
             opened = _Draft(action=value, words=[word.text],
                             after_connector=self._after_connector)
-            if wish is not None and not self._after_connector and wish.action == "pass" \
+            if wish is not None and not after_connector and wish.action == "pass" \
                     and value != "pass" and any(s.said for s in wish.slots):
                 # "I need the cup poured into the bowl": the wish frames the step
                 self._drafts.pop()

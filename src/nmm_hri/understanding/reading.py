@@ -952,6 +952,9 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
         action = "pour" if amount else "put"
     elif has_np and to_me:
         action = "pass"
+    elif first_action is None and has_np and any(
+            t.kind == "control" and t.value in ("left", "right", "away") for t in segment):
+        action = "push"  # "Bottle. Back a bit.": moved along the table, that way
     elif first_action is None and len(spans) >= 2 and here:
         action = "pass"  # "Cup. Blue one. Here.": bring it here
         tokens = tokens[:-1]
