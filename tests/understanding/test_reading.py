@@ -453,3 +453,15 @@ def test_a_direction_alone_is_a_push_and_a_hand_over_is_no_wish_after_then(text,
     status, got = steps(text)
     assert status == "complete", got
     assert [(a, o) for a, o, _ in got] == expect
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("fetch this cup and leave it on that plate", [("pick", "cup_red"), ("put", "plate")]),
+    ("hold this cup for me", [("pick", "cup_red")]),  # holding is the request
+])
+def test_a_fetch_for_a_put_is_a_pick(text: str, expect) -> None:
+    ws = words(text)
+    rays = rays_at("cup_red", 0.2, 1.6) + rays_at("plate", 2.4, 3.6)
+    seq = fuse(ws, rays, SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == expect

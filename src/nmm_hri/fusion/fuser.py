@@ -122,6 +122,7 @@ class _Draft:
     back: bool = False  # "put the bottle back": where it came from
     quantities: list[str] = field(default_factory=list)  # size words, read by the action
     quantity_words: dict[str, str] = field(default_factory=dict)  # ... as said ("a drop")
+    measure_words: dict[str, str] = field(default_factory=dict)  # metric -> "16 centimetres"
     again_of: _Draft | None = None  # ellipsis: "... and the blue one": the step it repeats
     after_connector: bool = False  # opened after "and" / "then"
     pre: _Slot | None = None  # an object said before the action ("the red cup, pick it up")
@@ -358,7 +359,19 @@ class CommandFuser:
             wish = self._drafts[-1] if self._drafts else None
             opened = _Draft(action=value, words=[word.text],
                             after_connector=self._after_connector)
-            if wish is not None and not after_connector and wish.action == "pass" \
+            step = []
+            for later in self.reading.tokens[self._index + 1:]:
+                if later.kind in ("connector", "action"):
+                    break
+                step.append(later)
+            own = sum(1 for n, t in enumerate(step) if t.kind in ("class", "one") or (
+                t.kind == "pronoun" and (n + 1 == len(step)
+                                         or step[n + 1].kind not in ("class", "one"))))
+            frames = not after_connector or (value != "home" and (
+                any(t.kind == "it" for t in step) or own <= 1))
+            # ("fetch this cup and place it on the plate": a fetch for a put is a pick;
+            # "pass me the box, then the milk, then home": two hand-overs and a rest)
+            if wish is not None and frames and wish.action == "pass" \
                     and value != "pass" and any(s.said for s in wish.slots):
                 # "I need the cup poured into the bowl": the wish frames the step
                 self._drafts.pop()
@@ -643,15 +656,11 @@ class CommandFuser:
             self._ignored.append(tok.value)
             return
         metric = _UNIT_METRIC[unit_group]
-        if metric not in self.vocab.actions[draft.action].defaults and draft.action not in (
-                "put", "pick"):  # (a put may become a push, a pick a hand-over)
-            draft.quantities.append("amount")
-            draft.quantity_words.setdefault("amount", f"{tok.value} {tok.unit or ''}".strip())
-            return
         value = tok.amount
         draft.metrics[metric] = value / 100.0 if metric == "distance_m" else value
         if metric == "passes":
             draft.metrics[metric] = int(value)
+        draft.measure_words.setdefault(metric, f"{tok.value} {tok.unit or ''}".strip())
         draft.words.append(tok.value)
 
     # ------------------------------------------------------------------ closing
@@ -750,6 +759,12 @@ class CommandFuser:
             sub, _, cands = out[-1]
             out[-1] = (sub, _OPEN_QUESTIONS.get(draft.taken_back, "what did you mean?"), cands)
             return out
+        takes = self._metric_names(draft, out)
+        unused_measures = [m for m in draft.measure_words if m not in takes and m not in (
+            "direction", "near", "speed")]
+        if unused_measures:  # "16 cm further from me. Bin it.": a throw takes no distance
+            unused_quantities = [*unused_quantities, "measure"]
+            draft.quantity_words.setdefault("measure", draft.measure_words[unused_measures[0]])
         if (left or unused_quantities) and out and not any(problem for _, problem, _ in out):
             quantity = unused_quantities[0] if unused_quantities else ""
             what = (f"the {self._slot_words(left[0])}" if left

@@ -407,7 +407,7 @@ class _Reader:
             pick = out[before[-1]] if before else None
             said = pick.word.text.lower().strip(",.!?") if pick is not None else ""
             if pick is not None and pick.value == "pick" and \
-                    said not in ("pick", "lift", "raise") and not any(
+                    said in ("grab", "get", "snag", "nab", "take") and not any(
                     t.kind == "action" and t.word.t_start > pick.word.t_start
                     and t.word.t_start <= word.t_start for t in out):
                 out[before[-1]] = Token("action", "pass", pick.word)
@@ -940,7 +940,9 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
         segment = tokens
     has_np = any(t.kind in NP_KINDS for t in segment)
     target = any(t.kind == "prep" and k + 1 < len(segment) and segment[k + 1].kind in NP_KINDS
-                 for k, t in enumerate(segment))
+                 and (first_action is None or any(u.kind in NP_KINDS for u in segment[:k])
+                      or any(u.kind == "it" for u in segment))
+                 for k, t in enumerate(segment))  # (before "then ...", the thing itself too)
     amount = any(t.kind in ("quantity", "amount") for t in segment)
     to_me = any(t.kind == "control" and t.value == "toward_user"
                 and t.word.text.lower().strip(",.!?") != "me" for t in segment)  # "to me"
@@ -952,7 +954,8 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
         action = "pour" if amount else "put"
     elif has_np and to_me:
         action = "pass"
-    elif first_action is None and has_np and any(
+    elif first_action is None and len(spans) == 1 and not any(
+            t.kind in ("connector", "it") for t in segment) and any(
             t.kind == "control" and t.value in ("left", "right", "away") for t in segment):
         action = "push"  # "Bottle. Back a bit.": moved along the table, that way
     elif first_action is None and len(spans) >= 2 and here:
