@@ -41,9 +41,10 @@ class Speaker(Protocol):
 
 
 class ScriptedSpeaker:
-    """Words at scripted times (no audio): the fallback when no ASR is installed."""
+    """Words at scripted times (no audio): `--speech text`, and the fallback when no ASR
+    is installed (best_speaker then names the reason)."""
 
-    name = "scripted text (no ASR installed)"
+    name = "scripted text (--speech text: no audio, no ASR)"
 
     def __init__(self, word_s: float = 0.32, gap_s: float = 0.08) -> None:
         self.word_s, self.gap_s = word_s, gap_s

@@ -199,3 +199,10 @@ def test_a_plan_that_no_longer_verifies_never_moves(system) -> None:
     assert "does not verify again" in result.message and "cup_red moved" in result.message
     assert system.executor.first_motion_t is None
     assert abs(system.world.data.qpos[:6] - q_before).max() < 1e-3
+
+
+def test_speech_text_says_it_was_chosen_not_that_asr_is_missing() -> None:
+    from nmm_hri.demo import best_speaker
+
+    assert "no ASR installed" not in best_speaker("text").name
+    assert "--speech text" in best_speaker("text").name
