@@ -19,9 +19,6 @@ import itertools
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
-import jellyfish
-from rapidfuzz.distance import Levenshtein
-
 from nmm_hri.messages import SceneObject, Word
 from nmm_hri.understanding.lexicon import Lexicon, Phrase, default_lexicon
 from nmm_hri.vocabulary import (
@@ -153,6 +150,13 @@ def _command_words(vocab: Vocabulary) -> tuple[str, ...]:
     return cached[1]
 
 
+def _edits(a: str, b: str) -> int:
+    """Levenshtein distance, stopping at 2 (rapidfuzz, loaded when first needed)."""
+    from rapidfuzz.distance import Levenshtein
+
+    return int(Levenshtein.distance(a, b, score_cutoff=1))
+
+
 _METAPHONES: dict[int, tuple[Vocabulary, tuple[tuple[str, str], ...]]] = {}
 
 
@@ -160,6 +164,8 @@ def _metaphones(vocab: Vocabulary) -> tuple[tuple[str, str], ...]:
     """(word, Metaphone key) of the command words, worked out once per vocabulary."""
     cached = _METAPHONES.get(id(vocab))
     if cached is None or cached[0] is not vocab:
+        import jellyfish  # (only when a word needs repair: a fast start for every command)
+
         keys = tuple((w, jellyfish.metaphone(w)) for w in _command_words(vocab) if w.isalpha())
         cached = _METAPHONES[id(vocab)] = (vocab, keys)
     return cached[1]
@@ -230,6 +236,8 @@ class _Reader:
             or (_typed(prev, self.vocab) or ("", ""))[0] in ("class", "colour")  # "cereal bocks"
         verb_place = (i == 0 or prev in CONNECTORS or self.raw[i - 1].word.text.rstrip(
             ).endswith((",", ".", "!", "?", "-"))) and nxt in _DETERMINERS | {"up", "it", "me"}
+        import jellyfish
+
         key = jellyfish.metaphone(text)
         same = set()
         for word, k in _metaphones(self.vocab):
@@ -246,7 +254,7 @@ class _Reader:
         if len(text) < 3 or not text.isalpha():
             return None
         close = {w for w in _command_words(self.vocab)
-                 if Levenshtein.distance(text, w, score_cutoff=1) <= 1}
+                 if _edits(text, w) <= 1}
         return close.pop() if len(close) == 1 else None
 
     # -------------------------------------------------------------- 1 + 2: typed tokens
