@@ -465,3 +465,48 @@ def test_a_fetch_for_a_put_is_a_pick(text: str, expect) -> None:
     seq = fuse(ws, rays, SCENE.objects)
     assert seq.status is FusionStatus.COMPLETE, seq.reason
     assert [(s.action, s.object_id) for s in seq.subcommands] == expect
+
+
+@pytest.mark.parametrize("text,expect", [
+    # a word broken off is no word: "gr-", "b-", "yel-"
+    ("pick up the the gr- the green, the green bottle", [("pick", "bottle")]),
+    ("put it on the b- on the bowl, no, on the plate", [("put", "plate")]),
+    # "t'" is Yorkshire for "the"
+    ("Give t'table a wipe, it's mucky", [("clean", None)]),
+    # the wipe fetches its towel: a pick of it before the wipe is no step
+    ("take the blue towel and wipe the red cup.", [("clean", "cup_red")]),
+    ("nab the rag and give the plate a once-over", [("clean", "plate")]),
+    # "a small bit" is a little, never the rubbish ("bit")
+    ("push the bottle over towards me a small bit", [("push", "bottle")]),
+    # what it is, not which one: "was a wedding present", "they're a pair"
+    ("hand me the green bowl, it was a wedding present", [("pick", "bowl_green"), ("pass", None)]),
+    # a colour-only correction after "in the bin" corrects the thing, the bin has no colour
+    ("yeet the red cup in the bin, nah wait, my bad, the blue one",
+     [("pick", "cup_blue"), ("throw", None)]),
+])
+def test_broken_words_dialect_tools_and_descriptions(text: str, expect) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect
+
+
+def test_a_target_named_by_colour_is_the_one_that_can_take_it() -> None:
+    # a blue cup and a blue towel: only the cup can be poured into; the held cup is no target
+    seq = fuse(words("pour it into the blue one"), [], SCENE.objects, holding="cup_red")
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [("pour", "cup_blue")]
+    # a pick names no target: two blue things stay a question
+    assert fuse(words("pick up the blue one"), [], SCENE.objects).status is FusionStatus.CLARIFY
+
+
+@pytest.mark.parametrize("text", [
+    "pick up the blue cup, put it on the plate, then, cancel all of that.",
+    "take the milk and pour it in the bowl. No. I do not want it any more.",
+])
+def test_a_late_cancel_of_everything_said(text: str) -> None:
+    assert understand(words(text), SCENE.objects).cancelled
+
+
+def test_off_the_edge_is_refused() -> None:
+    assert understand(words("push the yellow bowl really far, right off the edge"),
+                      SCENE.objects).danger

@@ -705,6 +705,7 @@ class CommandFuser:
                     problems.append((problem, cands))
                 if sub.action == "pick" and sub.object_id:
                     previous_grasp = sub.object_id
+        subs = self._without_tool_picks(subs)
         common = dict(closed_by=closed_by, transcript=tuple(self._transcript),
                       ignored_words=tuple(self._ignored), pointed=self._pointed())
         if not subs:
@@ -722,6 +723,21 @@ class CommandFuser:
             return CommandSequence(tuple(subs), FusionStatus.CLARIFY, reason=problems[0][0],
                                    **common)  # type: ignore[arg-type]
         return CommandSequence(tuple(subs), FusionStatus.COMPLETE, **common)  # type: ignore[arg-type]
+
+    def _without_tool_picks(self, subs: list[SubCommand]) -> list[SubCommand]:
+        """"take the towel and wipe the plate": the wipe fetches its towel itself, so a pick
+        of the tool right before the step that uses it is no step of its own."""
+        classes = {o.id: o.cls for o in self.objects}
+        out: list[SubCommand] = []
+        for k, sub in enumerate(subs):
+            nxt = subs[k + 1] if k + 1 < len(subs) else None
+            if sub.action == "pick" and nxt is not None and sub.object_id is not None and \
+                    nxt.action in self.vocab.actions and \
+                    classes.get(sub.object_id) in self.vocab.actions[nxt.action].tools and \
+                    sub.object_id != self.holding:
+                continue
+            out.append(sub)
+        return out
 
     def _unknown_question(self, pointed: tuple[PointedAt, ...]) -> str:
         words = self.reading.unknown
@@ -1034,8 +1050,17 @@ class CommandFuser:
                 res = _Resolved(None, (), f"{draft.action} what? Point at it and say 'this'")
             out.append((self._sub(draft.action, None, res, metrics, draft.words), res.problem, ()))
             return out
-        exclude = previous_grasp if action.object_role == "target" else None
+        exclude = (previous_grasp or self.holding) if action.object_role == "target" else None
         res = self._resolve_slot(main, exclude=exclude)
+        if action.object_role == "target" and res.object_id is None and \
+                len(res.candidates) > 1 and main.cls is None and main.one_cls is None and \
+                main.pronoun is None:
+            # "pour it into the blue one" (a blue cup and a blue towel): only one can take it
+            kinds = ("container",) if "angle_deg" in action.defaults else ("container",
+                                                                            "surface")
+            fits = [c for c in res.candidates if any(self._is(c.object_id, k) for k in kinds)]
+            if len(fits) == 1:
+                res = _Resolved(fits[0].object_id, tuple(fits), "")
         if action.object_role == "area" and res.problem and main.cls in (None, "table") and \
                 main.colour is None and main.superlative is None and main.order is None:
             res = _Resolved(None, res.candidates, "")  # "clean here": the table itself

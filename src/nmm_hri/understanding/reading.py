@@ -82,8 +82,21 @@ class _Raw:
     word: Word
 
 
-def _raw_tokens(words: Sequence[Word]) -> list[_Raw]:
-    return [_Raw(t, w) for w in words for t in split_tokens(w.text)]
+def _raw_tokens(words: Sequence[Word], vocab: Vocabulary) -> list[_Raw]:
+    """The words as tokens. A word broken off ("the gr- the green cup", "b-") says nothing:
+    it is left out; "t'table" (Yorkshire) is "the table"."""
+    out: list[_Raw] = []
+    for w in words:
+        said = w.text.strip()
+        if said.endswith("-") and said[:-1].isalpha() and len(said) <= 5 and \
+                _typed(said[:-1].lower(), vocab) is None and said[:-1].lower() not in CONNECTORS:
+            continue
+        for t in split_tokens(w.text):
+            if t.startswith("t'") and len(t) > 2:
+                out += [_Raw("the", w), _Raw(t[2:], w)]
+            else:
+                out.append(_Raw(t, w))
+    return out
 
 
 # words said inside a phrase that leave it the same phrase ("could I possibly have")
@@ -174,11 +187,12 @@ def _metaphones(vocab: Vocabulary) -> tuple[tuple[str, str], ...]:
 class _Reader:
     def __init__(self, words: Sequence[Word], objects: Sequence[SceneObject],
                  vocab: Vocabulary, lexicon: Lexicon) -> None:
-        self.raw = _raw_tokens(words)
+        self.raw = _raw_tokens(words, vocab)
         self.texts = [r.text for r in self.raw]
         self.vocab, self.lex = vocab, lexicon
         self.classes, self.colours = _scene_words(objects)
         self.unknown: list[str] = []
+        self._described: set[int] = set()  # unknown words read as a description
         self.notes: list[str] = []
         self.danger = ""
         self.stopped = False
@@ -503,6 +517,14 @@ class _Reader:
         if prev not in _DETERMINERS and (prev in _COPULAS or prev.endswith("'s")):
             self.notes.append(f"'{text}' taken as a description")
             return True
+        before = self.texts[i - 2] if i > 1 else ""
+        if (prev in ("a", "an") and (before in _COPULAS or before.endswith("'s") or before in (
+                "they're", "you're", "we're"))) or (i - 1 in self._described and prev not in
+                                                    _DETERMINERS):
+            # "the yellow one was a wedding present", "they're a pair": what it is, not which
+            self._described.add(i)
+            self.notes.append(f"'{text}' taken as a description")
+            return True
         ids = self.clause
         size = ids.count(ids[i])
         if not self._commands_in(ids[i], ids) and (prev not in _DETERMINERS or size >= 4):
@@ -707,6 +729,10 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
         new_cls = {t.value for t in new_np if t.kind == "class"}
         same = [sp for sp in spans
                 if new_cls & {t.value for t in before[sp[0]:sp[1]] if t.kind == "class"}]
+        if not new_cls and len(spans) > 1 and any(
+                (t.kind, t.value) == ("class", "bin") for t in before[spans[-1][0]:spans[-1][1]]):
+            # "throw the red cup in the bin, no wait, the pink one": the bin has no colour
+            spans = spans[:-1]
         s0, s1 = same[-1] if same else spans[-1]
         old_np = before[s0:s1]
         if not any(t.kind == "class" for t in new_np):
