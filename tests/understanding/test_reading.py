@@ -510,3 +510,51 @@ def test_a_late_cancel_of_everything_said(text: str) -> None:
 def test_off_the_edge_is_refused() -> None:
     assert understand(words("push the yellow bowl really far, right off the edge"),
                       SCENE.objects).danger
+
+
+@pytest.mark.parametrize("text,holding,expect", [
+    # a bare class said again is the one said before in the command, or the one held
+    ("pick up the green bottle, pour a bit in the red cup, then give me the cup", None,
+     [("pick", "bottle"), ("pour", "cup_red"), ("pick", "cup_red"), ("pass", None)]),
+    ("empty that into the bin, and then bring the cup over to me", "cup_blue",
+     [("flush", None), ("pass", None)]),
+    # "the bowl, the one by the bin": the bowl by the bin
+    ("put it in the bowl, the one by the bin", "cup_red", [("put", "bowl_green")]),
+    # the same action again with only a measure is the step's measure
+    ("pour into the yellow bowl, tilt one hundred and ten degrees", "cup_red",
+     [("pour", "bowl_yellow")]),
+    # a word taken back at once is not asked about; "the cup, the red cup" is one thing
+    ("give me the spoon, no, cup, the red cup", None, [("pick", "cup_red"), ("pass", None)]),
+    # "the rid cup": a mishearing before a noun, although "rid" is in "get rid of"
+    ("pour a little into the rid cup", "bottle", [("pour", "cup_red")]),
+    # "I would like that you ...": the wish frames the hand-over, it is no second one
+    ("i would like that you give me the green bottle, please", None,
+     [("pick", "bottle"), ("pass", None)]),
+])
+def test_things_said_before_and_said_again(text: str, holding, expect) -> None:
+    seq = fuse(words(text), [], SCENE.objects, holding=holding)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == expect
+
+
+def test_a_correction_said_after_it_and_matched_by_its_kind_of_word() -> None:
+    # the marker after the correction; "big" corrects the thing said with a size
+    assert kinds("small cup on the plate. big one, I mean.")[:3] == [
+        "action:put", "superlative:biggest", "class:cup"]
+    # "the blue one" contrasts with the red cup, not with the bowl said with no colour
+    assert kinds("put the red cup in the bowl, no, the blue one")[:3] == [
+        "action:put", "colour:blue", "class:cup"]
+
+
+@pytest.mark.parametrize("text", ["throw the cup to me", "chuck the cup over here",
+                                  "throw this cup to the left"])
+def test_a_throw_with_a_direction_is_refused(text: str) -> None:
+    assert understand(words(text), SCENE.objects).danger
+    assert not understand(words("throw the rubbish away"), SCENE.objects).danger
+
+
+def test_a_bare_that_in_a_correction_is_where_the_arm_points() -> None:
+    ws = words("pour it in the cup, no, that")
+    seq = fuse(ws, rays_at("bowl_yellow", 2.3, 2.8), SCENE.objects, holding="bottle")
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [("pour", "bowl_yellow")]

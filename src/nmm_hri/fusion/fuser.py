@@ -987,7 +987,7 @@ class CommandFuser:
                 first = slots.pop(0)
                 res = self._resolve_slot(first, exclude=None)
                 self._used.add(id(first))
-                if res.object_id is None or res.object_id != previous_grasp:
+                if res.object_id is None or res.object_id != (previous_grasp or self.holding):
                     # ("pick that cup and pass it": the cup is in the gripper already)
                     out.append((self._sub("pick", first, res, {}, ["(implicit)"]),
                                 res.problem, res.candidates))
@@ -1199,6 +1199,12 @@ class CommandFuser:
                     if conflict:
                         return _Resolved(None, result.candidates[:1], conflict)
                     return _Resolved(result.object_id, result.candidates, "")
+            said_before = {o.id for o in cands if o.id == self.holding or o.id in self._chosen}
+            if len(said_before) == 1 and slot.colour is None and slot.superlative is None \
+                    and slot.order is None and slot.relation is None:
+                # "pour a bit in the red cup, then give us the cup": the cup said before
+                # (or the one in the gripper), not another one
+                return _Resolved(said_before.pop(), (), "")
             names = ", ".join(o.id for o in cands)
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")

@@ -209,8 +209,12 @@ class _Reader:
         for i, text in enumerate(self.texts):
             nxt = self.texts[i + 1] if i + 1 < len(self.texts) else ""
             verb_place = (i == 0 or self.texts[i - 1] in CONNECTORS) and nxt in _DETERMINERS
+            before_noun = i > 0 and self.texts[i - 1] in _DETERMINERS and (
+                _typed(nxt, self.vocab) or ("", ""))[0] == "class"  # ("the rid cup": no "get rid")
             if _typed(text, self.vocab) is not None or text in lex.fillers \
-                    or text in phrase_words or text in CONNECTORS or text in PREPOSITIONS \
+                    or (text in phrase_words and not (before_noun and (text,) not in lex.phrases)) \
+                    or text in CONNECTORS \
+                    or text in PREPOSITIONS \
                     or (is_number_word(text) and not (verb_place and text in lex.soundalike)) \
                     or text in lex.soundalike.values():
                 continue
@@ -517,6 +521,13 @@ class _Reader:
         if prev not in _DETERMINERS and (prev in _COPULAS or prev.endswith("'s")):
             self.notes.append(f"'{text}' taken as a description")
             return True
+        for n in (1, 2, 3):  # "the spoon - no - cup": the word is taken back at once
+            after = self.texts[i + 1 + n] if i + 1 + n < len(self.texts) else ""
+            if tuple(self.texts[i + 1:i + 1 + n]) in self.lex.repair and (
+                    after in _DETERMINERS or (_typed(after, self.vocab) or ("", ""))[0] in (
+                    "class", "colour")):
+                self.notes.append(f"'{text}' was corrected")
+                return True
         before = self.texts[i - 2] if i > 1 else ""
         if (prev in ("a", "an") and (before in _COPULAS or before.endswith("'s") or before in (
                 "they're", "you're", "we're"))) or (i - 1 in self._described and prev not in
@@ -733,9 +744,15 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
                 (t.kind, t.value) == ("class", "bin") for t in before[spans[-1][0]:spans[-1][1]]):
             # "throw the red cup in the bin, no wait, the pink one": the bin has no colour
             spans = spans[:-1]
+        if not new_cls and not same:
+            # "small bowl on the plate. big one, I mean": a size corrects the one said with
+            # a size, a colour the one said with a colour
+            mods = {t.kind for t in new_np if t.kind in ("colour", "superlative", "ordinal")}
+            same = [sp for sp in spans if mods & {t.kind for t in before[sp[0]:sp[1]]}]
         s0, s1 = same[-1] if same else spans[-1]
         old_np = before[s0:s1]
-        if not any(t.kind == "class" for t in new_np):
+        if not any(t.kind == "class" for t in new_np) and not all(
+                t.kind == "pronoun" for t in new_np):  # (a bare "no, that": where it points)
             cls = [t for t in old_np if t.kind == "class"]
             if cls and not any(t.kind == "relation" for t in new_np):
                 # "the blue one": the one is the class said before
@@ -930,6 +947,18 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
             merged = [*tokens[:a0], *(t if t.kind != "one" else second[0] for t in first),
                       *tokens[b1:]]
             return merge_appositions(merged, notes)
+        if [t.kind for t in second[:2]] == ["one", "relation"] and not any(
+                t.kind in ("relation", "pronoun") for t in first) and any(
+                t.kind == "class" for t in first):
+            # "in the bowl, the one by the bin": the bowl by the bin
+            notes.append("a second description of the same object")
+            return merge_appositions([*tokens[:a1], *second[1:], *tokens[b1:]], notes)
+        if [t.kind for t in first] == ["class"] and not any(
+                t.kind in ("pronoun", "relation") for t in second) and any(
+                (t.kind, t.value) == ("class", first[0].value) for t in second):
+            # "the cup, the red cup": the same thing said again, more exactly
+            notes.append("a second description of the same object")
+            return merge_appositions([*tokens[:a0], *tokens[b0:]], notes)
         heads = [t for t in second if t.kind in ("class", "pronoun", "relation")]
         if heads or not any(t.kind == "one" for t in second) or not any(
                 t.kind == "class" for t in first):
@@ -1049,6 +1078,50 @@ def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
     return repeat_steps(joined, notes)
 
 
+def _thrown_at_someone(tokens: list[Token]) -> str:
+    """"throw the cup to me", "chuck it over here": a throw with a direction is a throw at
+    a person or across the room, never into the bin."""
+    for k, tok in enumerate(tokens):
+        if (tok.kind, tok.value) != ("action", "throw"):
+            continue
+        for nxt in tokens[k + 1:]:
+            if nxt.kind in ("action", "connector"):
+                break
+            if nxt.kind == "control" and nxt.value in _DIRECTIONS - {"away"}:  # (throw away)
+                said = nxt.said or nxt.word.text
+                return f"{tok.word.text} ... {said}".lower().replace(",", "").strip(".!?")
+    return ""
+
+
+def trailing_repair(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"Small bowl on the plate. Big one, I mean.": a marker said after its correction
+    belongs before it (the sentence it ends is the repair)."""
+    if len(tokens) < 3 or tokens[-1].kind != "repair" or tokens[-2].kind == "repair":
+        return tokens
+    start = max((k + 1 for k, t in enumerate(tokens[:-2])
+                 if t.word.text.rstrip().endswith((".", "!", "?", ";"))), default=None)
+    if start is None or tokens[start].kind not in NP_KINDS | {"amount", "quantity"}:
+        return tokens
+    notes.append("the marker after its correction")
+    return [*tokens[:start], tokens[-1], *tokens[start:-1]]
+
+
+def measure_of_the_step(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"pour into the big bowl, tilt one hundred and ten degrees": the same action said
+    again with only a measure is the measure of the step, not a step of its own."""
+    actions = [k for k, t in enumerate(tokens) if t.kind == "action"]
+    for p, k in itertools.pairwise(actions):
+        body = tokens[k + 1:next((a for a in actions if a > k), len(tokens))]
+        if tokens[p].value == tokens[k].value and body and any(
+                t.kind in ("amount", "quantity") for t in body) and all(
+                t.kind in ("amount", "quantity", "it") for t in body) and all(
+                t.kind != "connector" for t in tokens[p:k]):
+            notes.append(f"'{tokens[k].word.text}' with only a measure: the step's measure")
+            return measure_of_the_step([*tokens[:k], *[t for t in body if t.kind != "it"],
+                                        *tokens[k + 1 + len(body):]], notes)
+    return tokens
+
+
 def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                vocabulary: Vocabulary | None = None, lexicon: Lexicon | None = None) -> Reading:
     """The structured reading of an utterance (see the module's docstring)."""
@@ -1056,11 +1129,14 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                      lexicon or default_lexicon())
     tokens = reader.tokens()
     tokens = collapse_restarts(tokens)
+    tokens = trailing_repair(tokens, reader.notes)
     tokens = merge_appositions(tokens, reader.notes)
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
     tokens = repeat_steps(tokens, reader.notes)
+    tokens = measure_of_the_step(tokens, reader.notes)
+    reader.danger = reader.danger or _thrown_at_someone(tokens)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
                    notes=tuple(reader.notes))
