@@ -558,3 +558,15 @@ def test_a_bare_that_in_a_correction_is_where_the_arm_points() -> None:
     seq = fuse(ws, rays_at("bowl_yellow", 2.3, 2.8), SCENE.objects, holding="bottle")
     assert seq.status is FusionStatus.COMPLETE, seq.reason
     assert [(s.action, s.object_id) for s in seq.subcommands] == [("pour", "bowl_yellow")]
+
+
+@pytest.mark.parametrize("text,holding,expect", [
+    # "into the cup there": one place, "there" names no second one
+    ("put it into the blue cup there", "cup_red", [("put", "cup_blue")]),
+    # a step said with "don't" is left out; the next one stands
+    ("oh, don't put it down, whatever you do. bring it to me.", "cup_red", [("pass", None)]),
+])
+def test_there_after_a_place_and_a_step_not_wanted(text: str, holding, expect) -> None:
+    seq = fuse(words(text), [], SCENE.objects, holding=holding)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == expect

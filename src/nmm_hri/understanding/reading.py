@@ -393,8 +393,26 @@ class _Reader:
             elif text not in lex.fillers and not self._harmless(i):
                 self.unknown.append(text)
             i += 1
-        return self._keep_hold(self._for_me(self._side_words(self._bin_verb(
-            self._light_verbs(out)))))
+        return self._there_after_place(self._keep_hold(self._for_me(self._side_words(
+            self._bin_verb(self._light_verbs(out))))))
+
+    @staticmethod
+    def _there_after_place(tokens: list[Token]) -> list[Token]:
+        """"put it into the cup there", "pour it in the bowl there": a place named after
+        "in" / "on" and then "there" is one place; "there" says no second one."""
+        out: list[Token] = []
+        for k, tok in enumerate(tokens):
+            if tok.kind == "pronoun" and tok.value in ("there", "here") and k >= 2 and \
+                    tokens[k - 1].kind in ("class", "one") and not tokens[k - 1].word.text.rstrip(
+                    ).endswith((",", ".", ";", "!", "?", "-")):
+                start = k - 1
+                while start > 0 and tokens[start - 1].kind in ("colour", "superlative",
+                                                               "ordinal"):
+                    start -= 1
+                if start > 0 and tokens[start - 1].kind == "prep":
+                    continue
+            out.append(tok)
+        return out
 
     def _keep_hold(self, tokens: list[Token]) -> list[Token]:
         """"dump out the blue cup in the bin, but hang on to it": only the contents go, the
@@ -632,7 +650,8 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
                     continue
         if out and _same(out[-1], tok) and tok.kind in ("action", "pronoun", "class", "colour"):
             continue
-        if out and out[-1].kind == "action" and tok.kind == "action":
+        if out and out[-1].kind == "action" and tok.kind == "action" and not (
+                len(out) >= 2 and out[-2].kind == "negation"):  # ("don't put it down. bring")
             out[-1] = tok  # an action abandoned at once for another
             continue
         if (len(out) >= 2 and tok.kind == "action" and out[-1].kind in ("it", "prep")
@@ -1087,8 +1106,10 @@ def _thrown_at_someone(tokens: list[Token]) -> str:
         for nxt in tokens[k + 1:]:
             if nxt.kind in ("action", "connector"):
                 break
-            if nxt.kind == "control" and nxt.value in _DIRECTIONS - {"away"}:  # (throw away)
-                said = nxt.said or nxt.word.text
+            said = nxt.said or nxt.word.text
+            if nxt.kind == "control" and (nxt.value == "toward_user" or (
+                    nxt.value in ("left", "right") and said.lower().startswith("to "))):
+                # (not "throw away", not "the thing right behind the plate")
                 return f"{tok.word.text} ... {said}".lower().replace(",", "").strip(".!?")
     return ""
 
