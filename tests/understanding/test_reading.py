@@ -570,3 +570,15 @@ def test_there_after_a_place_and_a_step_not_wanted(text: str, holding, expect) -
     seq = fuse(words(text), [], SCENE.objects, holding=holding)
     assert seq.status is FusionStatus.COMPLETE, seq.reason
     assert [(s.action, s.object_id) for s in seq.subcommands] == expect
+
+
+def test_the_other_one_after_this_one_and_dumping_into_a_bowl() -> None:
+    ws = words("pick up this cup and put it in the other cup")
+    seq = fuse(ws, rays_at("cup_red", 0.6, 1.4), SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [
+        ("pick", "cup_red"), ("put", "cup_blue")]
+    # "dump" into a bowl with "all of it" is a full pour, never a throw of the bowl
+    seq = fuse(words("dump all of it in the yellow bowl"), [], SCENE.objects, holding="cup_red")
+    assert [(s.action, s.object_id, dict(s.metrics)) for s in seq.subcommands] == [
+        ("pour", "bowl_yellow", {"angle_deg": 135.0})]

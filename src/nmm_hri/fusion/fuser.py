@@ -963,7 +963,7 @@ class CommandFuser:
             if takes_target and pour is not None and (len(slots) >= 2 or it_is_target or into):
                 draft = dataclasses.replace(draft, action=pour.name)
                 action = pour
-            elif (len(slots) >= 2 or draft.it) and slots[-1].after_prep and \
+            elif (len(slots) >= 2 or draft.it or into) and slots[-1].after_prep and \
                     pour is not None and "put" in self.vocab.actions and \
                     draft.action not in ("pass", "put_down"):
                 # "dump this cup into that bowl": a second object is a target, never dropped;
@@ -971,9 +971,12 @@ class CommandFuser:
                 first_obj = self._resolve_slot(slots[0], exclude=None).object_id \
                     if len(slots) >= 2 else None
                 target_obj = self._resolve_slot(slots[-1], exclude=None).object_id
-                both = [o for o in self.objects if o.id in (first_obj, target_obj)]
+                moved = first_obj or previous_grasp or self.holding
+                both = [o for o in self.objects if o.id in (moved, target_obj)]
                 poured = ("angle_deg" in metrics or (len(both) == 2
-                          and all(o.is_container for o in both)))
+                          and all(o.is_container for o in both)) or any(
+                    "angle_deg" in self.lexicon.quantities.get(q, {})
+                    for q in draft.quantities))  # "dump all of it in the bowl": a pour
                 kind = "pour" if poured else "put"
                 if first_obj is not None and first_obj == target_obj:
                     self._dropped.update(id(s) for s in slots[1:])
@@ -981,6 +984,7 @@ class CommandFuser:
                 else:
                     draft = dataclasses.replace(draft, action=kind)
                     action = self.vocab.actions[kind]
+                    self._apply_quantities(draft, action, metrics)
             if action.object_role == "none" and action.needs_held and slots and not (
                     takes_target and action.name == "pour"):
                 # "throw this cup away", "give me the red cup": pick it first
@@ -1375,7 +1379,8 @@ class CommandFuser:
         if superlative == "other":  # "the other bowl": not the one already chosen
             chosen = set(self._slot_choice.values()) | set(self._chosen)
             rest = [o for o in cands if o.id not in chosen]
-            if len(rest) == 1 and len(rest) < len(cands):  # (one cup: there is no other)
+            kind = [o for o in self.objects if rest and o.cls == rest[0].cls]
+            if len(rest) == 1 and len(kind) > 1:  # (one cup: there is no other)
                 return _Resolved(rest[0].id, (Candidate(rest[0].id, 0.0),), "")
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I am not sure which one is the other")
