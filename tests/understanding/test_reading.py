@@ -582,3 +582,12 @@ def test_the_other_one_after_this_one_and_dumping_into_a_bowl() -> None:
     seq = fuse(words("dump all of it in the yellow bowl"), [], SCENE.objects, holding="cup_red")
     assert [(s.action, s.object_id, dict(s.metrics)) for s in seq.subcommands] == [
         ("pour", "bowl_yellow", {"angle_deg": 135.0})]
+
+
+def test_a_statement_after_the_command_is_left_out() -> None:
+    status, got = steps("the blue towel, my mother embroidered that, could you wipe the plate "
+                        "with it")
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == [("clean", "plate")]
+    # a clause with a measure or a marker in it is part of the command
+    assert kinds("pour it in the green bowl, I want it all the way")[-1] == "quantity:full"

@@ -38,6 +38,9 @@ _SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "befor
 _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"))
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
                              "unless", "although", "though", "where", "when"))
+# who a statement is about: "my mother embroidered that" tells, it asks for nothing
+_SUBJECTS = frozenset(("my", "our", "his", "her", "their", "we", "he", "she", "they", "i",
+                       "we've", "i've", "i'd", "he's", "she's", "they're", "we're"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
@@ -193,6 +196,7 @@ class _Reader:
         self.classes, self.colours = _scene_words(objects)
         self.unknown: list[str] = []
         self._described: set[int] = set()  # unknown words read as a description
+        self._unknown_at: list[int] = []  # the raw index of each unknown word
         self.notes: list[str] = []
         self.danger = ""
         self.stopped = False
@@ -392,9 +396,38 @@ class _Reader:
                 out.append(Token("prep", text, word))  # ends a noun phrase: "cup in the bowl"
             elif text not in lex.fillers and not self._harmless(i):
                 self.unknown.append(text)
+                self._unknown_at.append(i)
             i += 1
-        return self._there_after_place(self._keep_hold(self._for_me(self._side_words(
-            self._bin_verb(self._light_verbs(out))))))
+        return self._without_statements(self._there_after_place(self._keep_hold(self._for_me(
+            self._side_words(self._bin_verb(self._light_verbs(out)))))))
+
+    def _without_statements(self, tokens: list[Token]) -> list[Token]:
+        """"..., my mother embroidered that", "..., we got those at the market": a clause
+        after something of the command that starts with someone other than the robot as its
+        subject, and holds no action, marker or measure, tells; it asks for nothing, so it is
+        left out (its unknown words too)."""
+        where = {id(r.word): self.clause[n] for n, r in enumerate(self.raw)}
+        starts = {self.clause[n]: r.text for n, r in reversed(list(enumerate(self.raw)))}
+        first = min((where[id(t.word)] for t in tokens if t.kind == "action" or
+                     t.kind in NP_KINDS), default=None)
+        if first is None or not any(t.kind == "action" for t in tokens):
+            return tokens
+        told = set()
+        for clause, text in starts.items():
+            if clause <= first or text not in _SUBJECTS:
+                continue
+            inside = [t for t in tokens if where.get(id(t.word)) == clause]
+            if not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
+                                  "amount", "control") for t in inside):
+                told.add(clause)
+        if not told:
+            return tokens
+        self.notes.append("a statement after the command was left out")
+        keep = [(w, n) for w, n in zip(self.unknown, self._unknown_at, strict=True)
+                if self.clause[n] not in told]
+        self.unknown = [w for w, _ in keep]
+        self._unknown_at = [n for _, n in keep]
+        return [t for t in tokens if where.get(id(t.word)) not in told]
 
     @staticmethod
     def _there_after_place(tokens: list[Token]) -> list[Token]:
