@@ -480,6 +480,8 @@ def test_a_fetch_for_a_put_is_a_pick(text: str, expect) -> None:
     ("push the bottle over towards me a small bit", [("push", "bottle")]),
     # what it is, not which one: "was a wedding present", "they're a pair"
     ("hand me the green bowl, it was a wedding present", [("pick", "bowl_green"), ("pass", None)]),
+    # terse: the thing, then where it goes ("Grey one. Bin.")
+    ("Grey one. Bin.", [("pick", "rubbish"), ("throw", None)]),
     # a colour-only correction after "in the bin" corrects the thing, the bin has no colour
     ("yeet the red cup in the bin, nah wait, my bad, the blue one",
      [("pick", "cup_blue"), ("throw", None)]),

@@ -989,6 +989,10 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
         if a1 != b0:
             continue
         first, second = tokens[a0:a1], tokens[b0:b1]
+        if tokens[a1 - 1].word.text.rstrip().endswith((".", "!", "?")) and [
+                t.kind for t in second] == ["class"] and not any(t.kind == "action"
+                                                                 for t in tokens):
+            continue  # "Grey one. Bin.": the thing, then where it goes
         if a0 > 0 and tokens[a0 - 1].kind == "negation":
             continue  # "not the bottle, the white one": the second is another thing
         if any(t.kind == "one" for t in first) and not any(
