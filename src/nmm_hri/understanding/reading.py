@@ -114,20 +114,45 @@ def _key(said: list[str], table: Collection[Phrase]) -> Phrase:
     return tuple(t for k, t in enumerate(said) if k == 0 or t not in _INSIDE_PHRASES)
 
 
-def _match(texts: list[str], i: int, table: Collection[Phrase], longest: int) -> int:
-    """How many words the longest phrase of table starting at texts[i] takes, 0 if none;
-    a polite word inside it ("could I possibly have") is taken with it."""
-    for n in range(min(longest, len(texts) - i), 0, -1):
-        if tuple(texts[i:i + n]) in table:
+_INDEX: dict[int, tuple[Collection[Phrase], dict[str, tuple[int, ...]]]] = {}
+
+
+def _index(table: Collection[Phrase]) -> dict[str, tuple[int, ...]]:
+    """first word -> the lengths of the phrases of table that start with it, longest first;
+    worked out once per table (fusion reads the utterance again after every word)."""
+    cached = _INDEX.get(id(table))
+    if cached is None or cached[0] is not table:
+        lengths: dict[str, set[int]] = {}
+        for p in table:
+            if p:
+                lengths.setdefault(p[0], set()).add(len(p))
+        cached = _INDEX[id(table)] = (table, {w: tuple(sorted(n, reverse=True))
+                                              for w, n in lengths.items()})
+    return cached[1]
+
+
+def _match(texts: list[str], i: int, table: Collection[Phrase], longest: int,
+           end: int | None = None) -> int:
+    """How many words the longest phrase of table starting at texts[i] takes (ending by
+    texts[end]), 0 if none; a polite word inside it ("could I possibly have") is taken with
+    it."""
+    end = len(texts) if end is None else end
+    sizes = _index(table).get(texts[i]) if i < len(texts) else None
+    if not sizes:
+        return 0
+    for n in sizes:
+        if n <= end - i and tuple(texts[i:i + n]) in table:
             return n
+    if not any(t in _INSIDE_PHRASES for t in texts[i + 1:min(end, i + longest + 2)]):
+        return 0
     kept: list[str] = []
-    for n in range(i, min(len(texts), i + longest + 2)):
+    for n in range(i, min(end, i + longest + 2)):
         if n > i and texts[n] in _INSIDE_PHRASES:
             continue
         kept.append(texts[n])
         if len(kept) > 1 and tuple(kept) in table and n + 1 - i > len(kept):
             best = n + 1 - i
-            for m in range(n + 1, min(len(texts), i + longest + 2)):  # a longer one
+            for m in range(n + 1, min(end, i + longest + 2)):  # a longer one
                 if texts[m] in _INSIDE_PHRASES:
                     continue
                 kept.append(texts[m])
@@ -202,6 +227,11 @@ class _Reader:
         self.stopped = False
         self._repair_sounds()
         self.clause = self._clauses()  # the clause of each raw token
+        self._clause_size = {c: self.clause.count(c) for c in set(self.clause)}
+        self._command_clauses: set[int] | None = None  # clauses with command words
+        self._first_raw: dict[int, int] = {}  # id(word) -> its first raw token
+        for n, r in enumerate(self.raw):
+            self._first_raw.setdefault(id(r.word), n)
 
     def _repair_sounds(self) -> None:
         """Before phrases are matched: a word nothing knows becomes the word it sounds like,
@@ -286,6 +316,7 @@ class _Reader:
         danger_len = max((len(p) for p in lex.danger), default=1)
         out: list[Token] = []
         clause = self.clause
+        ends = self._phrase_ends()
         i = 0
         while i < len(texts):
             word = self.raw[i].word
@@ -308,7 +339,7 @@ class _Reader:
                 "cancel": _match(texts, i, lex.cancel, longest),
                 "repair": _match(texts, i, lex.repair, longest),
                 "negation": _match(texts, i, lex.negation, longest),
-                "phrase": _match(texts[:self._phrase_end(i)], i, lex.phrases, longest),
+                "phrase": _match(texts, i, lex.phrases, longest, ends[i]),
             }
             best = max(sizes.values())
             if best > 1 or (best == 1 and (sizes["phrase"] == 1
@@ -509,7 +540,7 @@ class _Reader:
         for k, tok in enumerate(tokens):
             if tok.kind != "action" or k == 0:
                 continue
-            pos = next((n for n, r in enumerate(self.raw) if r.word is tok.word), None)
+            pos = self._first_raw.get(id(tok.word))
             if pos is None or pos == 0 or self.raw[pos - 1].text not in _NOMINAL:
                 continue
             light = next((m for m in range(k - 1, -1, -1) if tokens[m].kind == "action"), None)
@@ -522,16 +553,20 @@ class _Reader:
                                          + tokens[k + 1:])
         return tokens
 
-    def _phrase_end(self, i: int) -> int:
-        """Where a phrase starting at raw token i must end: at the first word the recogniser
-        closed with punctuation ("the rubbish, bin it" holds no "rubbish bin"; the markers
-        "no, don't" and "wait, no" may run over a comma)."""
-        for n in range(i, len(self.raw)):
+    def _phrase_ends(self) -> list[int]:
+        """Where a phrase starting at each raw token must end: at the first word the
+        recogniser closed with punctuation ("the rubbish, bin it" holds no "rubbish bin";
+        the markers "no, don't" and "wait, no" may run over a comma). One backward pass:
+        fusion reads the utterance again after every word."""
+        ends = [len(self.raw)] * len(self.raw)
+        end = len(self.raw)
+        for n in range(len(self.raw) - 1, -1, -1):
             last_of_word = n + 1 == len(self.raw) or self.raw[n + 1].word is not self.raw[n].word
             if last_of_word and self.raw[n].word.text.rstrip().endswith(
                     (",", ".", ";", ":", "!", "?", "…", "-")):
-                return n + 1
-        return len(self.raw)
+                end = n + 1
+            ends[n] = end
+        return ends
 
     def _clauses(self) -> list[int]:
         """The clause of each raw token: a clause ends at punctuation (the recogniser's
@@ -548,16 +583,21 @@ class _Reader:
         return ids
 
     def _commands_in(self, clause: int, ids: list[int]) -> bool:
-        """Whether a clause holds anything a command is made of."""
-        for n, r in enumerate(self.raw):
-            if ids[n] != clause:
-                continue
-            for kind, _ in self._known(r.text) or ():
-                if kind in ("action", "class", "colour", "pronoun", "quantity", "relation",
-                            "superlative", "ordinal") or (kind == "control" and r.text not in
-                                                          ("me", "back")):
-                    return True
-        return False
+        """Whether a clause holds anything a command is made of (worked out once for all
+        clauses: a long utterance full of unknown words asks this for every word)."""
+        if self._command_clauses is None:
+            found: set[int] = set()
+            for n, r in enumerate(self.raw):
+                if ids[n] in found:
+                    continue
+                for kind, _ in self._known(r.text) or ():
+                    if kind in ("action", "class", "colour", "pronoun", "quantity", "relation",
+                                "superlative", "ordinal") or (kind == "control" and r.text
+                                                              not in ("me", "back")):
+                        found.add(ids[n])
+                        break
+            self._command_clauses = found
+        return clause in self._command_clauses
 
     def _harmless(self, i: int) -> bool:
         """An unknown word that cannot change the program: an adverb ("awfully"), a
@@ -588,7 +628,7 @@ class _Reader:
             self.notes.append(f"'{text}' taken as a description")
             return True
         ids = self.clause
-        size = ids.count(ids[i])
+        size = self._clause_size[ids[i]]
         if not self._commands_in(ids[i], ids) and (prev not in _DETERMINERS or size >= 4):
             # (a bare "..., the banana" may be the object itself: asked about)
             self.notes.append(f"'{text}' is in an aside")
@@ -664,7 +704,8 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
             out[-1] = tok  # "the one on... on my left"
             continue
         if tok.kind == "action" and out:
-            start = max((n for n, t in enumerate(out) if t.kind == "action"), default=None)
+            start = next((n for n in range(len(out) - 1, -1, -1) if out[n].kind == "action"),
+                         None)
             if start is not None and not any(t.kind in ("connector", "repair", "cancel")
                                              for t in out[start:]):
                 said = out[start + 1:]
