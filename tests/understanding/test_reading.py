@@ -593,3 +593,13 @@ def test_a_statement_after_the_command_is_left_out() -> None:
     assert [(a, o) for a, o, _ in got] == [("clean", "plate")]
     # a clause with a measure or a marker in it is part of the command
     assert kinds("pour it in the green bowl, I want it all the way")[-1] == "quantity:full"
+
+
+@pytest.mark.parametrize("text,expect", [
+    ("the red cup you genius. in the yellow bowl.", [("pick", "cup_red"), ("put", "bowl_yellow")]),
+    ("please carry the bottle over to me", [("pick", "bottle"), ("pass", None)]),
+])
+def test_a_name_for_the_robot_and_carry(text: str, expect) -> None:
+    status, got = steps(text)
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == expect

@@ -619,6 +619,10 @@ class _Reader:
                     "class", "colour")):
                 self.notes.append(f"'{text}' was corrected")
                 return True
+        ends_clause = i + 1 == len(self.texts) or self.clause[i + 1] != self.clause[i]
+        if prev == "you" and ends_clause:  # "the white cup, you genius.": a name for the robot
+            self.notes.append(f"'you {text}' is a way of calling the robot")
+            return True
         before = self.texts[i - 2] if i > 1 else ""
         if (prev in ("a", "an") and (before in _COPULAS or before.endswith("'s") or before in (
                 "they're", "you're", "we're"))) or (i - 1 in self._described and prev not in
