@@ -603,3 +603,11 @@ def test_a_name_for_the_robot_and_carry(text: str, expect) -> None:
     status, got = steps(text)
     assert status == "complete", got
     assert [(a, o) for a, o, _ in got] == expect
+
+
+def test_an_utterance_longer_than_a_command_is_asked_about() -> None:
+    long = " ".join(["and then the cup"] * 40) + " pick up the red cup"
+    seq = fuse(words(long), [], SCENE.objects)
+    assert seq.status is FusionStatus.CLARIFY
+    assert "one step at a time" in seq.reason and not seq.subcommands
+    assert len(seq.transcript) == len(long.split())  # every word kept in the record

@@ -83,6 +83,10 @@ class FusionConfig:
     # command (this fuser keeps it as ignored; the runtime begins the next command with it).
     short_pause_s: float = 0.4
     arm: str = "right"  # which forearm points
+    # Longer than this is no command (the longest hand-written ones run ~50 words): the
+    # robot asks for one at a time. It also bounds the work of reading again after every
+    # word, which grows with the square of the length.
+    max_words: int = 120
 
 
 @dataclass
@@ -215,6 +219,13 @@ class CommandFuser:
             self._ignored.append(word.text)
             return
         self._last_word_t = word.t_end
+        if len(self._transcript) > self.config.max_words:
+            self._closed = CommandSequence(
+                (), FusionStatus.CLARIFY, closed_by="length",
+                reason=f"that was more than {self.config.max_words} words, too long for one "
+                       f"command: please tell me one step at a time",
+                transcript=tuple(self._transcript), ignored_words=tuple(self._ignored))
+            return
         self._reread()
 
     def _reread(self) -> None:
