@@ -611,3 +611,19 @@ def test_an_utterance_longer_than_a_command_is_asked_about() -> None:
     assert seq.status is FusionStatus.CLARIFY
     assert "one step at a time" in seq.reason and not seq.subcommands
     assert len(seq.transcript) == len(long.split())  # every word kept in the record
+
+
+def test_a_pointing_frame_without_a_place_says_nothing() -> None:
+    import warnings
+
+    from nmm_hri.fusion.deictic import resolve_deictic
+
+    good = rays_at("cup_red", 0.0, 0.5)
+    broken = [PointingRay(0.1, (float("nan"), -0.2, 0.4), (-1.0, 0.0, -0.5))]
+    elbow_on_cup = [PointingRay(0.2, SCENE.get("cup_red").position, (-1.0, 0.0, 0.0))]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy "invalid value" on the way
+        assert resolve_deictic(good + broken, SCENE.objects, max_distance_m=0.2,
+                               min_separation=0.5).object_id == "cup_red"
+        assert resolve_deictic(broken, SCENE.objects, max_distance_m=0.2).object_id is None
+        resolve_deictic(elbow_on_cup, SCENE.objects, max_distance_m=5.0)

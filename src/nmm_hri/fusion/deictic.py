@@ -64,6 +64,8 @@ def resolve_deictic(
     than the runner-up by min_separation standard errors (a paired t statistic).
     If any ray is marked still, only still rays count (a steady arm is the intended one).
     """
+    rays = [r for r in rays if np.all(np.isfinite(r.origin)) and np.all(np.isfinite(
+        r.direction))]  # (a tracker glitch: a NaN frame says nothing)
     if not rays:
         return DeicticResult(None, (), 0, "I did not see you point when you said it")
     if not objects:
@@ -110,6 +112,8 @@ def _clearly_better(rays: Sequence[PointingRay], best: SceneObject, second: Scen
     origin = np.median(np.array([r.origin for r in rays]), axis=0)
     b = np.asarray(best.position) - origin
     s = np.asarray(second.position) - origin
+    if min(float(np.linalg.norm(b)), float(np.linalg.norm(s))) < 1e-9:
+        return False  # the elbow on an object: no side to tell
     b /= np.linalg.norm(b)
     s /= np.linalg.norm(s)
     separation = float(np.arccos(np.clip(b @ s, -1.0, 1.0)))
