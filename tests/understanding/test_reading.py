@@ -627,3 +627,17 @@ def test_a_pointing_frame_without_a_place_says_nothing() -> None:
                                min_separation=0.5).object_id == "cup_red"
         assert resolve_deictic(broken, SCENE.objects, max_distance_m=0.2).object_id is None
         resolve_deictic(elbow_on_cup, SCENE.objects, max_distance_m=5.0)
+
+
+def test_same_after_a_thing_and_a_second_repeat() -> None:
+    status, got = steps("pick red, put it in yellow. pick the rubbish, same.")
+    assert status == "complete", got
+    assert [(a, o) for a, o, _ in got] == [("pick", "cup_red"), ("put", "bowl_yellow"),
+                                            ("pick", "rubbish"), ("put", "bowl_yellow")]
+    # a second "do the same" repeats the steps said, not the first copy of them as well
+    status, got = steps("put the red cup in the green bowl, then do the same with the blue "
+                        "cup, then do the same with the rubbish")
+    assert [(a, o) for a, o, _ in got] == [
+        ("pick", "cup_red"), ("put", "bowl_green"), ("pick", "cup_blue"), ("put", "bowl_green"),
+        ("pick", "rubbish"), ("put", "bowl_green")]
+    assert kinds("pick up the same cup") == ["action:pick", "class:cup"]  # says nothing here

@@ -1156,7 +1156,11 @@ def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
         return [*before, Token("open", "repeat", tokens[at].word), *rest]
     n1 = new_spans[0][1]
     first_action = next(k for k, t in enumerate(before) if t.kind == "action")
-    steps = before[first_action:]  # (not "cereal first, love:" said before the action)
+    # (not "cereal first, love:" said before the action; a second repeat repeats the steps
+    # said, not the first repeat's copy of them)
+    copied = next((k for k, t in enumerate(before) if t.kind == "connector" and
+                   t.said == _REPEATED), len(before))
+    steps = before[first_action:copied]
     spans = _np_spans(steps)
     if not spans:
         return [*before, Token("open", "repeat", tokens[at].word), *rest]
@@ -1175,8 +1179,31 @@ def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
         while template and template[-1].kind == "connector":
             template = template[:-1]
     notes.append("the same steps again with another object")
-    joined = [*before, Token("connector", "then", tokens[at].word), *template, *rest[n1:]]
+    joined = [*before, Token("connector", "then", tokens[at].word, said=_REPEATED),
+              *template, *rest[n1:]]
     return repeat_steps(joined, notes)
+
+
+_REPEATED = "(the same again)"
+
+
+def postposed_same(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"Pick red, put it in grey. Pick blue, same.": the action and a thing, then "same" at
+    the end of the sentence, is "the same with the blue one". Anywhere else "same" says
+    nothing ("the same cup")."""
+    out: list[Token] = []
+    for k, tok in enumerate(tokens):
+        if (tok.kind, tok.value) != ("repeat", "after"):
+            out.append(tok)
+            continue
+        start = next((n for n in range(len(out) - 1, -1, -1) if out[n].kind == "action"), None)
+        ends = k + 1 == len(tokens) or tok.word.text.rstrip().endswith((".", "!", ",", ";"))
+        if start is not None and start > 0 and ends and out[start + 1:] and all(
+                t.kind in NP_KINDS for t in out[start + 1:]) and any(
+                t.kind == "action" for t in out[:start]):
+            notes.append("'same' after a thing: the same steps with it")
+            out = [*out[:start], Token("repeat", "same", tok.word), *out[start + 1:]]
+    return out
 
 
 def _thrown_at_someone(tokens: list[Token]) -> str:
@@ -1237,7 +1264,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
-    tokens = repeat_steps(tokens, reader.notes)
+    tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
     reader.danger = reader.danger or _thrown_at_someone(tokens)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
