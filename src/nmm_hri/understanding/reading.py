@@ -16,6 +16,7 @@ asks about it instead of guessing.
 from __future__ import annotations
 
 import itertools
+from collections import Counter
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
@@ -227,7 +228,7 @@ class _Reader:
         self.stopped = False
         self._repair_sounds()
         self.clause = self._clauses()  # the clause of each raw token
-        self._clause_size = {c: self.clause.count(c) for c in set(self.clause)}
+        self._clause_size = Counter(self.clause)
         self._command_clauses: set[int] | None = None  # clauses with command words
         self._first_raw: dict[int, int] = {}  # id(word) -> its first raw token
         for n, r in enumerate(self.raw):
@@ -437,17 +438,22 @@ class _Reader:
         after something of the command that starts with someone other than the robot as its
         subject, and holds no action, marker or measure, tells; it asks for nothing, so it is
         left out (its unknown words too)."""
-        where = {id(r.word): self.clause[n] for n, r in enumerate(self.raw)}
-        starts = {self.clause[n]: r.text for n, r in reversed(list(enumerate(self.raw)))}
-        first = min((where[id(t.word)] for t in tokens if t.kind == "action" or
-                     t.kind in NP_KINDS), default=None)
+        def where(tok: Token) -> int | None:
+            n = self._first_raw.get(id(tok.word))
+            return None if n is None else self.clause[n]
+
+        first = min((c for t in tokens if t.kind == "action" or t.kind in NP_KINDS
+                     if (c := where(t)) is not None), default=None)
         if first is None or not any(t.kind == "action" for t in tokens):
             return tokens
+        starts: dict[int, str] = {}  # clause -> its first word
+        for n, r in enumerate(self.raw):
+            starts.setdefault(self.clause[n], r.text)
         told = set()
         for clause, text in starts.items():
             if clause <= first or text not in _SUBJECTS:
                 continue
-            inside = [t for t in tokens if where.get(id(t.word)) == clause]
+            inside = [t for t in tokens if where(t) == clause]
             if not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
                                   "amount", "control") for t in inside):
                 told.add(clause)
@@ -458,7 +464,7 @@ class _Reader:
                 if self.clause[n] not in told]
         self.unknown = [w for w, _ in keep]
         self._unknown_at = [n for _, n in keep]
-        return [t for t in tokens if where.get(id(t.word)) not in told]
+        return [t for t in tokens if where(t) not in told]
 
     @staticmethod
     def _there_after_place(tokens: list[Token]) -> list[Token]:
