@@ -115,6 +115,7 @@ class ClassInfo:
     container: bool = False
     surface: bool = False
     poured: bool = False  # its contents are what is moved ("the milk in the bowl" is a pour)
+    fixed: bool = False  # furniture: never what is picked ("the tallest thing" is no bin)
 
 
 @dataclass(frozen=True)
@@ -215,6 +216,7 @@ def load_vocabulary(actions_path: Path | None = None, vocabulary_path: Path | No
             container=bool(spec.get("container", False)),
             surface=bool(spec.get("surface", False)),
             poured=bool(spec.get("poured", False)),
+            fixed=bool(spec.get("fixed", False)),
         )
         for name, spec in vocab_raw.get("classes", {}).items()
     }

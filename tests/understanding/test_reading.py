@@ -641,3 +641,67 @@ def test_same_after_a_thing_and_a_second_repeat() -> None:
         ("pick", "cup_red"), ("put", "bowl_green"), ("pick", "cup_blue"), ("put", "bowl_green"),
         ("pick", "rubbish"), ("put", "bowl_green")]
     assert kinds("pick up the same cup") == ["action:pick", "class:cup"]  # says nothing here
+
+
+# ------------------------------------------------ dialect, reported speech, open ends
+def test_respelled_dialect_words_read_as_the_standard_words() -> None:
+    # [respell] in understanding.toml: "gimmie" -> give me, "un" after a colour -> one
+    assert kinds("gimmie the red un") == ["action:pass", "colour:red", "one:one"]
+    assert steps("gimmie the red un") == ("complete", [("pick", "cup_red", {}),
+                                                       ("pass", None, {})])
+    assert kinds("push di plate") == ["action:push", "class:plate"]
+
+
+def test_reported_requests_are_commands_not_statements() -> None:
+    # a carer relays what someone else wants: not a remark about the world
+    assert steps("she wants the blue cup please") == ("complete", [("pick", "cup_blue", {}),
+                                                                   ("pass", None, {})])
+    assert steps("he says pick the red cup") == ("complete", [("pick", "cup_red", {})])
+
+
+def test_a_change_marker_said_last_asks_instead_of_acting() -> None:
+    for text, marker in (("pick up the red cup, no", "no"),
+                         ("pick up the red cup and put it in the green bowl, wait", "wait"),
+                         ("pick up the red cup, hang on", "hang on")):
+        reading = understand(words(text), SCENE.objects)
+        assert reading.left_open == marker
+        seq = fuse(words(text), [], SCENE.objects)
+        assert seq.status is FusionStatus.CLARIFY and f"'{marker}'" in seq.reason
+    # "actually" is said after what it changes, so at the end it changes nothing
+    assert understand(words("pick up the red cup, actually"), SCENE.objects).left_open == ""
+
+
+def test_a_description_without_a_noun_never_picks_furniture() -> None:
+    # the bin is the tallest object in the scene, but it is fixed: the bottle is handed over
+    assert steps("hand me the tallest thing") == ("complete", [("pick", "bottle", {}),
+                                                               ("pass", None, {})])
+
+
+def test_a_hand_over_then_set_down_is_one_hand_over_unless_put_back() -> None:
+    assert steps("bring me the red cup and set it down") == (
+        "complete", [("pick", "cup_red", {}), ("pass", None, {})])
+    assert steps("give me the red cup and put it back")[1][-1] == ("put_down", None, {})
+
+
+def test_cancels_said_as_a_wish_or_a_change_of_mind() -> None:
+    for text in ("don't pour anything", "he's changed his mind", "leave it, i'll keep it"):
+        assert understand(words(text), SCENE.objects).cancelled, text
+
+
+def test_a_hand_over_with_nothing_named_waits_for_the_long_pause() -> None:
+    # "he wants the, um ..." : what to hand over is still coming
+    fuser = CommandFuser(SCENE.objects)
+    for w in words("he wants the"):
+        fuser.add_word(w)
+    assert fuser.pause_needed() == fuser.config.pause_s
+    fuser = CommandFuser(SCENE.objects)
+    for w in words("he wants the blue cup"):
+        fuser.add_word(w)
+    assert fuser.pause_needed() == fuser.config.short_pause_s
+
+
+def test_the_same_again_repeats_the_main_steps_not_the_putting_back() -> None:
+    _, done = steps("pick up the red cup, put it in the green bowl and put the bowl back, "
+                    "then do the same with the blue cup")
+    assert done[-2:] == [("pick", "cup_blue", {}), ("put", "bowl_green", {})]
+    assert [a for a, _, _ in done].count("put_down") == 1

@@ -298,6 +298,10 @@ class CommandFuser:
         role = action.object_role
         if role == "grasp":
             return True
+        if action.needs_held and not draft.slots and not draft.it and self.holding is None \
+                and draft.pre is None and not any(
+                d.action == "pick" or d.slots for d in self._drafts[:-1]):
+            return True  # "he wants the, um... Dad, which one?": what to hand is still coming
         if role == "contact":
             return not (draft.near or "direction" in draft.metrics or len(draft.slots) >= 2)
         if role == "target" and not draft.slots:
@@ -381,9 +385,10 @@ class CommandFuser:
             frames = not after_connector or (value != "home" and (
                 any(t.kind == "it" for t in step) or own <= 1))
             # ("fetch this cup and place it on the plate": a fetch for a put is a pick;
-            # "pass me the box, then the milk, then home": two hand-overs and a rest)
+            # "pass me the box, then the milk, then home": two hand-overs and a rest;
+            # "bring me the cup and set it down": the hand-over, set down by the person)
             if wish is not None and frames and wish.action == "pass" \
-                    and value != "pass" and any(s.said for s in wish.slots):
+                    and value not in ("pass", "put_down") and any(s.said for s in wish.slots):
                 # "I need the cup poured into the bowl": the wish frames the step
                 self._drafts.pop()
                 opened.slots, opened.metrics = wish.slots, wish.metrics
@@ -717,6 +722,12 @@ class CommandFuser:
                 if sub.action == "pick" and sub.object_id:
                     previous_grasp = sub.object_id
         subs = self._without_tool_picks(subs)
+        # "bring that over to me and set it down": the hand-over sets it down itself (not
+        # "hand it to me, then put it back": that asks for something else)
+        said_back = any("back" in split_tokens(w.text) for w in self._transcript)
+        subs = [sub for k, sub in enumerate(subs) if not (
+            k > 0 and sub.action == "put_down" and sub.object_id is None and not said_back
+            and subs[k - 1].action == "pass")]
         common = dict(closed_by=closed_by, transcript=tuple(self._transcript),
                       ignored_words=tuple(self._ignored), pointed=self._pointed())
         if not subs:
@@ -725,6 +736,11 @@ class CommandFuser:
             return CommandSequence((), FusionStatus.CLARIFY,
                                    reason=f"I did not hear an action I know in: {heard!r}"
                                           f"{unknown}",
+                                   **common)  # type: ignore[arg-type]
+        if self.reading.left_open:
+            return CommandSequence(tuple(subs), FusionStatus.CLARIFY,
+                                   reason=f"you said '{self.reading.left_open}' at the end: "
+                                          f"what should I do instead?",
                                    **common)  # type: ignore[arg-type]
         if self.reading.unknown:
             return CommandSequence(tuple(subs), FusionStatus.CLARIFY,
@@ -1000,7 +1016,7 @@ class CommandFuser:
                     takes_target and action.name == "pour"):
                 # "throw this cup away", "give me the red cup": pick it first
                 first = slots.pop(0)
-                res = self._resolve_slot(first, exclude=None)
+                res = self._resolve_slot(first, exclude=None, picked=True)
                 self._used.add(id(first))
                 if res.object_id is None or res.object_id != (previous_grasp or self.holding):
                     # ("pick that cup and pass it": the cup is in the gripper already)
@@ -1066,7 +1082,7 @@ class CommandFuser:
             out.append((self._sub(draft.action, None, res, metrics, draft.words), res.problem, ()))
             return out
         exclude = (previous_grasp or self.holding) if action.object_role == "target" else None
-        res = self._resolve_slot(main, exclude=exclude)
+        res = self._resolve_slot(main, exclude=exclude, picked=action.object_role == "grasp")
         if action.object_role == "target" and res.object_id is None and \
                 len(res.candidates) > 1 and main.cls is None and main.one_cls is None and \
                 main.pronoun is None:
@@ -1152,13 +1168,18 @@ class CommandFuser:
                                   + cfg.hold_extend_s)
         return [r for r in self._rays[wlo:whi] if float(np.dot(r.direction, axis)) >= cos_cone]
 
-    def _resolve_slot(self, slot: _Slot, exclude: str | None) -> _Resolved:
+    def _resolve_slot(self, slot: _Slot, exclude: str | None,
+                      picked: bool = False) -> _Resolved:
+        """The object the slot names; picked: it is what the step grasps, so a description
+        with no noun ("the tallest thing") passes over furniture (vocabulary: fixed)."""
         if slot.cls is None and slot.one_cls is not None and slot.pronoun is None:
             inherited = dataclasses.replace(slot, cls=slot.one_cls, one_cls=None)
-            found = self._resolve_slot(inherited, exclude)
+            found = self._resolve_slot(inherited, exclude, picked)
             if found.object_id is not None or found.candidates:
                 return found
         cands = [o for o in self.objects if o.id != exclude]
+        if picked and slot.cls is None and slot.pronoun is None:
+            cands = [o for o in cands if not self._is(o.id, "fixed")]
         what = " ".join(x for x in (slot.colour, slot.cls) if x) or "object"
         if slot.cls == "table":
             return _Resolved(None, (), "")

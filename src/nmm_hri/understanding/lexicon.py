@@ -26,6 +26,7 @@ Phrase = tuple[str, ...]
 class Lexicon:
     phrases: dict[Phrase, tuple[tuple[str, str], ...]]  # words -> ((kind, value), ...)
     soundalike: dict[str, str]
+    respell: dict[str, tuple[str, ...]]  # a dialect spelling -> the words it stands for
     repair: frozenset[Phrase]
     negation: frozenset[Phrase]
     cancel: frozenset[Phrase]
@@ -73,6 +74,7 @@ def parse_lexicon(raw: dict[str, Any], source: str = "understanding.toml") -> Le
     return Lexicon(
         phrases=phrases,
         soundalike={str(k): str(v) for k, v in raw.get("soundalike", {}).items()},
+        respell={str(k): tuple(str(v).split()) for k, v in raw.get("respell", {}).items()},
         repair=phrase_set(repair.get("markers")),
         negation=phrase_set(repair.get("negation")),
         cancel=phrase_set(raw.get("cancel", {}).get("phrases")),

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 from collections import Counter
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from nmm_hri.messages import SceneObject, Word
@@ -42,6 +42,7 @@ _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "bef
 # who a statement is about: "my mother embroidered that" tells, it asks for nothing
 _SUBJECTS = frozenset(("my", "our", "his", "her", "their", "we", "he", "she", "they", "i",
                        "we've", "i've", "i'd", "he's", "she's", "they're", "we're"))
+_REPORTING = frozenset(("says", "said", "means", "meant", "wants", "wanted"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
@@ -54,6 +55,12 @@ _DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
 # green bowl")
 _CORRECTING_CANCELS = frozenset(("actually no", "no actually"))
 _FORGET = frozenset(("forget", "forget about", "never mind", "never you mind"))
+# markers that announce a change; said last, the change is still to come ("sorry" alone
+# after a request is an apology)
+_CHANGE_MARKERS = frozenset(("no", "nope", "wait", "no wait", "hang on", "hold on", "no no",
+                             "nah", "nay", "no man", "scratch that", "oh no", "um no",
+                             "make that", "or rather",
+                             "let me rephrase", "correction", "i mean to say", "sorry i mean"))
 
 
 @dataclass(frozen=True)
@@ -77,6 +84,7 @@ class Reading:
     stopped: bool = False  # "stop": halt now
     danger: str = ""  # a phrase that makes the request unsafe
     unknown: tuple[str, ...] = ()  # words nothing explains
+    left_open: str = ""  # a change announced last, with nothing after it ("throw it, no wait")
     notes: tuple[str, ...] = field(default=())  # what was repaired, for the record
 
 
@@ -86,9 +94,11 @@ class _Raw:
     word: Word
 
 
-def _raw_tokens(words: Sequence[Word], vocab: Vocabulary) -> list[_Raw]:
+def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
+                respell: Mapping[str, tuple[str, ...]]) -> list[_Raw]:
     """The words as tokens. A word broken off ("the gr- the green cup", "b-") says nothing:
-    it is left out; "t'table" (Yorkshire) is "the table"."""
+    it is left out; "t'table" (Yorkshire) is "the table"; a dialect spelling becomes the
+    words it stands for (lexicon [respell]: "inna di bowl" -> "into the bowl")."""
     out: list[_Raw] = []
     for w in words:
         said = w.text.strip()
@@ -98,6 +108,13 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary) -> list[_Raw]:
         for t in split_tokens(w.text):
             if t.startswith("t'") and len(t) > 2:
                 out += [_Raw("the", w), _Raw(t[2:], w)]
+            elif t in respell:
+                said_it = [_Raw(x, w) for x in respell[t]]
+                if said_it and said_it[0].text == "it" and out and (
+                        out[-1].text in _DETERMINERS or out[-1].text.endswith("est")
+                        or (_typed(out[-1].text, vocab) or ("", ""))[0] == "colour"):
+                    said_it[0].text = "one"  # "the red un", "t'tallest un": a noun's place
+                out += said_it
             else:
                 out.append(_Raw(t, w))
     return out
@@ -216,7 +233,7 @@ def _metaphones(vocab: Vocabulary) -> tuple[tuple[str, str], ...]:
 class _Reader:
     def __init__(self, words: Sequence[Word], objects: Sequence[SceneObject],
                  vocab: Vocabulary, lexicon: Lexicon) -> None:
-        self.raw = _raw_tokens(words, vocab)
+        self.raw = _raw_tokens(words, vocab, lexicon.respell)
         self.texts = [r.text for r in self.raw]
         self.vocab, self.lex = vocab, lexicon
         self.classes, self.colours = _scene_words(objects)
@@ -447,12 +464,15 @@ class _Reader:
         if first is None or not any(t.kind == "action" for t in tokens):
             return tokens
         starts: dict[int, str] = {}  # clause -> its first word
+        seconds: dict[int, str] = {}  # clause -> its second word
         for n, r in enumerate(self.raw):
+            if self.clause[n] in starts:
+                seconds.setdefault(self.clause[n], r.text)
             starts.setdefault(self.clause[n], r.text)
         told = set()
         for clause, text in starts.items():
-            if clause <= first or text not in _SUBJECTS:
-                continue
+            if clause <= first or text not in _SUBJECTS or seconds.get(clause) in _REPORTING:
+                continue  # ("..., sorry, he says the cereal": his words, said for him)
             inside = [t for t in tokens if where(t) == clause]
             if not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
                                   "amount", "control") for t in inside):
@@ -1070,7 +1090,8 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
         if heads or not any(t.kind == "one" for t in second) or not any(
                 t.kind == "class" for t in first):
             continue
-        mods = [t for t in second if t.kind in ("colour", "superlative", "ordinal")]
+        mods = list({(t.kind, t.value): t for t in second
+                     if t.kind in ("colour", "superlative", "ordinal")}.values())
         if any(t.kind == m.kind for t in first for m in mods):
             continue  # "the red cup, the blue one": a correction without its marker
         notes.append("a second description of the same object")
@@ -1179,9 +1200,15 @@ def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
         new_np = (new_np[:heads[0]] + old_cls[:1] + new_np[heads[0] + 1:] if heads
                   else new_np + old_cls[:1])
     template = [*steps[:s0], *new_np, *steps[s1:]]
-    while len(template) > 2 and template[-1].kind == "action" and \
-            template[-1].value in ("put_down", "home"):
-        template = template[:-1]  # "the same" is the main step, not the putting back
+    while len(template) > 2:  # "the same" is the main step, not the putting back
+        last = max(k for k, t in enumerate(template) if t.kind == "action")
+        after = template[last + 1:]
+        back = template[last].value == "put" and after and after[-1].kind == "control" and \
+            "back" in split_tokens(after[-1].word.text)  # "put the box back"
+        if last == 0 or not (template[last].value in ("put_down", "home") or back) or any(
+                t.kind not in NP_KINDS | {"it"} for t in (after[:-1] if back else after)):
+            break  # (its object goes too)
+        template = template[:last]
         while template and template[-1].kind == "connector":
             template = template[:-1]
     notes.append("the same steps again with another object")
@@ -1267,6 +1294,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = collapse_restarts(tokens)
     tokens = trailing_repair(tokens, reader.notes)
     tokens = merge_appositions(tokens, reader.notes)
+    left_open = tokens[-1].value if tokens and tokens[-1].kind == "repair" and \
+        tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
@@ -1274,5 +1303,6 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = measure_of_the_step(tokens, reader.notes)
     reader.danger = reader.danger or _thrown_at_someone(tokens)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
+                   left_open=left_open,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
                    notes=tuple(reader.notes))
