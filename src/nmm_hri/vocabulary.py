@@ -51,9 +51,13 @@ def parse_number(tokens: list[str]) -> float | None:
             current += float(tok)
             seen = True
         elif tok in _UNITS:
+            if current % 10 or 10 <= current % 100 < 20:
+                current -= current % 100  # a restart: "five, five", "ten, twelve"
             current += _UNITS[tok]
             seen = True
         elif tok in _TENS:
+            if current % 100:
+                current -= current % 100  # a restart: "seventy, seventy", "forty, forty five"
             current += _TENS[tok]
             seen = True
         elif tok == "hundred":

@@ -705,3 +705,38 @@ def test_the_same_again_repeats_the_main_steps_not_the_putting_back() -> None:
                     "then do the same with the blue cup")
     assert done[-2:] == [("pick", "cup_blue", {}), ("put", "bowl_green", {})]
     assert [a for a, _, _ in done].count("put_down") == 1
+
+
+def test_a_number_said_again_is_a_restart_not_a_sum() -> None:
+    assert steps("pour seventy, seventy degrees into the green bowl")[1] == [
+        ("pour", "bowl_green", {"angle_deg": 70.0})]
+    assert steps("pour forty, forty five degrees into the green bowl")[1] == [
+        ("pour", "bowl_green", {"angle_deg": 45.0})]
+    assert steps("pour a hundred and twenty degrees into the green bowl")[1] == [
+        ("pour", "bowl_green", {"angle_deg": 120.0})]
+
+
+def test_a_number_said_beats_a_size_word() -> None:
+    # "nearly all of it" alone is 135 degrees; the number said with it is more precise
+    assert steps("pour nearly all of it into the green bowl, about a hundred degrees")[1] == [
+        ("pour", "bowl_green", {"angle_deg": 100.0})]
+    assert steps("pour not much into the green bowl")[1] == [
+        ("pour", "bowl_green", {"angle_deg": 30.0})]
+
+
+def test_the_object_said_first_is_wiped_with_the_tool_named_after() -> None:
+    assert steps("the plate, wipe it with the towel") == ("complete", [("clean", "plate", {})])
+    assert steps("now that you've got the towel, wipe the table") == (
+        "complete", [("clean", None, {})])
+
+
+def test_a_place_said_twice_is_one_step_and_a_put_takes_no_direction() -> None:
+    assert steps("pick the red cup and, in the green bowl, pour it in the green bowl")[1] == [
+        ("pick", "cup_red", {}), ("pour", "bowl_green", {})]
+    assert steps("back, put the red cup on the plate")[1] == [
+        ("pick", "cup_red", {}), ("put", "plate", {})]
+
+
+def test_a_thing_named_by_its_use() -> None:
+    assert kinds("give me the thing you drink from")[-1] == "class:cup"
+    assert understand(words("pick the red cup, no, no need"), SCENE.objects).cancelled

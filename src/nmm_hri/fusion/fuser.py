@@ -704,6 +704,13 @@ class CommandFuser:
         self._last_place = None
         for draft in self._drafts:
             resolved = self._accounted(draft, previous_grasp)
+            # "in the bowl - no, the yellow bowl, pour it there": the place said twice
+            resolved = [r for k, r in enumerate(resolved) if not (
+                k and r[0].object_id is not None and not r[1] and
+                (r[0].action, r[0].object_id, r[0].metrics) ==
+                (resolved[k - 1][0].action, resolved[k - 1][0].object_id,
+                 resolved[k - 1][0].metrics) and
+                self.vocab.actions[r[0].action].object_role == "target")]
             self._previous = draft
             self._last_place = next((s for s in reversed(draft.slots) if s.after_prep and
                                      s.said), self._last_place)
@@ -899,7 +906,8 @@ class CommandFuser:
         if tools and len(slots) > len(tools):  # "clean the table with the towel"
             self._dropped.update(id(s) for s in tools)
         if draft.pre is not None and action.object_role in ("grasp", "area") and \
-                len(slots) >= 2 and slots[0] is draft.pre:
+                len(slots) - sum(t is not draft.pre for t in tools) >= 2 and \
+                slots[0] is draft.pre:  # (not "the plate, wipe it with the towel")
             # "now that you've got the towel, wipe the table": the action names its own object
             self._dropped.add(id(slots[0]))
             slots = slots[1:]
@@ -952,6 +960,9 @@ class CommandFuser:
                 action = other
                 if draft.back:
                     metrics.pop("direction", None)
+        if action.object_role == "target" and not any(
+                v == "$direction" for step in action.steps for v in step.values()):
+            metrics.pop("direction", None)  # "now then, back, put the cup on the plate"
         self._apply_quantities(draft, action, metrics)
         if draft.action == "pass" and len(slots) >= 2 and slots[-1].after_prep and \
                 (slots[-1].cls or slots[-1].colour) and \
@@ -1317,7 +1328,8 @@ class CommandFuser:
         for name in draft.quantities:
             for metric, value in self.lexicon.quantities.get(name, {}).items():
                 if metric in action.defaults:
-                    metrics[metric] = value
+                    if metric not in draft.measure_words:  # a number said is more precise
+                        metrics[metric] = value  # ("nearly all of it, about 120 degrees")
                     break
 
     def _is(self, object_id: str | None, what: str) -> bool:
