@@ -740,3 +740,18 @@ def test_a_place_said_twice_is_one_step_and_a_put_takes_no_direction() -> None:
 def test_a_thing_named_by_its_use() -> None:
     assert kinds("give me the thing you drink from")[-1] == "class:cup"
     assert understand(words("pick the red cup, no, no need"), SCENE.objects).cancelled
+
+
+def test_dropped_g_formal_words_and_endearments_are_understood() -> None:
+    assert steps("sugar, would you mind pourin' that into the yellow bowl")[1] == [
+        ("pour", "bowl_yellow", {})]
+    assert steps("would you set the red cup upon the plate, bless your heart")[1] == [
+        ("pick", "cup_red", {}), ("put", "plate", {})]
+    assert steps("lob the rubbish in the bin, ta")[1] == [("pick", "rubbish", {}),
+                                                          ("throw", None, {})]
+    # a recogniser's homophones: "blew" is blue, "won" is one
+    assert kinds("grab the blew won") == ["action:pick", "colour:blue", "one:one"]
+    # "no" inside an idiom is no change of mind; "no" before a remark still is
+    assert steps("pick up the red cup, if it's no trouble at all")[0] == "complete"
+    assert understand(words("pick up the red cup. on reflection, no, i have enough cups"),
+                      SCENE.objects).left_open == "no"

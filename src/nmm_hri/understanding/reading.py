@@ -695,10 +695,13 @@ class _Reader:
         return None if typed is None else (typed,)
 
     def _stem(self, text: str) -> tuple[tuple[str, str], ...] | None:
-        """"putting" -> put, "pours" -> pour, "wiped" -> wipe, "bowl's" -> bowl."""
+        """"putting" -> put, "pours" -> pour, "wiped" -> wipe, "bowl's" -> bowl, "pourin'"
+        -> pour (the g dropped)."""
         options: list[str] = []
         if text.endswith("'s"):
             options.append(text[:-2])
+        if text.endswith("in") and len(text) > 4:
+            text += "g"
         if text.endswith("ing") and len(text) > 5:
             base = text[:-3]
             options += [base, base + "e"]
