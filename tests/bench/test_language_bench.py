@@ -23,7 +23,7 @@ SCENES = json.loads((CORPUS_DIR / "scenes.json").read_text())["scenes"]
 
 
 @pytest.mark.parametrize("part", ["tune", "tune2", "tune3", "tune4", "tune5", "tune6", "heldout",
-                                  "heldout2", "heldout3", "heldout4"])
+                                  "heldout2", "heldout3", "heldout4", "heldout5"])
 def test_committed_sessions_are_built_from_the_source(part: str, tmp_path: Path) -> None:
     fresh = build_corpus(CORPUS_DIR / f"{part}.jsonl", tmp_path)
     committed = CORPUS_DIR / "sessions" / part
