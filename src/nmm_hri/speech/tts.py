@@ -88,7 +88,10 @@ class PiperVoiceTTS:
     def speak(self, text: str, rate: float = 1.0) -> SynthResult:
         from piper import SynthesisConfig
 
-        config = SynthesisConfig(length_scale=1.0 / max(rate, 0.2))
+        # no sampling noise: Piper draws it unseeded inside the ONNX graph, so every render
+        # differed and a benchmark or test heard a different clip on each machine
+        config = SynthesisConfig(length_scale=1.0 / max(rate, 0.2), noise_scale=0.0,
+                                 noise_w_scale=0.0)
         audio: list[npt.NDArray[np.float32]] = []
         groups: list[tuple[float, float]] = []
         offset = 0
@@ -320,7 +323,7 @@ def synthesise(
         raise SynthesisError(f"{len(fragments)} fragments need {len(fragments) - 1} gaps, "
                              f"got {len(gaps)}")
     key = json.dumps([fragments, voice, round(rate, 3), [round(g, 4) for g in gaps],
-                      round(lead_s, 4), round(tail_s, 4), 3])
+                      round(lead_s, 4), round(tail_s, 4), 4])
     path = cache_dir("tts") / (hashlib.sha1(key.encode()).hexdigest()[:20] + ".npz")
     if use_cache and path.exists():
         return _load_cached(path)
