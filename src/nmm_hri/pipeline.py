@@ -91,12 +91,14 @@ class Outcome:
         }
 
 
-# Recognised command words below this confidence (the fragment's mean token probability)
-# are read back before the program runs. Chosen on `bench voices --part tune` (88 runs,
-# 11 voices): a heard keyword at 0.6-0.8 was right 67% of the time, at 0.8-1.0 94%; at 0.7
-# the programs acted on wrongly fell from 4.5% to 2.3% of runs and 5.7% of right ones
-# were asked about (0.55: 4.5%, 1.1%; 0.8: 2.3%, 10%).
-READ_BACK_BELOW = 0.7
+# Recognised command words below this confidence (each word's own mean token probability,
+# WhisperBackend.word_confidence) are read back before the program runs. Chosen on
+# `bench voices --part tune` (12 items a voice, 264 runs, 11 voices): a heard keyword at
+# 0.4-0.6 was right 82% of the time, at 0.8-1.0 94%, below 0.2 47%; at 0.5 no run was
+# acted on wrongly (11.4% without a read-back; 0.8% at 0.45), and 14.0% of the runs were
+# right programs asked about. The fragment's mean, the figure before, left 4.5% wrong at
+# 0.7 (8.0% asked) and 3.0% at 0.8 (12.1% asked).
+READ_BACK_BELOW = 0.5
 _COMMAND_KINDS = frozenset({"action", "class", "colour"})
 
 

@@ -125,3 +125,21 @@ def test_the_stream_keeps_an_utterance_s_fragments_as_context_and_forgets_them_a
     assert len(seen) == 3, seen
     assert seen[0] == () and len(seen[1]) == 1 and "cup" in seen[1][0].lower()
     assert seen[2] == ()  # a new utterance: no context
+
+
+def test_each_word_has_its_own_confidence() -> None:
+    backend = get_backend("default")
+    assert isinstance(backend, WhisperBackend) and backend.word_confidence
+    samples, _ = SimulatedUtterance("pour it into the green bowl", t_start=0.0,
+                                    voice="espeak").render()
+    ctx = SpeechContext.make(["cup", "bowl"], ["red", "green"])
+    words = backend.recognise(samples, ctx)
+    confs = [w.confidence for w in words]
+    assert len(words) >= 4 and all(0.0 <= c <= 1.0 for c in confs)
+    assert len(set(confs)) > 1, confs  # not the fragment's one figure for every word
+    try:
+        backend.word_confidence = False
+        same = [w.confidence for w in backend.recognise(samples, ctx)]
+    finally:
+        backend.word_confidence = True
+    assert len(set(same)) == 1

@@ -157,6 +157,9 @@ class WhisperBackend:
     lead_s: silence put before the clip (Whisper hears a clip's first word better with a
     little silence before it, as in its training windows).
 
+    word_confidence: each word's confidence is its own tokens' mean probability (one
+    teacher-forced pass more per fragment); False: every word gets the fragment's mean.
+
     audio_context: put the utterance's latest earlier fragments (``before``, at most
     ``context_words`` words) into the window ahead of the clip and force their reading as
     the decoder's prefix, so that Whisper hears a short fragment ("Pour.") as the rest of a
@@ -176,7 +179,7 @@ class WhisperBackend:
                  loop_min_logprob: float = math.inf,
                  fallback_below: float | None = None,
                  audio_context: bool = False, context_words: int = 4,
-                 constrain_below: float = math.inf) -> None:
+                 constrain_below: float = math.inf, word_confidence: bool = True) -> None:
         try:
             from faster_whisper import WhisperModel
             from faster_whisper.tokenizer import Tokenizer
@@ -199,6 +202,7 @@ class WhisperBackend:
         self.audio_context = audio_context
         self.context_words = context_words
         self.constrain_below = constrain_below
+        self.word_confidence = word_confidence
         # the last constrained decisions (free, constrained log-prob, kept), for tuning
         self.constrain_log: deque[tuple[float, float, bool]] = deque(maxlen=1000)
         # diagnostics: which window decided; how often the constrained reading was kept
@@ -264,7 +268,7 @@ class WhisperBackend:
         x = np.asarray(samples, np.float32)
         if heard:
             x = np.concatenate([*(f.samples for f in heard), x])
-        x, frames, _ = self._windowed(x, window_s)
+        x, frames, audio_frames = self._windowed(x, window_s)
         encoded = m.encode(pad_or_trim(m.feature_extractor(x), frames))
         tok = self._tokenizer
         previous = tok.encode(" " + prompt_text) if prompt_text else []
@@ -313,11 +317,19 @@ class WhisperBackend:
             self.passes["alone"] += 1
             return self._decode_window(samples, prompt_text, window_s, context)
         conf = float(np.exp(min(avg_logprob, 0.0)))
+        confs = [conf] * len(pieces)
+        if self.word_confidence and pieces:
+            # teacher forced after the bare start (and the earlier fragments' words), not
+            # the vocabulary prompt: a third of the cost, and the decode's own logits, which
+            # the blank suppression renormalises, judged worse (tune voices: 3.4% of runs
+            # acted on wrongly against 0.8%)
+            start = [*tok.sot_sequence, tok.no_timestamps, *prompt[len(prompt) - n_prefix:]]
+            confs = self._word_confidences(encoded, start, audio_frames, text, pieces) or confs
         # the context of the next fragment: the reading kept when it is word for word the
         # free one's ("Pour." for "Or..."), else the free reading, which matches the audio
         # ("No matter." where the constrained pass kept "No")
         heard_text = " ".join(pieces) if len(pieces) == len(_pieces(free)) else free
-        return [(t, conf) for t in pieces], avg_logprob, heard_text
+        return list(zip(pieces, confs, strict=True)), avg_logprob, heard_text
 
     def _constrained(self, encoded: Any, prompt: list[int], max_length: int,
                      context: SpeechContext, text: str, avg_logprob: float, fillers: bool,
@@ -354,6 +366,16 @@ class WhisperBackend:
         avg_logprob = result.scores[0] * len(tokens) / (len(tokens) + 1)
         return (self._tokenizer.decode(tokens).strip(), float(avg_logprob),
                 float(result.no_speech_prob))
+
+    def _word_confidences(self, encoded: Any, start: list[int], frames: int, text: str,
+                          pieces: list[str]) -> list[float] | None:
+        """Each piece's confidence from one teacher-forced pass of the kept reading."""
+        ids = self._tokenizer.encode(" " + text)
+        if not ids:
+            return None
+        result = self._model.model.align(encoded, start, [ids], [max(frames, 1)])[0]
+        return _piece_confidences(self._tokenizer, ids, list(result.text_token_probs), text,
+                                  pieces)
 
     # ------------------------------------------------------------ whole-command decoding
     def encode(self, samples: npt.NDArray[np.float32], window_s: float | None = None
@@ -576,6 +598,30 @@ def _loops(pieces: list[str], times: int = 3) -> bool:
 
 def _pieces(text: str) -> list[str]:
     return [t for t in re.split(r"\s+|\.{2,}|…|,(?=\S)", text) if any(c.isalnum() for c in t)]
+
+
+def _piece_confidences(tok: Any, ids: list[int], probs: list[float], text: str,
+                       pieces: list[str]) -> list[float] | None:
+    """Each piece's own confidence: the mean probability of the tokens that wrote it (the
+    fragment's mean gives every word of "pick the... bowl" the same doubt). None when the
+    pieces cannot be found in the tokens' text."""
+    if not ids or len(probs) != len(ids):
+        return None
+    owner: list[int] = []  # which token wrote each character
+    for k, t in enumerate(ids):
+        owner += [k] * len(tok.decode([t]))
+    written = tok.decode(ids)
+    if len(owner) != len(written):
+        return None  # a token that is part of a character
+    out, cursor = [], written.index(text[:1]) if text else 0
+    for piece in pieces:
+        at = written.find(piece, cursor)
+        if at < 0:
+            return None
+        cursor = at + len(piece)
+        mine = sorted({owner[c] for c in range(at, cursor)})
+        out.append(float(np.mean([probs[k] for k in mine])))
+    return out
 
 
 def _known(context: SpeechContext, piece: str) -> bool:
