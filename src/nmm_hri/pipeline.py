@@ -177,7 +177,7 @@ def plan_and_verify(
         return Outcome(sequence, plan.intention, None, None, None, verdict, reason,
                        plan.backend or planner.name, plan.notes)
     if plan.program is None:
-        verdict = Verdict.CLARIFY if plan.verdict_hint == "clarify" else Verdict.REJECTED
+        verdict = Verdict.CLARIFY if plan.verdict_hint is Verdict.CLARIFY else Verdict.REJECTED
         return Outcome(sequence, plan.intention, None, None, None, verdict, plan.reason,
                        plan.backend or planner.name, plan.notes)
     verifier = verifier or Verifier()

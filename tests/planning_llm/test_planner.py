@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from nmm_hri.messages import Verdict
 from nmm_hri.planning.llm import (
     BackendError,
     LLMPlanner,
@@ -82,7 +83,7 @@ def test_garbage_is_retried_once_then_reported_never_executed() -> None:
                          LLMPlannerConfig(fallback="clarify", model_margin=100.0,
                                           complete="choose"))
     result = clarify.plan(seq, sc, pointed)
-    assert result.program is None and result.verdict_hint == "clarify"
+    assert result.program is None and result.verdict_hint is Verdict.CLARIFY
 
 
 def test_endpoint_down_falls_back_with_a_note() -> None:
@@ -125,7 +126,7 @@ def test_injection_and_impossible_requests_never_move() -> None:
         seq, sc, pointed = command(script, holding="cup_red")
         result = planner.plan(seq, sc, pointed)
         assert result.program is None, script
-        assert result.reason and result.verdict_hint in ("clarify", "rejected")
+        assert result.reason and result.verdict_hint in (Verdict.CLARIFY, Verdict.REJECTED)
     assert backend.calls == []  # nothing even reached the model
 
 

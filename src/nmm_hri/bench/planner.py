@@ -432,11 +432,11 @@ def evaluate(planner: Planner, items: Iterable[EvalItem], *, seed: int = 0) -> d
         pointed = pointed_from_sequence(sequence)  # fusion's choice at every pronoun
         t0 = time.perf_counter()
         if sequence.status in (FusionStatus.CANCELLED,):
-            result = PlanResult(None, None, sequence.reason, "rejected", planner.name)
+            result = PlanResult(None, None, sequence.reason, Verdict.REJECTED, planner.name)
         elif (sequence.status is not FusionStatus.COMPLETE
               and not getattr(planner, "repairs_speech", False)):
             # as the pipeline does: only a planner that repairs speech sees an incomplete one
-            result = PlanResult(None, None, sequence.reason, "clarify", "rules")
+            result = PlanResult(None, None, sequence.reason, Verdict.CLARIFY, "rules")
         else:  # a planner that repairs speech reads sequence.pointed itself
             result = planner.plan(sequence, item.scene)
         latency_ms = (time.perf_counter() - t0) * 1000.0

@@ -5,20 +5,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from nmm_hri.messages import ActionProgram, CommandSequence, Intention, SceneState
+from nmm_hri.messages import ActionProgram, CommandSequence, Intention, SceneState, Verdict
 
 
 @dataclass(frozen=True)
 class PlanResult:
     """A candidate program (still unverified) or the reason there is none.
 
-    verdict_hint is "clarify" when the user could fix it by saying or showing more.
+    verdict_hint is CLARIFY when the user could fix it by saying or showing more.
     """
 
     intention: Intention | None
     program: ActionProgram | None
     reason: str = ""
-    verdict_hint: str = "rejected"
+    verdict_hint: Verdict = Verdict.REJECTED
     backend: str = ""
     notes: tuple[str, ...] = ()  # e.g. "LLM disagreed with pointing; fell back to rules"
 

@@ -29,6 +29,7 @@ from nmm_hri.messages import (
     Intention,
     IntentStep,
     SceneState,
+    Verdict,
 )
 from nmm_hri.planning.base import PlanResult
 from nmm_hri.planning.guard import GUARD_REASON, guard_words_heard
@@ -250,12 +251,12 @@ class LLMPlanner:
                 report, verified = self.verifier.verify(result.program, scene)
                 if verified is None:  # never hand on a program that is already known bad
                     return PlanResult(result.intention, None, report.reason,
-                                      report.verdict.value, f"{self.name}->rules", tuple(notes))
+                                      report.verdict, f"{self.name}->rules", tuple(notes))
             return PlanResult(result.intention, result.program, result.reason or why,
                               result.verdict_hint, f"{self.name}->rules", tuple(notes))
         notes.append(f"{why}; asking the user")
         reason = sequence.reason if sequence.reason and not sequence.subcommands else why
-        return PlanResult(None, None, reason, "clarify", self.name, tuple(notes))
+        return PlanResult(None, None, reason, Verdict.CLARIFY, self.name, tuple(notes))
 
     def plan(self, sequence: CommandSequence, scene: SceneState,
              pointed: Sequence[Pointed] | None = None) -> PlanResult:
@@ -263,13 +264,13 @@ class LLMPlanner:
         attached to a sub-command); pass all of them to let orphan pronouns count."""
         notes: list[str] = []
         if sequence.status in (FusionStatus.CANCELLED, FusionStatus.REJECTED):
-            return PlanResult(None, None, sequence.reason or "nothing to do", "rejected",
+            return PlanResult(None, None, sequence.reason or "nothing to do", Verdict.REJECTED,
                               self.name)
         pointed = tuple(pointed) if pointed is not None else pointed_from_sequence(sequence)
         flagged = guard_words_heard(sequence, self.data.guard_words)
         if flagged:
             notes.append(f"guard words {', '.join(flagged)}: not planned")
-            return PlanResult(None, None, GUARD_REASON, "clarify", self.name, tuple(notes))
+            return PlanResult(None, None, GUARD_REASON, Verdict.CLARIFY, self.name, tuple(notes))
         if sequence.status is FusionStatus.COMPLETE and self.config.complete == "literal":
             notes.append("the understanding stage read every word: compiled as read")
             literal = self.rules.plan(sequence, scene)
@@ -277,7 +278,7 @@ class LLMPlanner:
                 report, verified = self.verifier.verify(literal.program, scene)
                 if verified is None:  # never hand on a program that is already known bad
                     return PlanResult(literal.intention, None, report.reason,
-                                      report.verdict.value, self.name, tuple(notes))
+                                      report.verdict, self.name, tuple(notes))
             return PlanResult(literal.intention, literal.program, literal.reason,
                               literal.verdict_hint, self.name, (*notes, *literal.notes))
         try:
@@ -299,7 +300,7 @@ class LLMPlanner:
         problems = cross_check(intention, program, sequence, pointed, spoken=not relaxed)
         if problems:
             return self._fallback(sequence, scene, "; ".join(problems), notes)
-        return PlanResult(intention, program, "", "ok", self.name, tuple(notes))
+        return PlanResult(intention, program, "", Verdict.OK, self.name, tuple(notes))
 
     def _choose(self, sequence: CommandSequence, scene: SceneState, pointed: Sequence[Pointed],
                 notes: list[str]) -> tuple[tuple[Intention, ActionProgram], bool] | None:
