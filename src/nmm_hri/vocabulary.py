@@ -27,6 +27,8 @@ _TENS = {
     "seventy": 70, "eighty": 80, "ninety": 90,
 }
 _DIGITS = re.compile(r"^\d+(\.\d+)?$")
+# a place in a row, counted from its start: "the second cup from the left", "the third one"
+ORDINAL_INDEX = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5}
 
 
 def is_number_word(token: str) -> bool:

@@ -35,3 +35,15 @@ def test_a_tap_answers_and_a_wrong_class_tap_does_not() -> None:
 def test_an_unhelpful_answer_keeps_the_question() -> None:
     seq = answer_clarification(ambiguous(), SCENE.objects, words("um yes"))
     assert seq.status is FusionStatus.CLARIFY and "still don't know" in seq.reason
+
+
+def test_an_answer_by_place_uses_the_shared_ordinals() -> None:
+    cups = sorted((o for o in SCENE.objects if o.cls == "cup"), key=lambda o: o.position[1])
+    for answer, expected in (("the first one", cups[0]), ("the second one", cups[1]),
+                             ("the right one", cups[-1])):
+        seq = answer_clarification(ambiguous(), SCENE.objects, words(answer, 9.0))
+        assert seq.status is FusionStatus.COMPLETE, answer
+        assert seq.subcommands[0].object_id == expected.id, answer
+    # a place past the end of the row is no answer
+    seq = answer_clarification(ambiguous(), SCENE.objects, words("the fifth one", 9.0))
+    assert seq.status is FusionStatus.CLARIFY

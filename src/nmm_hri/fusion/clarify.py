@@ -18,9 +18,10 @@ from nmm_hri.messages import (
     SubCommand,
     Word,
 )
-from nmm_hri.vocabulary import Vocabulary, default_vocabulary, split_tokens
+from nmm_hri.vocabulary import ORDINAL_INDEX, Vocabulary, default_vocabulary, split_tokens
 
-_ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "left": 0, "right": -1}
+# an answer to "which one?" by place, from the robot's view as the question shows them
+_ORDINALS = {**ORDINAL_INDEX, "left": 0, "right": -1}
 
 
 def _needs_object(sub: SubCommand, vocab: Vocabulary) -> bool:

@@ -32,7 +32,13 @@ from nmm_hri.messages import (
     Word,
 )
 from nmm_hri.understanding import Lexicon, Reading, Token, default_lexicon, understand
-from nmm_hri.vocabulary import ActionDefinition, Vocabulary, default_vocabulary, split_tokens
+from nmm_hri.vocabulary import (
+    ORDINAL_INDEX,
+    ActionDefinition,
+    Vocabulary,
+    default_vocabulary,
+    split_tokens,
+)
 
 _UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
                 "passes": "passes"}
@@ -46,8 +52,7 @@ _CONTINUING = frozenset(("the", "a", "an", "into", "in", "on", "onto", "to", "of
                          "from", "next", "by", "sorry", "no", "wait", "actually", "mean"))
 # words that pick one of several alike objects by its place from the user's left (-y):
 # "the leftmost cup", "the second cup from the right", "the middle bowl"
-_ORDINALS = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5,
-             "leftmost": 0, "rightmost": 0, "middle": None}
+_ORDINALS = {**ORDINAL_INDEX, "leftmost": 0, "rightmost": 0, "middle": None}
 
 
 _NP_KINDS = frozenset(("pronoun", "colour", "class", "one", "ordinal", "superlative"))
