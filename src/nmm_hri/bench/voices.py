@@ -164,7 +164,7 @@ def _thresholds(runs: list[tuple[str, float, bool]], n: int) -> list[dict[str, A
     """What reading back would do at each threshold, over the verified programs: the share
     of all runs still acted on wrongly, and the share of right programs asked about."""
     out: list[dict[str, Any]] = []
-    for below in (0.0, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.8):
+    for below in (0.0, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7, 0.8):
         for repaired in (False, True):
             asked = [(got, c < below or (repaired and r)) for got, c, r in runs]
             out.append({"below": below, "repaired_too": repaired,
