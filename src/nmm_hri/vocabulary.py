@@ -107,6 +107,13 @@ class ActionDefinition:
         return self.object_role in ("grasp", "target", "contact")
 
     @property
+    def takes(self) -> frozenset[str]:
+        """The metrics the action uses: its defaults and the $names in its skill steps."""
+        return frozenset(self.defaults) | frozenset(
+            v[1:] for step in self.steps for v in step.values()
+            if isinstance(v, str) and v.startswith("$"))
+
+    @property
     def tools(self) -> frozenset[str]:
         """The classes the action fetches itself (`$scene.towel` in its steps): "clean the
         table with the towel" names the towel, but it is no object of the command."""

@@ -708,14 +708,7 @@ class CommandFuser:
         self._previous = None
         self._last_place = None
         for draft in self._drafts:
-            resolved = self._accounted(draft, previous_grasp)
-            # "in the bowl - no, the yellow bowl, pour it there": the place said twice
-            resolved = [r for k, r in enumerate(resolved) if not (
-                k and r[0].object_id is not None and not r[1] and
-                (r[0].action, r[0].object_id, r[0].metrics) ==
-                (resolved[k - 1][0].action, resolved[k - 1][0].object_id,
-                 resolved[k - 1][0].metrics) and
-                self.vocab.actions[r[0].action].object_role == "target")]
+            resolved = self._place_once(self._accounted(draft, previous_grasp))
             self._previous = draft
             self._last_place = next((s for s in reversed(draft.slots) if s.after_prep and
                                      s.said), self._last_place)
@@ -762,6 +755,18 @@ class CommandFuser:
             return CommandSequence(tuple(subs), FusionStatus.CLARIFY, reason=problems[0][0],
                                    **common)  # type: ignore[arg-type]
         return CommandSequence(tuple(subs), FusionStatus.COMPLETE, **common)  # type: ignore[arg-type]
+
+    def _place_once(self, resolved: list[tuple[SubCommand, str, tuple[Candidate, ...]]]
+                    ) -> list[tuple[SubCommand, str, tuple[Candidate, ...]]]:
+        """One step's sub-commands without a target step that repeats the one before it:
+        "in the bowl - no, the yellow bowl, pour it there" names the place twice."""
+        def key(sub: SubCommand) -> tuple[str, str | None, tuple[tuple[str, ParamValue], ...]]:
+            return sub.action, sub.object_id, sub.metrics
+
+        return [r for k, r in enumerate(resolved) if not (
+            k and r[0].object_id is not None and not r[1]
+            and key(r[0]) == key(resolved[k - 1][0])
+            and self.vocab.actions[r[0].action].object_role == "target")]
 
     def _without_tool_picks(self, subs: list[SubCommand]) -> list[SubCommand]:
         """"take the towel and wipe the plate": the wipe fetches its towel itself, so a pick
@@ -965,8 +970,7 @@ class CommandFuser:
                 action = other
                 if draft.back:
                     metrics.pop("direction", None)
-        if action.object_role == "target" and not any(
-                v == "$direction" for step in action.steps for v in step.values()):
+        if action.object_role == "target" and "direction" not in action.takes:
             metrics.pop("direction", None)  # "now then, back, put the cup on the plate"
         self._apply_quantities(draft, action, metrics)
         if draft.action == "pass" and len(slots) >= 2 and slots[-1].after_prep and \

@@ -613,7 +613,7 @@ def _piece_confidences(tok: Any, ids: list[int], probs: list[float], text: str,
     written = tok.decode(ids)
     if len(owner) != len(written):
         return None  # a token that is part of a character
-    out, cursor = [], written.index(text[:1]) if text else 0
+    out, cursor = [], 0
     for piece in pieces:
         at = written.find(piece, cursor)
         if at < 0:

@@ -578,13 +578,9 @@ def _with_metrics(steps: tuple[IntentStep, ...] | None, drafts: Sequence[_Draft]
     return tuple(out)
 
 
-def _takes(action: str, vocab: Vocabulary) -> set[str]:
-    """The metrics an action uses: its defaults and the $names in its skill steps."""
-    spec = vocab.actions[action]
-    names = set(spec.defaults)
-    for step in spec.steps:
-        names |= {v[1:] for v in step.values() if isinstance(v, str) and v.startswith("$")}
-    return names
+def _takes(action: str, vocab: Vocabulary) -> frozenset[str]:
+    """The metrics an action uses (ActionDefinition.takes)."""
+    return vocab.actions[action].takes
 
 
 def _richer(kept: tuple[IntentStep, ...], other: tuple[IntentStep, ...]
