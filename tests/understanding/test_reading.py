@@ -755,3 +755,23 @@ def test_dropped_g_formal_words_and_endearments_are_understood() -> None:
     assert steps("pick up the red cup, if it's no trouble at all")[0] == "complete"
     assert understand(words("pick up the red cup. on reflection, no, i have enough cups"),
                       SCENE.objects).left_open == "no"
+
+
+def test_scots_spellings_formal_verbs_and_keeping_the_cup() -> None:
+    assert kinds("gies the blue yin") == ["action:pass", "colour:blue", "one:one"]
+    assert steps("convey the green bowl tae me") == ("complete", [("pick", "bowl_green", {}),
+                                                                  ("pass", None, {})])
+    assert steps("swab the exterior of the green bowl") == ("complete",
+                                                            [("clean", "bowl_green", {})])
+    assert kinds("restore the beaker to its original position") == ["action:put_down",
+                                                                      "class:cup"]
+    # what is thrown is the contents when the cup is kept
+    assert kinds("the water you throw in the bin, the cup you keep")[0] == "action:flush"
+
+
+def test_a_misheard_noun_after_a_colour_must_name_a_thing_of_that_colour() -> None:
+    # "bun" is one letter from "bin", but there is no blue bin: it stays unknown
+    reading = understand(words("hand me the blue bun"), SCENE.objects)
+    assert "class:bin" not in [f"{t.kind}:{t.value}" for t in reading.tokens]
+    assert "bun" in reading.unknown
+    assert kinds("throw it in the bim")[-1] == "class:bin"  # no colour: still repaired

@@ -237,6 +237,7 @@ class _Reader:
         self.texts = [r.text for r in self.raw]
         self.vocab, self.lex = vocab, lexicon
         self.classes, self.colours = _scene_words(objects)
+        self._coloured = {(o.colour, o.cls) for o in objects}
         self.unknown: list[str] = []
         self._described: set[int] = set()  # unknown words read as a description
         self._unknown_at: list[int] = []  # the raw index of each unknown word
@@ -278,7 +279,10 @@ class _Reader:
             typed = self._known(target)
             if typed:
                 kind, value = typed[0]
-                fits = ((kind == "class" and value in self.classes)
+                prev = _typed(self.texts[i - 1], self.vocab) if i > 0 else None
+                fits = ((kind == "class" and value in self.classes
+                         and (prev is None or prev[0] != "colour"  # ("the blue yin": no blue bin)
+                              or (prev[1], value) in self._coloured))
                         or (kind == "colour" and value in self.colours)
                         or (kind == "action" and (not said_actions or clause_start))
                         or kind in ("control", "superlative", "quantity"))
