@@ -719,6 +719,8 @@ class CommandFuser:
                     and not draft.again_of and all(s[0] == "pick" and s[1] in picked_before
                                                    for s in step[:-1])):
                 continue  # said twice ("throw the rubbish, throw the rubbish away")
+            if step and step == last_step and draft.again_of is not None and step[0][1]:
+                continue  # "... the white cup, the white one, in the bowl": said again
             last_step = step
             for sub, problem, cands in resolved:
                 subs.append(sub)
