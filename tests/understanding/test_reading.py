@@ -775,3 +775,25 @@ def test_a_misheard_noun_after_a_colour_must_name_a_thing_of_that_colour() -> No
     assert "class:bin" not in [f"{t.kind}:{t.value}" for t in reading.tokens]
     assert "bun" in reading.unknown
     assert kinds("throw it in the bim")[-1] == "class:bin"  # no colour: still repaired
+
+
+def test_telegraphic_steps_said_word_by_word() -> None:
+    # each word its own sentence: the thing, where it goes, then the action
+    assert kinds("milk. bowl. pour.") == ["action:pour", "class:bottle", "prep:into",
+                                          "class:bowl"]
+    assert steps("rubbish. bin. then. wipe table.") == (
+        "complete", [("pick", "rubbish", {}), ("throw", None, {}), ("clean", None, {})])
+    # a size word said alone after the pour is how much, not which bowl
+    assert steps("pour. little. green bowl") == (
+        "complete", [("pour", "bowl_green", {"angle_deg": 30.0})])
+    assert steps("pour the little green bowl")[1][-1][2] == {}
+    assert steps("push the plate. me.") == (
+        "complete", [("push", "plate", {"direction": "toward_user"})])
+
+
+def test_a_restart_before_too_is_one_more_step_not_two() -> None:
+    _, done = steps("put the red cup on the plate... and then the blue one... the blue one too")
+    assert done == [("pick", "cup_red", {}), ("put", "plate", {}), ("pick", "cup_blue", {}),
+                    ("put", "plate", {})]
+    assert kinds("push the red cup on the right of the plate")[-2:] == ["relation:right_of",
+                                                                        "class:plate"]

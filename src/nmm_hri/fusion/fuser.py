@@ -637,9 +637,10 @@ class CommandFuser:
             else:
                 self._ignored.append(token)
             return
-        if group == "toward_user" and token.lower().strip(",.!?") == "me":
-            return  # "me" alone is who it is for, not a direction
         draft = self._drafts[-1]
+        if group == "toward_user" and token.lower().strip(",.!?") == "me" and not (
+                draft.action == "push" and token.rstrip().endswith((".", "!"))):
+            return  # "me" alone is who it is for, not a direction ("Push. Me." is one)
         role = self.vocab.actions[draft.action].object_role
         last = draft.slots[-1] if draft.slots else None
         if group in ("from_left", "from_right", "left", "right") and last is not None and \

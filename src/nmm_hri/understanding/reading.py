@@ -443,6 +443,10 @@ class _Reader:
                 start = max((k + 1 for k, t in enumerate(out[:-1])
                              if t.word.text.rstrip().endswith((",", ".", ";", "!", "?"))),
                             default=0)
+                said = [(t.kind, t.value) for t in out[start:]]
+                if start >= len(said) and [(t.kind, t.value) for t in
+                                           out[start - len(said):start]] == said:
+                    start -= len(said)  # "and the right one... the right one too": a restart
                 if start > 0:
                     out.insert(start, Token("connector", text, word))
             elif text in PREPOSITIONS:
@@ -452,7 +456,20 @@ class _Reader:
                 self._unknown_at.append(i)
             i += 1
         return self._without_statements(self._there_after_place(self._keep_hold(self._for_me(
-            self._side_words(self._bin_verb(self._light_verbs(out)))))))
+            self._side_words(self._bin_verb(self._light_verbs(self._size_said_alone(out))))))))
+
+    @staticmethod
+    def _size_said_alone(tokens: list[Token]) -> list[Token]:
+        """"pour. little. green bowl": a size word said on its own right after a pour or a
+        push is how much, not which ("the little green bowl")."""
+        out = list(tokens)
+        for k in range(1, len(out)):
+            tok, prev = out[k], out[k - 1]
+            if (tok.kind, tok.value) == ("superlative", "smallest") \
+                    and tok.word.text.rstrip().endswith((".", ",", "!", ";")) \
+                    and prev.kind == "action" and prev.value in ("pour", "push"):
+                out[k] = Token("quantity", "little", tok.word)
+        return out
 
     def _without_statements(self, tokens: list[Token]) -> list[Token]:
         """"..., my mother embroidered that", "..., we got those at the market": a clause
@@ -1114,7 +1131,15 @@ def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
     if first is None or first == 0:
         return tokens
     before = tokens[:first]
-    if len(_np_spans(before)) < 2 or not any(t.kind == "prep" for t in before) or any(
+    spans = _np_spans(before)
+    if len(spans) == 2 and not any(t.kind in ("prep", "connector") for t in before) and all(
+            before[end - 1].word.text.rstrip().endswith(".") for _, end in spans) and \
+            tokens[first].word.text.rstrip().endswith(".") and all(
+            any(t.kind == "class" for t in before[a:b]) for a, b in spans):
+        # "Milk. Bowl. Pour.": each said alone, the thing first, then where it goes
+        before = [*before[:spans[1][0]], Token("prep", "into", before[spans[1][0]].word),
+                  *before[spans[1][0]:]]
+    if len(spans) < 2 or not any(t.kind == "prep" for t in before) or any(
             t.kind == "connector" for t in before):
         return tokens
     notes.append("the objects came before the action")
@@ -1159,10 +1184,11 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     elif first_action is None and len(spans) >= 2 and here:
         action = "pass"  # "Cup. Blue one. Here.": bring it here
         tokens = tokens[:-1]
-    elif first_action is None and len(spans) == 2 and [t.kind for t in last] == ["class"] \
+    elif len(spans) == 2 and [t.kind for t in last] == ["class"] \
             and last[0].word.text.rstrip().endswith((".", "!")) and \
             segment[spans[0][1] - 1].word.text.rstrip().endswith((".", ",", "!")):
-        # "Rubbish. Bin." / "Cup by the bottle. Plate.": the thing, then where it goes
+        # "Rubbish. Bin." / "Cup by the bottle. Plate.": the thing, then where it goes (also
+        # before "then ...": "Rubbish. Bin. Then. Wipe table.")
         a1 = spans[1][0]
         tokens = [*tokens[:a1], Token("prep", "in", last[0].word), *tokens[a1:]]
         action = "put"
