@@ -797,3 +797,18 @@ def test_a_restart_before_too_is_one_more_step_not_two() -> None:
                     ("put", "plate", {})]
     assert kinds("push the red cup on the right of the plate")[-2:] == ["relation:right_of",
                                                                         "class:plate"]
+
+
+def test_the_middle_of_an_even_group_is_the_one_the_others_stand_around() -> None:
+    from nmm_hri.messages import SceneObject
+
+    ring = [SceneObject(f"cup_{c}", "cup", c, (0.3 + 0.12 * np.cos(a), 0.12 * np.sin(a), 0.05),
+                        0.09, 0.07) for c, a in zip(("red", "green", "white", "pink", "grey"),
+                                                    np.linspace(0, 2 * np.pi, 5, endpoint=False),
+                                                    strict=True)]
+    centre = SceneObject("cup_blue", "cup", "blue", (0.3, 0.0, 0.05), 0.09, 0.07)
+    seq = fuse(words("pick up the cup in the middle"), [], [*ring, centre])
+    assert seq.status is FusionStatus.COMPLETE and seq.subcommands[0].object_id == "cup_blue"
+    # two cups: no middle one, asked
+    seq = fuse(words("pick up the cup in the middle"), [], ring[:2])
+    assert seq.status is FusionStatus.CLARIFY and "middle" in seq.reason

@@ -1459,6 +1459,15 @@ class CommandFuser:
         index = _ORDINALS.get(slot.order or "")
         if index is None:  # "middle"
             if n % 2 == 0:
+                # no middle one in the row: the one clearly nearest the group's centre (the
+                # cup the others stand around), else a question
+                cx = sum(o.position[0] for o in ordered) / n
+                cy = sum(o.position[1] for o in ordered) / n
+                by_centre = sorted(ordered, key=lambda o: math.dist(o.position[:2], (cx, cy)))
+                gap = (math.dist(by_centre[1].position[:2], (cx, cy))
+                       - math.dist(by_centre[0].position[:2], (cx, cy))) if n > 1 else 0.0
+                if n > 2 and gap >= NEAREST_MARGIN_M:
+                    return _Resolved(by_centre[0].id, (Candidate(by_centre[0].id, 0.0),), "")
                 return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
                                  f"which {what}? there is no middle one of {n}")
             index = n // 2
