@@ -182,6 +182,31 @@ def _data_text(name: str) -> str:
     return resources.files("nmm_hri").joinpath("data").joinpath(name).read_text(encoding="utf-8")
 
 
+@cache
+def _understanding_data() -> dict[str, Any]:
+    return tomllib.loads(_data_text("understanding.toml"))
+
+
+@cache
+def understood_words() -> frozenset[str]:
+    """Every single word that the understanding stage's data (``understanding.toml``) reads:
+    its phrases, fillers, dialect spellings, markers and the words its sound-alikes become.
+    The recogniser's sound repair leaves these as heard ("a bit" is no "bin"), so that the
+    reading sees what was said; the misheard words of its [soundalike] table are not among
+    them."""
+    raw = _understanding_data()
+    repair = raw.get("repair", {})
+    texts: list[str] = [*raw.get("phrases", {}), *raw.get("respell", {}),
+                        *map(str, raw.get("respell", {}).values()),
+                        *map(str, raw.get("soundalike", {}).values()),
+                        str(raw.get("fillers", {}).get("words", "")),
+                        *repair.get("markers", ()), *repair.get("negation", ()),
+                        *raw.get("cancel", {}).get("phrases", ()),
+                        *raw.get("danger", {}).get("phrases", ())]
+    words = {w for text in texts for w in split_tokens(text)}
+    return frozenset(words - set(raw.get("soundalike", {})))
+
+
 def _parse_actions(raw: dict[str, Any], source: str) -> dict[str, ActionDefinition]:
     actions: dict[str, ActionDefinition] = {}
     for name, spec in raw.get("actions", {}).items():

@@ -80,3 +80,12 @@ def test_homophones_that_only_their_neighbours_tell_apart() -> None:
     assert heard("Push this cup next, two. That plate.")[3:5] == ["next", "to"]
     assert heard("Grab, at red bottle.") == ["grab", "that", "red", "bottle"]
     assert heard("look at it") == ["look", "at", "it"]
+
+
+def test_words_the_reading_knows_are_left_as_heard() -> None:
+    # "bit" is no command word, but the understanding stage reads "a bit" (it was "bin"),
+    # and "one a" before it is no number (it was "1")
+    out = repair_words(_words("slide the yellow one a bit to the left"))
+    assert [w.text for w in out] == "slide the yellow one a bit to the left".split()
+    assert [w.text for w in repair_words(_words("pour ninety and then"))] == [
+        "pour", "90", "and", "then"]

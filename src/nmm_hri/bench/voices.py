@@ -258,7 +258,8 @@ def run_voices_bench(corpus_dir: str | Path = "corpus/language", part: str = "he
                 if got != by_text and len(errors) < errors_kept:
                     errors.append({"id": item["id"], "voice": voice, "condition": cond,
                                    "say": item["say"], "by_text": by_text, "by_speech": got,
-                                   "heard": " ".join(w.raw or w.text for w in words)})
+                                   "heard": " ".join(w.raw or w.text for w in words),
+                                   "reason": outcome.reason, "read_back": outcome.read_back})
         if progress:
             progress(f"voices {part}: {voice} done")
 

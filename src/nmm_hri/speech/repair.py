@@ -21,7 +21,7 @@ from pathlib import Path
 
 from nmm_hri.messages import Word
 from nmm_hri.speech.context import FILLER_WORDS, NUMBER_WORDS, SpeechContext
-from nmm_hri.vocabulary import parse_number, split_tokens
+from nmm_hri.vocabulary import parse_number, split_tokens, understood_words
 
 _VOWELS = frozenset("AA AE AH AO AW AY EH ER EY IH IY OW OY UH UW".split())
 # consonant groups whose members sound alike (place or manner of articulation)
@@ -109,7 +109,8 @@ class VocabularyRepair:
         self.context = context
         self.config = config or RepairConfig()
         self._keep = (frozenset(context.all_words) | frozenset(NUMBER_WORDS)
-                      | frozenset(FILLER_WORDS) | frozenset(context.vocab.known_words()))
+                      | frozenset(FILLER_WORDS) | frozenset(context.vocab.known_words())
+                      | understood_words())
         self._targets = tuple(sorted(context.command_words))
         self._memo: dict[str, tuple[str, float]] = {}
 
@@ -142,6 +143,15 @@ class VocabularyRepair:
         run: list[tuple[str, Word]] = []
 
         def flush_run() -> None:
+            # a run ending in "a"/"and" ("the yellow one a bit", "ninety and"): the filler
+            # is no part of the number
+            trailing: list[tuple[str, Word]] = []
+            while run and run[-1][0] in ("a", "and"):
+                trailing.insert(0, run.pop())
+            flush_number()
+            out.extend(Word(t, w.t_start, w.t_end, w.confidence, w.raw) for t, w in trailing)
+
+        def flush_number() -> None:
             if not run:
                 return
             if len(run) >= 2 and run[0][0] == "four" and run[1][0] not in (
@@ -181,12 +191,7 @@ class VocabularyRepair:
                     continue
                 flush_run()
                 out.append(piece)
-        # a run ending in "a"/"and" ("ninety and"): keep the filler apart
-        trailing: list[tuple[str, Word]] = []
-        while run and run[-1][0] in ("a", "and"):
-            trailing.insert(0, run.pop())
         flush_run()
-        out.extend(Word(t, w.t_start, w.t_end, w.confidence, w.raw) for t, w in trailing)
         return self._in_context(out)
 
     def _in_context(self, words: list[Word]) -> list[Word]:
