@@ -22,6 +22,7 @@ import numpy.typing as npt
 from nmm_hri.api import GRIPPER_MAX_OPENING_M, MAX_TOOL_SPEED_M_S
 from nmm_hri.errors import NmmHriError
 from nmm_hri.messages import Floats, SceneObject, SceneState, SkillCall, Vec3
+from nmm_hri.robot.geometry import UR3E_LINK_CAPSULES
 from nmm_hri.robot.kinematics import (
     _DH_CONST,
     DH_A,
@@ -527,18 +528,13 @@ def _joints_after(prims: Sequence[Primitive], q: Floats
     return qa, tilt
 
 
-# the arm links the verifier keeps ARM_CLEARANCE_M from every object (sim/scene.py builds
-# them from the DH table): per body index, (radius, start, end) segments in the body frame;
-# the joint cylinders are taken as capsules along their axis (a little conservative)
+# the arm links the verifier keeps ARM_CLEARANCE_M from every object (upper arm to wrist 2
+# of the arm's one outline, robot/geometry.py): per body index, (radius, start, end)
+# segments in the body frame; the joint housings are taken as capsules along their axis
 _LINK_SEGMENTS: dict[int, tuple[tuple[float, tuple[float, float, float],
                                       tuple[float, float, float]], ...]] = {
-    1: ((0.054, (0.0, 0.0, 0.12), (DH_A[1] * 0.97, 0.0, 0.12)),
-        (0.0567, (0.0, 0.0, 0.07), (0.0, 0.0, 0.17))),
-    2: ((0.045, (0.0, 0.0, 0.03), (DH_A[2] * 0.97, 0.0, 0.03)),
-        (0.0473, (0.0, 0.0, -0.015), (0.0, 0.0, 0.075))),
-    3: ((0.04, (0.0, 0.0, DH_D[3] - 0.07), (0.0, 0.0, DH_D[3] + 0.01)),),
-    4: ((0.04, (0.0, 0.0, DH_D[4] - 0.065), (0.0, 0.0, DH_D[4] + 0.015)),),
-}
+    k: tuple((r, a, b) for frame, a, b, r in UR3E_LINK_CAPSULES if frame == k)
+    for k in (1, 2, 3, 4)}
 _DH_LOCAL = [np.array([[1.0, 0.0, 0.0, DH_A[i]],
                        [0.0, math.cos(DH_ALPHA[i]), -math.sin(DH_ALPHA[i]), 0.0],
                        [0.0, math.sin(DH_ALPHA[i]), math.cos(DH_ALPHA[i]), DH_D[i]],

@@ -6,8 +6,8 @@ Two implementations of the same idea:
 - ``RobotCapsules``: capsules around the UR3e links and the gripper, posed by forward
   kinematics from the joint angles (the same DH chain as ``nmm_hri.robot.kinematics``).
   It needs nothing but the six joint angles, so it runs on a real arm over RTDE as well
-  as in simulation. The link sizes are those of the simulated UR3e (``sim/scene.py``,
-  itself the published UR3e outline), padded by ``margin_m`` for depth noise and for
+  as in simulation. The link sizes are the arm's one outline (``robot/geometry.py``, which the
+  simulator builds its geoms from), padded by ``margin_m`` for depth noise and for
   the real arm's covers.
 - ``robot_mask_from_segmentation``: in simulation, the exact pixels of the robot bodies
   from MuJoCo's segmentation render (one extra render pass).
@@ -24,30 +24,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from nmm_hri.robot.geometry import UR3E_LINK_CAPSULES
 from nmm_hri.robot.kinematics import DH_A, DH_ALPHA, DH_D, dh_transform
 
 F64 = npt.NDArray[np.float64]
 
-# (frame index, p0, p1, radius_m). Frame k < 6 is the frame of link k after its own
-# joint's rotation: prod_{j<k} DH_j(q_j) @ Rz(q_k); frame 6 is the tool flange; -1 is
-# the base. Numbers from the simulated UR3e's geoms (sim/scene.py).
-_D1, _D4, _D5, _D6 = DH_D[0], DH_D[3], DH_D[4], DH_D[5]
-_A2, _A3 = DH_A[1], DH_A[2]
-UR3E_LINK_CAPSULES: tuple[tuple[int, tuple[float, float, float], tuple[float, float, float],
-                                float], ...] = (
-    (-1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.05), 0.064),  # base
-    (0, (0.0, 0.0, _D1 - 0.05), (0.0, 0.0, _D1 + 0.04), 0.06),  # shoulder
-    (1, (0.0, 0.0, 0.07), (0.0, 0.0, 0.17), 0.057),  # shoulder joint housing
-    (1, (0.0, 0.0, 0.12), (_A2 * 0.97, 0.0, 0.12), 0.054),  # upper arm
-    (2, (0.0, 0.0, -0.015), (0.0, 0.0, 0.075), 0.047),  # elbow housing
-    (2, (0.0, 0.0, 0.03), (_A3 * 0.97, 0.0, 0.03), 0.045),  # forearm
-    (3, (0.0, 0.0, _D4 - 0.07), (0.0, 0.0, _D4 + 0.01), 0.04),  # wrist 1
-    (4, (0.0, 0.0, _D5 - 0.065), (0.0, 0.0, _D5 + 0.015), 0.04),  # wrist 2
-    (5, (0.0, 0.0, _D6 - 0.04), (0.0, 0.0, _D6), 0.032),  # wrist 3
-    (6, (0.0, 0.0, 0.0), (0.0, 0.0, 0.015), 0.037),  # coupling
-    (6, (0.0, -0.055, 0.045), (0.0, 0.055, 0.045), 0.032),  # palm
-    (6, (0.0, -0.05, 0.10), (0.0, 0.05, 0.10), 0.03),  # fingers (fully open)
-)
 
 
 def _rz(theta: float) -> F64:

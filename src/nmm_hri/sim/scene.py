@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nmm_hri.api import GRIPPER_MAX_OPENING_M
+from nmm_hri.robot.geometry import HOUSING_SCALE, LINK_RADII_M
 from nmm_hri.robot.kinematics import (
     DH_A,
     DH_ALPHA,
@@ -209,7 +210,7 @@ def _rgba(colour: str, alpha: float = 1.0) -> str:
 def _robot_xml() -> str:
     """UR3e chain from the DH table. Body i carries joint i about its local z; the next
     body sits at the DH transform Tz(d) Tx(a) Rx(alpha)."""
-    radii = (0.06, 0.054, 0.045, 0.040, 0.040, 0.032)
+    radii = LINK_RADII_M
     damping = (8.0, 8.0, 4.0, 1.0, 1.0, 0.5)
     armature = (0.3, 0.3, 0.15, 0.05, 0.05, 0.05)
     names = ("shoulder", "upper_arm", "forearm", "wrist1", "wrist2", "wrist3")
@@ -236,7 +237,8 @@ def _robot_xml() -> str:
             off = 0.12 if i == 1 else 0.03
             geoms.append(f'<geom name="g_{names[i]}" type="capsule" size="{r}" '
                          f'fromto="0 0 {off} {a * 0.97} 0 {off}" rgba="{grey}" {ROBOT_BITS}/>')
-            geoms.append(f'<geom name="g_{names[i]}_joint" type="cylinder" size="{r * 1.05} '
+            housing = r * HOUSING_SCALE
+            geoms.append(f'<geom name="g_{names[i]}_joint" type="cylinder" size="{housing} '
                          f'{0.05 if i == 1 else 0.045}" pos="0 0 {off}" rgba="{blue}" '
                          f'{ROBOT_BITS}/>')
         elif i == 3:
