@@ -198,6 +198,28 @@ def test_skeleton_gives_the_forearm_ray() -> None:
     assert fuser.finish().subcommands[0].object_id == "cup_blue"
 
 
+def test_the_pointing_arm_is_a_setting_left_right_or_the_raised_one() -> None:
+    def toward(name: str, elbow: np.ndarray) -> tuple[float, ...]:
+        obj = SCENE.get(name)
+        assert obj is not None
+        d = np.asarray(obj.position) - elbow
+        return tuple(elbow + 0.25 * d / np.linalg.norm(d))
+
+    right_elbow, left_elbow = np.array([1.0, -0.2, 0.4]), np.array([1.0, 0.2, 0.5])
+    # the right arm points at the blue cup, the (raised) left arm at the red cup
+    joints = {"right_elbow": tuple(right_elbow), "right_wrist": toward("cup_blue", right_elbow),
+              "left_elbow": tuple(left_elbow), "left_wrist": toward("cup_red", left_elbow)}
+    chosen = {}
+    for arm in ("right", "left", "either"):
+        fuser = CommandFuser(SCENE.objects, config=FusionConfig(arm=arm))
+        for t in np.arange(0.0, 2.0, 1 / 30):
+            fuser.add_skeleton(Skeleton(float(t), joints))
+        for w in words("pick this cup finish"):
+            fuser.add_word(w)
+        chosen[arm] = fuser.finish().subcommands[0].object_id
+    assert chosen == {"right": "cup_blue", "left": "cup_red", "either": "cup_red"}
+
+
 def test_clutter_six_cups_from_two_metres() -> None:
     """The benchmark runs 1,000 trials (>= 99% is the goal); the test runs 150."""
     result = bench_clutter(150, seed=1000)

@@ -377,10 +377,12 @@ def test_carer_settings_are_saved_for_each_person(page: PageWatch, context: Any,
     p.select_option("#setrate", "0.8")
     p.select_option("#settext", "125")
     p.select_option("#setconfirm", "risky")
+    p.select_option("#setarm", "left")
     p.click("#setsave")
     assert "Saved for Mary" in p.inner_text("#setstatus")
     p.wait_for_function("nmm.info.confirm_mode === 'risky'", timeout=10000)  # the robot's
     assert served.get("/api/info")["info"]["confirm_mode"] == "risky"
+    p.wait_for_function("nmm.info.pointing_arm === 'left'", timeout=10000)
     root_px = "parseFloat(getComputedStyle(document.documentElement).fontSize)"
     assert p.evaluate(root_px) == 20 and not p.is_checked("#speak")
     later = open_page(context, served, screenshots)  # the same device, later
@@ -398,9 +400,12 @@ def test_carer_settings_are_saved_for_each_person(page: PageWatch, context: Any,
     lp.dispatch_event("#setuser", "change")
     assert not lp.is_checked("#setspeak") and lp.input_value("#setrate") == "0.8"
     assert lp.input_value("#setconfirm") == "risky"
+    assert lp.input_value("#setarm") == "left"
     lp.evaluate("localStorage.clear()")
     lp.evaluate("nmm.send({type: 'confirm_mode', mode: 'always'})")  # as the others expect
     lp.wait_for_function("nmm.info.confirm_mode === 'always'", timeout=10000)
+    lp.evaluate("nmm.send({type: 'pointing_arm', arm: 'right'})")
+    lp.wait_for_function("nmm.info.pointing_arm === 'right'", timeout=10000)
     later.page.close()
     assert ui.errors == [] and later.errors == []
 

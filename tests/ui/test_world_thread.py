@@ -176,3 +176,18 @@ def test_the_carer_can_have_only_risky_motions_asked_about(
     wt.submit("confirm_mode", mode="sometimes")  # not a mode: said, and nothing changes
     _wait(lambda: "unknown confirm mode" in _view(hub).get("notice", "").lower(), 10)
     assert wt.confirm_mode == "always"
+
+
+def test_the_carer_sets_the_arm_that_points(world: tuple[WorldThread, Hub]) -> None:
+    wt, hub = world
+    _wait(lambda: wt.state == "idle", 20)
+    assert wt.system.fusion_config.arm == "right"
+    wt.submit("pointing_arm", arm="left")
+    _wait(lambda: wt.info.get("pointing_arm") == "left", 10)
+    assert wt.system.fusion_config.arm == "left"
+    wt.submit("pointing_arm", arm="both hands")  # not a choice: said, and nothing changes
+    _wait(lambda: "unknown pointing arm" in _view(hub).get("notice", "").lower(), 10)
+    assert wt.system.fusion_config.arm == "left"
+    wt.submit("pointing_arm", arm="right")
+    _wait(lambda: wt.system.fusion_config.arm == "right", 10)
+

@@ -87,7 +87,7 @@ class FusionConfig:
     # for processing; a new step ("... then pick") after a longer pause is not part of this
     # command (this fuser keeps it as ignored; the runtime begins the next command with it).
     short_pause_s: float = 0.4
-    arm: str = "right"  # which forearm points
+    arm: str = "right"  # which forearm points: right, left, or either (the raised one)
     # Longer than this is no command (the longest hand-written ones run ~50 words): the
     # robot asks for one at a time. It also bounds the work of reading again after every
     # word, which grows with the square of the length.
@@ -199,8 +199,8 @@ class CommandFuser:
 
     # ------------------------------------------------------------------ input
     def add_ray(self, ray: PointingRay) -> None:
-        if ray.arm != self.config.arm:
-            return
+        if self.config.arm != "either" and ray.arm != self.config.arm:
+            return  # the other arm: not the one that points
         i = bisect.bisect_right(self._ray_times, ray.t)
         self._ray_times.insert(i, ray.t)
         self._rays.insert(i, ray)
@@ -213,8 +213,12 @@ class CommandFuser:
         self._taps.sort()
 
     def add_skeleton(self, skeleton: Skeleton) -> None:
-        """Derive the forearm ray (elbow -> wrist) of the configured arm, if both are seen."""
-        ray = forearm_ray(skeleton, self.config.arm)
+        """Derive the forearm ray (elbow -> wrist) of the configured arm, if both are seen
+        ("either": of the arm whose wrist is higher, the one raised to point)."""
+        arm = self.config.arm
+        if arm == "either":
+            arm = raised_arm(skeleton)
+        ray = forearm_ray(skeleton, arm)
         if ray is not None:
             self.add_ray(ray)
 
@@ -1482,6 +1486,17 @@ class CommandFuser:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ordered),
                              f"which {what}? two are about as far {side}")
         return _Resolved(chosen, (Candidate(chosen, 0.0),), "")
+
+
+def raised_arm(skeleton: Skeleton) -> str:
+    """"left" or "right": the arm whose wrist is higher (the right one when only it, or
+    neither, is seen)."""
+    left, right = skeleton.joints.get("left_wrist"), skeleton.joints.get("right_wrist")
+    if left is None or not math.isfinite(left[2]):
+        return "right"
+    if right is None or not math.isfinite(right[2]):
+        return "left"
+    return "left" if left[2] > right[2] else "right"
 
 
 def forearm_ray(skeleton: Skeleton, arm: str = "right") -> PointingRay | None:

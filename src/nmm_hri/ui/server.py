@@ -221,6 +221,8 @@ def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> N
         world.submit(kind)
     elif kind == "confirm_mode":
         world.submit("confirm_mode", mode=str(msg.get("mode", "")))
+    elif kind == "pointing_arm":
+        world.submit("pointing_arm", arm=str(msg.get("arm", "")))
     elif kind == "act":
         world.submit("act", name=str(msg.get("name", "")))
     elif kind == "mic_start":

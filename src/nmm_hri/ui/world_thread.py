@@ -10,6 +10,7 @@ which only sets flags, so the arm halts at its next physics step.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import queue
 import re
@@ -218,6 +219,7 @@ class WorldThread(threading.Thread):
         self.info = {
             "layout": cfg.layout, "fps": cfg.fps, "time_scale": cfg.time_scale,
             "confirm": cfg.confirm, "image": [width, height],
+            "pointing_arm": self.system.fusion_config.arm,
             "stages": {"scene": stages.scene, "pointing": stages.pointing,
                        "speech": stages.speech, "planner": stages.planner},
             "objects": [{"id": o.id, "cls": o.cls, "colour": o.colour,
@@ -482,6 +484,17 @@ class WorldThread(threading.Thread):
             return
         self.confirm_mode = mode
         self.info = {**self.info, "confirm_mode": mode}
+        self._publish_state()
+
+    def _req_pointing_arm(self, arm: str) -> None:
+        """The carer's choice of the arm that points (a left-handed person, or either): it
+        holds from the next command on."""
+        if arm not in POINTING_ARMS:
+            self._notice(f"unknown pointing arm {arm!r}: expected one of "
+                         f"{', '.join(POINTING_ARMS)}")
+            return
+        self.system.fusion_config = dataclasses.replace(self.system.fusion_config, arm=arm)
+        self.info = {**self.info, "pointing_arm": arm}
         self._publish_state()
 
     def _asks_first(self, program: list[dict[str, Any]]) -> bool:
@@ -774,6 +787,7 @@ class WorldThread(threading.Thread):
 
 
 CONFIRM_MODES = ("always", "risky", "never")
+POINTING_ARMS = ("right", "left", "either")
 # what "only before risky motions" asks about: liquid poured, things thrown, the arm
 # reaching to the person (a read-back of an unsure word is asked in every mode)
 RISKY_SKILLS = frozenset({"pour", "throw", "hand_over"})

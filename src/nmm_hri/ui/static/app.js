@@ -24,7 +24,7 @@
     ws.onopen = () => {
       nmm.connected = true;
       if (voiceBox.checked) send({ type: "voice", on: true });  // after a reconnect
-      sendConfirmMode();
+      sendRobotSettings();
     };
     ws.onclose = () => {
       nmm.connected = false;
@@ -442,7 +442,7 @@
   // ------------------------------------------------------------------ carer settings
   // per person, on this device (localStorage): read aloud, speaking speed, text size
   const SETTINGS_KEY = "nmm-hri.settings";
-  const DEFAULTS = { speak: true, rate: 1, text: 112.5, confirm: "" };
+  const DEFAULTS = { speak: true, rate: 1, text: 112.5, confirm: "", arm: "" };
   function loadAll() {
     try {
       const all = JSON.parse(localStorage.getItem(SETTINGS_KEY) || "{}");
@@ -458,11 +458,13 @@
     Object.assign(settings, s);
     speakBox.checked = !!s.speak;
     document.documentElement.style.fontSize = s.text === DEFAULTS.text ? "" : s.text + "%";
-    sendConfirmMode();
+    sendRobotSettings();
   }
-  function sendConfirmMode() {  // the robot asks before every motion, or only risky ones
-    if (settings.confirm && ws && ws.readyState === WebSocket.OPEN)
-      send({ type: "confirm_mode", mode: settings.confirm });
+  function sendRobotSettings() {  // the robot asks before every motion, or only risky ones;
+    // and which hand the person points with (the robot's settings, not only this page's)
+    if (!ws || ws.readyState !== WebSocket.OPEN) return;
+    if (settings.confirm) send({ type: "confirm_mode", mode: settings.confirm });
+    if (settings.arm) send({ type: "pointing_arm", arm: settings.arm });
   }
   function fillSettingsForm(name) {
     const s = settingsOf(name);
@@ -471,6 +473,7 @@
     $("setrate").value = String(s.rate);
     $("settext").value = String(s.text);
     $("setconfirm").value = s.confirm || "";
+    $("setarm").value = s.arm || "";
     const list = $("setusers");
     list.textContent = "";
     Object.keys(loadAll().users).forEach((u) => {
@@ -490,11 +493,13 @@
     $("setspeak").checked = !!s.speak; $("setrate").value = String(s.rate);
     $("settext").value = String(s.text);
     $("setconfirm").value = s.confirm || "";
+    $("setarm").value = s.arm || "";
   });
   $("setsave").addEventListener("click", () => {
     const name = $("setuser").value.trim();
     const s = { speak: $("setspeak").checked, rate: parseFloat($("setrate").value),
-      text: parseFloat($("settext").value), confirm: $("setconfirm").value };
+      text: parseFloat($("settext").value), confirm: $("setconfirm").value,
+      arm: $("setarm").value };
     const all = loadAll();
     all.users[name] = s; all.current = name;
     try {
