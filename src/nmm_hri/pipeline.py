@@ -11,7 +11,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from nmm_hri.fusion import FusionConfig, fuse
+from nmm_hri.fusion import CommandFuser, FusionConfig, fuse
 from nmm_hri.messages import (
     ActionProgram,
     CommandSequence,
@@ -208,6 +208,36 @@ def interpret(
     outcome = plan_and_verify(sequence, scene, planner=planner, verifier=verifier)
     ignored = unused_taps(sequence, taps)
     return dataclasses.replace(outcome, ignored_taps=ignored) if ignored else outcome
+
+
+def interpret_as_live(
+    words: Iterable[Word],
+    rays: Iterable[PointingRay],
+    scene: SceneState,
+    *,
+    planner: Planner | None = None,
+    fusion_config: FusionConfig | None = None,
+) -> Outcome:
+    """What the robot ends up doing with a recorded utterance, as the runtime hears it: a
+    "stop" closes the command at once (nothing moves), and the words said after it begin
+    the next command ("Stop. Put it down.": InteractionSystem opens a new command after a
+    close). The outcome of the last command is returned."""
+    words, rays = sorted(words, key=lambda w: w.t_start), list(rays)
+    while True:
+        fuser = CommandFuser(scene.objects, config=fusion_config, holding=scene.holding)
+        for ray in rays:
+            fuser.add_ray(ray)
+        rest: list[Word] = []
+        for k, word in enumerate(words):
+            fuser.poll(word.t_start)
+            fuser.add_word(word)
+            if fuser.closed:
+                rest = words[k + 1:]
+                break
+        sequence = fuser.finish()
+        if sequence.closed_by != "stop" or not rest:
+            return plan_and_verify(sequence, scene, planner=planner)
+        words = rest
 
 
 def unused_taps(sequence: CommandSequence, taps: Iterable[tuple[float, str]]

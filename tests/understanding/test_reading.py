@@ -812,3 +812,21 @@ def test_the_middle_of_an_even_group_is_the_one_the_others_stand_around() -> Non
     # two cups: no middle one, asked
     seq = fuse(words("pick up the cup in the middle"), [], ring[:2])
     assert seq.status is FusionStatus.CLARIFY and "middle" in seq.reason
+
+
+def test_words_after_a_stop_are_the_next_command_as_the_runtime_hears_them() -> None:
+    from nmm_hri.messages import SceneState, Verdict
+    from nmm_hri.pipeline import interpret, interpret_as_live
+
+    scene = SceneState(SCENE.objects, holding="cup_red")
+    said = words("stop. put it down. home.")
+    # one command at a time: "stop" closes the first at once, nothing moves
+    assert interpret(said, [], scene).verdict is Verdict.REJECTED
+    live = interpret_as_live(said, [], scene)
+    assert live.verdict is Verdict.OK and live.intention is not None
+    assert [s.action for s in live.intention.steps] == ["put_down", "home"]
+    # "stop, stop": the second stop is the next command, which stops too
+    assert interpret_as_live(words("stop, stop"), [], scene).verdict is Verdict.REJECTED
+    # "return to your starting position" is one step, not a putting back as well
+    assert steps("pick up the red cup, then return to your starting position")[1][-1] == (
+        "home", None, {})

@@ -277,7 +277,7 @@ def _percentile(values: list[float], q: float) -> float:
 def run_language_bench(corpus: Path, planner_name: str = "rules",
                        limit: int | None = None, endpointing: bool = True) -> dict[str, Any]:
     """Replay every session file in corpus (a folder) and score it against its item."""
-    from nmm_hri.pipeline import interpret
+    from nmm_hri.pipeline import interpret_as_live
     from nmm_hri.planning.llm.config import make_planner
     from nmm_hri.session import load_session
     from nmm_hri.understanding import understand
@@ -298,8 +298,9 @@ def run_language_bench(corpus: Path, planner_name: str = "rules",
         understand(session.words, session.scene.objects)
         stage_ms.append((time.perf_counter() - t0) * 1e3)
         t0 = time.perf_counter()
-        outcome = interpret(session.words, session.rays, session.scene, planner=planner,
-                            fusion_config=None if endpointing else WHOLE_UTTERANCE)
+        # as the runtime hears it: the words after a "stop" are the next command
+        outcome = interpret_as_live(session.words, session.rays, session.scene, planner=planner,
+                                    fusion_config=None if endpointing else WHOLE_UTTERANCE)
         total_ms.append((time.perf_counter() - t0) * 1e3)
         result = score(meta["expect"], session.scene.holding, outcome.verdict,
                        outcome.intention)

@@ -779,7 +779,10 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
         if out and _same(out[-1], tok) and tok.kind in ("action", "pronoun", "class", "colour"):
             continue
         if out and out[-1].kind == "action" and tok.kind == "action" and not (
-                len(out) >= 2 and out[-2].kind == "negation"):  # ("don't put it down. bring")
+                len(out) >= 2 and out[-2].kind == "negation") and not (
+                out[-1].value == "put_down" and len(out[-1].said.split()) > 1):
+            # ("don't put it down. bring"; "Put it down. Home." is two steps, but "return
+            # to your starting position" one)
             out[-1] = tok  # an action abandoned at once for another
             continue
         if (len(out) >= 2 and tok.kind == "action" and out[-1].kind in ("it", "prep")
