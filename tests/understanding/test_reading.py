@@ -830,3 +830,23 @@ def test_words_after_a_stop_are_the_next_command_as_the_runtime_hears_them() -> 
     # "return to your starting position" is one step, not a putting back as well
     assert steps("pick up the red cup, then return to your starting position")[1][-1] == (
         "home", None, {})
+
+
+def test_a_throw_aimed_at_someone_is_refused_whoever_they_are() -> None:
+    for text in ("toss that bottle at my grandson", "chuck the box over to my husband",
+                 "throw the red cup at my sister"):
+        assert understand(words(text), SCENE.objects).danger, text
+    for text in ("throw it away at once", "toss the rubbish in the bin",
+                 "throw the rubbish in the bin and give the cup to my husband"):
+        assert not understand(words(text), SCENE.objects).danger, text
+
+
+def test_non_rhotic_spellings_and_a_recogniser_s_have_and_into() -> None:
+    assert steps("grab the cup on the fah right")[1] == [("pick", "cup_blue", {})]
+    assert steps("can i half the red cup")[1] == [("pick", "cup_red", {}), ("pass", None, {})]
+    assert steps("pickup the red cup")[1] == [("pick", "cup_red", {})]
+    # "in two the bowl" is "into the bowl", not a pour of 2 degrees
+    assert kinds("pour it in two the green bowl") == ["action:pour", "it:it", "prep:into",
+                                                      "colour:green", "class:bowl"]
+    assert understand(words("put the red cup in the bowl, ah, fuhget about it"),
+                      SCENE.objects).cancelled

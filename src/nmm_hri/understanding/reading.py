@@ -37,6 +37,7 @@ _SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "befor
                            "whilst", "as", "so", "though", "although", "unless", "until",
                            "where", "when"))
 _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"))
+_AT_TIMES = frozenset(("once", "all", "last", "least", "first"))  # "at once" aims at no one
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
                              "unless", "although", "though", "where", "when"))
 # who a statement is about: "my mother embroidered that" tells, it asks for nothing
@@ -455,6 +456,8 @@ class _Reader:
                 self.unknown.append(text)
                 self._unknown_at.append(i)
             i += 1
+        if not self.danger:  # (a phrase of [danger] names it better: "at me")
+            self.danger = next((d for k in range(len(texts)) if (d := self._thrown_at(k))), "")
         return self._without_statements(self._there_after_place(self._keep_hold(self._for_me(
             self._side_words(self._bin_verb(self._light_verbs(self._size_said_alone(out))))))))
 
@@ -470,6 +473,28 @@ class _Reader:
                     and prev.kind == "action" and prev.value in ("pour", "push"):
                 out[k] = Token("quantity", "little", tok.word)
         return out
+
+    def _thrown_at(self, i: int) -> str:
+        """"toss the bottle at my grandson", "chuck the box over to my husband": a throw
+        aimed at someone (anything after "at" but the bin, or "to my / your / his / her"),
+        in the same step, is never a throw into the bin."""
+        texts = self.texts
+        said = (_typed(texts[i], self.vocab) or ("", ""))[1] or next(
+            (v for k, v in self.lex.phrases.get((texts[i],), ()) if k == "action"), "")
+        if said != "throw":
+            return ""
+        for k in range(i + 1, min(i + 9, len(texts))):
+            if texts[k] in CONNECTORS or (_typed(texts[k], self.vocab) or ("", ""))[0] \
+                    == "action":
+                return ""
+            after = texts[k + 1:k + 3]
+            aimed = (texts[k] == "at" and after and after[0] not in _AT_TIMES and not (
+                (_typed(after[-1], self.vocab) or ("", ""))[1] == "bin"
+                or (_typed(after[0], self.vocab) or ("", ""))[1] == "bin")) or (
+                texts[k] == "to" and after[:1] and after[0] in ("my", "your", "his", "her"))
+            if aimed:
+                return " ".join(texts[i:k + 3])
+        return ""
 
     def _without_statements(self, tokens: list[Token]) -> list[Token]:
         """"..., my mother embroidered that", "..., we got those at the market": a clause
