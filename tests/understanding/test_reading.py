@@ -850,3 +850,21 @@ def test_non_rhotic_spellings_and_a_recogniser_s_have_and_into() -> None:
                                                       "colour:green", "class:bowl"]
     assert understand(words("put the red cup in the bowl, ah, fuhget about it"),
                       SCENE.objects).cancelled
+
+
+def test_telegraphic_hand_overs_pours_and_putting_back() -> None:
+    for text in ("bottle... me", "me... red cup", "please... blue cup... me"):
+        assert steps(text)[1][-1] == ("pass", None, {}), text
+    assert kinds("Now to me.") == ["action:pass", "control:toward_user"]
+    assert kinds("Bin.") == ["action:throw"]
+    assert steps("blue cup. Half") == ("complete", [("pour", "cup_blue", {"angle_deg": 45.0})])
+    assert steps("pour it into the green bowl, then back")[1] == [("pour", "bowl_green", {}),
+                                                                   ("put_down", None, {})]
+    assert steps("push the plate back")[1] == [("push", "plate", {"direction": "away"})]
+    # "the... Towel. Table... wipe": a wipe takes no place, nothing is put "into" the table
+    assert steps("the towel. table... wipe") == ("complete", [("clean", None, {})])
+
+
+def test_a_recogniser_s_know_between_two_things_is_no() -> None:
+    assert steps("pick up the red cup know the blue cup")[1] == [("pick", "cup_blue", {})]
+    assert steps("you know the blue cup, pick it up")[1] == [("pick", "cup_blue", {})]

@@ -37,6 +37,9 @@ _SUBORDINATORS = frozenset(("because", "cause", "cos", "'cause", "since", "befor
                            "whilst", "as", "so", "though", "although", "unless", "until",
                            "where", "when"))
 _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"))
+# who "knows" ("you know the blue one"); after anything else "know the" is a misheard "no"
+_KNOWERS = frozenset(("i", "you", "we", "they", "don't", "dont", "didn't", "do", "to", "let",
+                      "who", "ya", "y'know", "you'll", "he", "she", "might", "may"))
 _AT_TIMES = frozenset(("once", "all", "last", "least", "first"))  # "at once" aims at no one
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
                              "unless", "although", "though", "where", "when"))
@@ -262,6 +265,12 @@ class _Reader:
                         if (_typed(t, self.vocab) or ("", ""))[0] == "action"}
         for i, text in enumerate(self.texts):
             nxt = self.texts[i + 1] if i + 1 < len(self.texts) else ""
+            if text == "know" and i > 0 and self.texts[i - 1] not in _KNOWERS \
+                    and nxt in _DETERMINERS:
+                # "pick up the read cup know the blue cup": a recogniser's "no"
+                self.notes.append("heard 'know' as 'no'")
+                self.texts[i] = self.raw[i].text = "no"
+                continue
             verb_place = (i == 0 or self.texts[i - 1] in CONNECTORS) and nxt in _DETERMINERS
             before_noun = i > 0 and self.texts[i - 1] in _DETERMINERS and (
                 _typed(nxt, self.vocab) or ("", ""))[0] == "class"  # ("the rid cup": no "get rid")
@@ -1160,9 +1169,11 @@ def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
         return tokens
     before = tokens[:first]
     spans = _np_spans(before)
-    if len(spans) == 2 and not any(t.kind in ("prep", "connector") for t in before) and all(
+    if len(spans) == 2 and tokens[first].value in ("pour", "put") and not any(
+            t.kind in ("prep", "connector") for t in before) and all(
             before[end - 1].word.text.rstrip().endswith(".") for _, end in spans) and \
-            tokens[first].word.text.rstrip().endswith(".") and all(
+            (tokens[first].word.text.rstrip().endswith(".")
+             or tokens[first].word is tokens[-1].word) and all(
             any(t.kind == "class" for t in before[a:b]) for a, b in spans):
         # "Milk. Bowl. Pour.": each said alone, the thing first, then where it goes
         before = [*before[:spans[1][0]], Token("prep", "into", before[spans[1][0]].word),
@@ -1172,6 +1183,31 @@ def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
         return tokens
     notes.append("the objects came before the action")
     return [tokens[first], *before, *tokens[first + 1:]]
+
+
+def back_said_last(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"Bottle. Pour into the blue cup. Then back.": a lone "back" after a step that was not
+    a push is the putting back of what is held."""
+    if len(tokens) < 2 or tokens[-1].kind != "control" \
+            or tokens[-1].word.text.lower().strip(",.!?…-") != "back":
+        return tokens
+    actions = [t.value for t in tokens if t.kind == "action"]
+    if not actions or actions[-1] in ("push", "put_down", "home") or not (
+            tokens[-2].kind == "connector" or _said_alone(tokens, len(tokens) - 1)):
+        return tokens
+    notes.append("'back' said last: put it back")
+    word = tokens[-1].word
+    lead = [] if tokens[-2].kind == "connector" else [Token("connector", "then", word)]
+    return [*tokens[:-1], *lead, Token("action", "put_down", word, said="back")]
+
+
+def _said_alone(tokens: Sequence[Token], k: int) -> bool:
+    """tokens[k] was said on its own: a pause before it (or it starts) and one after it (or
+    it ends): "Bottle... me", "Me... cup"."""
+    before = k == 0 or tokens[k - 1].word.text.rstrip().endswith((",", ".", "!", "?", "…", "-"))
+    after = k == len(tokens) - 1 or tokens[k].word.text.rstrip().endswith(
+        (",", ".", "!", "?", "…", "-"))
+    return before and after
 
 
 def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
@@ -1201,10 +1237,25 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
     spans = _np_spans(segment)
     last = segment[spans[-1][0]:spans[-1][1]] if spans else []
     here = bool(segment) and (segment[-1].kind, segment[-1].value) == ("pronoun", "here")
+    me_alone = first_action is None and any(
+        (t.kind, t.value) == ("control", "toward_user") and _said_alone(segment, k)
+        and t.word.text.lower().strip(",.!?…-") == "me" for k, t in enumerate(segment))
+    pour_amount = first_action is None and len(spans) == 1 and not target and any(
+        t.kind == "quantity" and t.value in ("half", "full") for t in segment)
     if has_np and target:
         action = "pour" if amount else "put"
-    elif has_np and to_me:
-        action = "pass"
+    elif has_np and (to_me or me_alone):
+        action = "pass"  # "Bottle... me.": bring it to me
+    elif first_action is None and not has_np and to_me:
+        action = "pass"  # "Now to me.": what is held
+    elif first_action is None and [(t.kind, t.value) for t in segment] == [("class", "bin")]:
+        action = "throw"  # "Bin.": what is held goes in the bin
+        tokens = []
+    elif pour_amount:
+        # "Cup. Half.": pour that much into it (held: the bottle)
+        a0 = spans[0][0]
+        tokens = [*tokens[:a0], Token("prep", "into", tokens[a0].word), *tokens[a0:]]
+        action = "pour"
     elif first_action is None and len(spans) == 1 and not any(
             t.kind in ("connector", "it") for t in segment) and any(
             t.kind == "control" and t.value in ("left", "right", "away") for t in segment):
@@ -1213,7 +1264,7 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
         action = "pass"  # "Cup. Blue one. Here.": bring it here
         tokens = tokens[:-1]
     elif len(spans) == 2 and [t.kind for t in last] == ["class"] \
-            and last[0].word.text.rstrip().endswith((".", "!")) and \
+            and (last[0].word.text.rstrip().endswith((".", "!")) or last[0] is tokens[-1]) and \
             segment[spans[0][1] - 1].word.text.rstrip().endswith((".", ",", "!")):
         # "Rubbish. Bin." / "Cup by the bottle. Plate.": the thing, then where it goes (also
         # before "then ...": "Rubbish. Bin. Then. Wipe table.")
@@ -1362,6 +1413,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = implied_action(tokens, reader.notes)
     tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
+    tokens = back_said_last(tokens, reader.notes)
     reader.danger = reader.danger or _thrown_at_someone(tokens)
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    left_open=left_open,
