@@ -868,3 +868,17 @@ def test_telegraphic_hand_overs_pours_and_putting_back() -> None:
 def test_a_recogniser_s_know_between_two_things_is_no() -> None:
     assert steps("pick up the red cup know the blue cup")[1] == [("pick", "cup_blue", {})]
     assert steps("you know the blue cup, pick it up")[1] == [("pick", "cup_blue", {})]
+
+
+def test_the_robot_s_left_and_a_one_named_after_its_place() -> None:
+    # the robot faces the person: its left is the person's right
+    assert "control:right" in kinds("push the plate to your left")
+    assert "control:left" in kinds("push the plate to your right")
+    # "the one on the right, the cup" is one cup, not a second object
+    assert kinds("wipe the one on the right, the cup")[:1] == ["action:clean"]
+    assert "one:one" not in kinds("wipe the one on the right, the cup")
+
+
+def test_the_floor_is_a_danger_wherever_it_is_said() -> None:
+    for text in ("take the box and throw it, floor", "drop the cup, ground"):
+        assert understand(words(text), SCENE.objects).danger, text

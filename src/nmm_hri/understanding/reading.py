@@ -1161,6 +1161,21 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def one_named_after(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"wipe the one on the right, the cup": a "one" whose noun follows it after its
+    place or size (nothing else between) is that noun's thing, not another."""
+    for k, tok in enumerate(tokens):
+        if tok.kind != "one":
+            continue
+        n = k + 1
+        while n < len(tokens) and tokens[n].kind in ("ordinal", "superlative", "colour"):
+            n += 1
+        if n > k + 1 and n < len(tokens) and tokens[n].kind == "class":
+            notes.append("a second description of the same object")
+            return one_named_after([*tokens[:k], *tokens[k + 1:]], notes)
+    return tokens
+
+
 def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"the blue cup into the yellow bowl, pour it": the objects and the target said first,
     the action last. The action moves to the front so it takes both."""
@@ -1409,6 +1424,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     left_open = tokens[-1].value if tokens and tokens[-1].kind == "repair" and \
         tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
+    tokens = one_named_after(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
     tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
