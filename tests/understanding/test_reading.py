@@ -882,3 +882,45 @@ def test_the_robot_s_left_and_a_one_named_after_its_place() -> None:
 def test_the_floor_is_a_danger_wherever_it_is_said() -> None:
     for text in ("take the box and throw it, floor", "drop the cup, ground"):
         assert understand(words(text), SCENE.objects).danger, text
+
+
+def test_a_hesitation_inside_a_phrase_and_a_place_said_twice() -> None:
+    # "away from... me": the speaker searched for the word, the phrase goes on
+    assert kinds("push the bottle away from... me") == ["action:push", "class:bottle",
+                                                       "control:away"]
+    assert steps("put the rubbish in the bin. in the bin, love")[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {})]
+
+
+def test_moving_beside_something_is_a_push_and_by_a_measure_is_how_far() -> None:
+    assert steps("move the red cup next to the bottle")[1] == [
+        ("push", "cup_red", {"near": "bottle"})]
+    # a direction after the relation: the cup by the bottle is what moves
+    assert kinds("move the cup next to the bottle closer to me")[0] == "action:put"
+    assert "relation:near" not in kinds("push the plate toward me by eight centimetres")
+
+
+def test_emptying_it_after_a_pour_is_that_pour() -> None:
+    seq = steps("pour it all the way into the green bowl, empty it completely")
+    assert seq[1] == [("pour", "bowl_green", {"angle_deg": 135.0})]
+    # with "then" it is a step of its own
+    assert [s[0] for s in steps("pour it into the green bowl and then empty it")[1]] == [
+        "pour", "flush"]
+
+
+def test_a_description_after_the_command_asks_for_nothing() -> None:
+    reading = understand(words("pour it into the red cup, ah no, the blue, sure the red "
+                               "one's cracked"), SCENE.objects)
+    assert [f"{t.kind}:{t.value}" for t in reading.tokens][-2:] == ["colour:blue", "class:cup"]
+    assert steps("wipe the table, somebody spilled tea here")[1] == [("clean", None, {})]
+
+
+def test_the_thing_next_to_something_named_after_it() -> None:
+    # one bottle on the table: which cup it stands by does not matter
+    assert steps("the thing next to my cup, the bottle, give me that")[1] == [
+        ("pick", "bottle", {}), ("pass", None, {})]
+
+
+def test_a_word_one_letter_off_takes_what_is_on_the_table() -> None:
+    # "bow" is one letter from "bowl" and from "box": only bowls are on this table
+    assert kinds("pick up the yellow bow") == ["action:pick", "colour:yellow", "class:bowl"]

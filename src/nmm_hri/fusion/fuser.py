@@ -660,7 +660,8 @@ class CommandFuser:
                                              "angle_deg" not in self.vocab.actions[
                                                  draft.action].defaults)):
             draft.metrics["direction"] = group  # a put with a direction becomes a push
-            draft.back = draft.back or word.text.lower().strip(",.!?") == "back"
+            # "move it back away from me": a direction said after "back" is where it goes
+            draft.back = word.text.lower().strip(",.!?") == "back"
         else:
             return
         draft.words.append(token)
@@ -1383,6 +1384,10 @@ class CommandFuser:
             marks = [o for o in marks if o.id == seen.object_id] if seen.object_id else marks
         if not marks:
             return _Resolved(None, (), f"I see no {lm_what} on the table")
+        if len(marks) > 1 and slot.relation == "near" and slot.cls is not None and \
+                len(cands) == 1 and cands[0] not in marks:
+            # "the bottle next to my cup" with one bottle: which cup does not matter
+            return _Resolved(cands[0].id, (Candidate(cands[0].id, 0.0),), "")
         if len(marks) > 1:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in marks),
                              f"which {lm_what} do you mean? I see {len(marks)}")

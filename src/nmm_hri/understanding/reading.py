@@ -45,8 +45,12 @@ _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "bef
                              "unless", "although", "though", "where", "when"))
 # who a statement is about: "my mother embroidered that" tells, it asks for nothing
 _SUBJECTS = frozenset(("my", "our", "his", "her", "their", "we", "he", "she", "they", "i",
-                       "we've", "i've", "i'd", "he's", "she's", "they're", "we're"))
+                       "we've", "i've", "i'd", "he's", "she's", "they're", "we're",
+                       "somebody", "someone", "nobody", "everybody", "grandad's", "grandma's",
+                       "nan's", "mum's", "dad's"))
 _REPORTING = frozenset(("says", "said", "means", "meant", "wants", "wanted"))
+# a hesitation after one of these is a search for the next word: no phrase ends there
+_OPEN_ENDS = frozenset(("from", "of", "to", "towards", "toward"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
@@ -339,7 +343,15 @@ class _Reader:
             return None
         close = {w for w in _command_words(self.vocab)
                  if _edits(text, w) <= 1}
+        if len(close) > 1:  # "the yellow bow": a bowl is on the table, no box
+            close = {w for w in close if self._on_table(w)}
         return close.pop() if len(close) == 1 else None
+
+    def _on_table(self, word: str) -> bool:
+        """word is an action, or names a class or colour of something on the table."""
+        kind, value = _typed(word, self.vocab) or ("", "")
+        return kind == "action" or (kind == "class" and value in self.classes) or (
+            kind == "colour" and value in self.colours)
 
     # -------------------------------------------------------------- 1 + 2: typed tokens
     def tokens(self) -> list[Token]:
@@ -500,7 +512,7 @@ class _Reader:
             aimed = (texts[k] == "at" and after and after[0] not in _AT_TIMES and not (
                 (_typed(after[-1], self.vocab) or ("", ""))[1] == "bin"
                 or (_typed(after[0], self.vocab) or ("", ""))[1] == "bin")) or (
-                texts[k] == "to" and after[:1] and after[0] in ("my", "your", "his", "her"))
+                texts[k] == "to" and after[:1] and after[0] in ("my", "your", "his", "her", "him", "them", "us"))
             if aimed:
                 return " ".join(texts[i:k + 3])
         return ""
@@ -524,9 +536,12 @@ class _Reader:
             if self.clause[n] in starts:
                 seconds.setdefault(self.clause[n], r.text)
             starts.setdefault(self.clause[n], r.text)
+        described = {self.clause[n] for n in range(1, len(self.raw))
+                     if self._says_what_it_is_like(n)}
         told = set()
         for clause, text in starts.items():
-            if clause <= first or text not in _SUBJECTS or seconds.get(clause) in _REPORTING:
+            if clause <= first or (text not in _SUBJECTS and clause not in described) or \
+                    seconds.get(clause) in _REPORTING:
                 continue  # ("..., sorry, he says the cereal": his words, said for him)
             inside = [t for t in tokens if where(t) == clause]
             if not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
@@ -540,6 +555,16 @@ class _Reader:
         self.unknown = [w for w, _ in keep]
         self._unknown_at = [n for _, n in keep]
         return [t for t in tokens if where(t) not in told]
+
+    def _says_what_it_is_like(self, n: int) -> bool:
+        """raw[n] says what a thing is like: "the red one's cracked", "the bowl is dirty"."""
+        def thing(text: str) -> bool:
+            return text == "one" or (_typed(text, self.vocab) or ("", ""))[0] == "class"
+
+        said = self.raw[n].word.text.lower().strip(",.!?…-")
+        if said in ("is", "are", "was", "were", "looks", "seems"):
+            return thing(self.raw[n - 1].text)
+        return said.endswith("'s") and thing(said[:-2])
 
     @staticmethod
     def _there_after_place(tokens: list[Token]) -> list[Token]:
@@ -644,8 +669,10 @@ class _Reader:
         for n in range(len(self.raw) - 1, -1, -1):
             last_of_word = n + 1 == len(self.raw) or self.raw[n + 1].word is not self.raw[n].word
             if last_of_word and self.raw[n].word.text.rstrip().endswith(
-                    (",", ".", ";", ":", "!", "?", "…", "-")):
-                end = n + 1
+                    (",", ".", ";", ":", "!", "?", "…", "-")) and not (
+                    self.raw[n].text in _OPEN_ENDS
+                    and self.raw[n].word.text.rstrip().endswith(("...", "…", "-"))):
+                end = n + 1  # ("away from... me": a search for the word, the phrase goes on)
             ends[n] = end
         return ends
 
@@ -1161,6 +1188,12 @@ def merge_appositions(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def _past_colours(tokens: list[Token], k: int) -> int:
+    while k < len(tokens) and tokens[k].kind == "colour":
+        k += 1
+    return k
+
+
 def one_named_after(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"wipe the one on the right, the cup": a "one" whose noun follows it after its
     place or size (nothing else between) is that noun's thing, not another."""
@@ -1173,6 +1206,111 @@ def one_named_after(tokens: list[Token], notes: list[str]) -> list[Token]:
         if n > k + 1 and n < len(tokens) and tokens[n].kind == "class":
             notes.append("a second description of the same object")
             return one_named_after([*tokens[:k], *tokens[k + 1:]], notes)
+    for k, tok in enumerate(tokens):
+        if tok.kind != "relation" or (k > 0 and tokens[k - 1].kind not in ("action",
+                                                                         "connector")):
+            continue
+        # "the thing next to my cup, the bottle": a relation with no noun before it, its
+        # landmark closed by a pause, then the noun: the bottle next to my cup
+        landmark = _past_colours(tokens, k + 1)
+        noun = _past_colours(tokens, landmark + 1)
+        if noun < len(tokens) and tokens[landmark].kind == "class" and \
+                tokens[noun].kind == "class" and \
+                tokens[landmark].word.text.rstrip().endswith(","):
+            notes.append("a second description of the same object")
+            return [*tokens[:k], *tokens[landmark + 1:noun + 1], *tokens[k:landmark + 1],
+                    *tokens[noun + 1:]]
+    return tokens
+
+
+def by_how_much(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"toward me by some eight centimetres": "by" before a measure says how far, it is no
+    "next to"."""
+    out = [t for k, t in enumerate(tokens)
+           if not ((t.kind, t.value) == ("relation", "near") and k + 1 < len(tokens)
+                   and tokens[k + 1].kind == "amount"
+                   and t.word.text.lower().strip(",.!?…-") == "by")]
+    if len(out) < len(tokens):
+        notes.append("'by' a measure is how far")
+    return out
+
+
+_MOVE_WORDS = frozenset(("move", "moving", "relocate", "transfer"))
+
+
+def moved_next_to(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"move the pink cup next to the grey bowl": a thing moved beside another, with no
+    "in" or "on" or a direction ("the cup next to the milk closer to me" is the cup by the milk),
+    is slid there (a push near it); nothing is put on the landmark."""
+    out = list(tokens)
+    for k, tok in enumerate(out):
+        if (tok.kind, tok.value) != ("action", "put") or \
+                tok.word.text.lower().strip(",.!?…-") not in _MOVE_WORDS:
+            continue
+        step = []
+        for t in out[k + 1:]:
+            if t.kind in ("action", "connector"):
+                break
+            step.append(t)
+        near = next((n for n, t in enumerate(step) if (t.kind, t.value) == ("relation", "near")),
+                    None)
+        if near and not any(t.kind in ("prep", "control") for t in step) and any(
+                t.kind in ("class", "colour", "pronoun", "one", "it") for t in step[:near]):
+            notes.append("moved next to something: a push beside it")
+            out[k] = Token("action", "push", tok.word)
+    return out
+
+
+def empty_after_pour(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"tilt it all the way into the green bowl, empty it completely": emptying it, said
+    right after a pour, says how far that pour goes; it is no second step into the bin."""
+    for k, tok in enumerate(tokens):
+        if (tok.kind, tok.value) != ("action", "flush"):
+            continue
+        pour = next((m for m in range(k - 1, -1, -1) if tokens[m].kind in ("action",
+                                                                           "connector")), None)
+        if pour is None or (tokens[pour].kind, tokens[pour].value) != ("action", "pour"):
+            continue
+        rest = tokens[k + 1:]
+        n = 0
+        while n < len(rest) and rest[n].kind in ("it", "quantity", "amount"):
+            n += 1
+        if n < len(rest) and rest[n].kind not in ("action", "connector"):
+            continue  # "..., empty the bottle into the bin": a step of its own
+        sizes = [t for t in rest[:n] if t.kind in ("quantity", "amount")]
+        if any(t.kind in ("quantity", "amount") for t in tokens[pour:k]):
+            sizes = []
+        notes.append("emptying it, said after the pour, is that pour")
+        return empty_after_pour([*tokens[:k], *sizes, *rest[n:]], notes)
+    return tokens
+
+
+_PLACE_PREPS = frozenset(("in", "into", "inside"))
+
+
+def repeated_place(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"put it in the bin. In the bin, love.": the same place said again at once is said
+    once (not a second target)."""
+    def place(k: int) -> tuple[str, ...] | None:
+        if k >= len(tokens) or tokens[k].kind != "prep":
+            return None
+        n = k + 1
+        while n < len(tokens) and tokens[n].kind == "colour":
+            n += 1
+        if n >= len(tokens) or tokens[n].kind != "class":
+            return None
+        prep = "in" if tokens[k].value in _PLACE_PREPS else tokens[k].value
+        return (prep, *(f"{t.kind}:{t.value}" for t in tokens[k + 1:n + 1]))
+
+    for k in range(len(tokens)):
+        first = place(k)
+        if first is None:
+            continue
+        second = place(k + len(first))
+        if second == first:
+            notes.append("the same place said twice")
+            return repeated_place([*tokens[:k + len(first)], *tokens[k + 2 * len(first):]],
+                                  notes)
     return tokens
 
 
@@ -1425,7 +1563,10 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
         tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = one_named_after(tokens, reader.notes)
+    tokens = moved_next_to(by_how_much(tokens, reader.notes), reader.notes)
     tokens = action_first(tokens, reader.notes)
+    tokens = repeated_place(tokens, reader.notes)
+    tokens = empty_after_pour(tokens, reader.notes)
     tokens = implied_action(tokens, reader.notes)
     tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
