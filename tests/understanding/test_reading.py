@@ -924,3 +924,19 @@ def test_the_thing_next_to_something_named_after_it() -> None:
 def test_a_word_one_letter_off_takes_what_is_on_the_table() -> None:
     # "bow" is one letter from "bowl" and from "box": only bowls are on this table
     assert kinds("pick up the yellow bow") == ["action:pick", "colour:yellow", "class:bowl"]
+
+
+def test_taken_to_the_bin_is_thrown_and_a_full_stop_ends_a_phrase() -> None:
+    assert steps("get t'rubbish in t'bin, then wipe t'table")[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {}), ("clean", None, {})]
+    # "that. Bin.": two sentences, the thing and where it goes
+    assert kinds("that. Bin.")[0] == "action:put"
+
+
+def test_this_cup_while_holding_one_and_not_pointing_is_the_one_held() -> None:
+    fuser = CommandFuser(SCENE.objects, holding="cup_red")
+    for w in words("empty this cup into the bin"):
+        fuser.add_word(w)
+    seq = fuser.finish()
+    assert seq.status is FusionStatus.COMPLETE
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [("flush", None)]

@@ -1280,6 +1280,12 @@ class CommandFuser:
             # "would you set that cup down": not pointing, "that" is only "the"
             return self._resolve_slot(dataclasses.replace(slot, pronoun=None, t_start=None,
                                                           t_end=None), exclude)
+        if tapped is None and slot.pronoun == "this" and (slot.cls or slot.colour) and \
+                self.holding is not None and any(o.id == self.holding for o in cands) and \
+                slot.t_start is not None and slot.t_end is not None and \
+                not self._points_at_something(slot.t_start, slot.t_end):
+            # "empty this cup into the bin" while holding a cup, not pointing: the one held
+            return _Resolved(self.holding, (Candidate(self.holding, 0.0),), "")
         if tapped is not None:
             if any(o.id == tapped for o in cands):
                 return _Resolved(tapped, (Candidate(tapped, 0.0),), "")

@@ -859,6 +859,11 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
     return out
 
 
+def _sentence_ends(word: Word) -> bool:
+    text = word.text.rstrip()
+    return text.endswith((".", "!", "?")) and not text.endswith(("..", "…"))
+
+
 def np_end(tokens: Sequence[Token], i: int) -> int:
     """End (exclusive) of the noun phrase starting at tokens[i]: it runs over NP tokens until
     a second head ("the cup the bowl") or a new determiner-like word after its head ("the cup
@@ -866,6 +871,8 @@ def np_end(tokens: Sequence[Token], i: int) -> int:
     j, head, in_landmark = i, False, False
     while j < len(tokens) and tokens[j].kind in NP_KINDS:
         kind = tokens[j].kind
+        if j > i and _sentence_ends(tokens[j - 1].word):
+            break  # "that. Bin.": a full stop ends the phrase
         if kind == "relation":
             in_landmark, head = True, False
         elif head and not in_landmark:
@@ -1223,6 +1230,28 @@ def one_named_after(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def taken_to_the_bin(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"get t'rubbish in t'bin", "carry that trash over to the garbage can": a thing taken
+    into the bin is put there (a throw); nothing else is said to be in the bin."""
+    out = list(tokens)
+    for k, tok in enumerate(out):
+        if (tok.kind, tok.value) != ("action", "pick"):
+            continue
+        step = []
+        for t in out[k + 1:]:
+            if t.kind in ("action", "connector"):
+                break
+            step.append(t)
+        prep = next((n for n, t in enumerate(step) if t.kind == "prep"), None)
+        if prep is None or not any(t.kind in NP_KINDS for t in step[:prep]):
+            continue
+        place = step[_past_colours(step, prep + 1):]
+        if place and (place[0].kind, place[0].value) == ("class", "bin"):
+            notes.append("taken to the bin: thrown away")
+            out[k] = Token("action", "put", tok.word)
+    return out
+
+
 def by_how_much(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"toward me by some eight centimetres": "by" before a measure says how far, it is no
     "next to"."""
@@ -1564,6 +1593,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = one_named_after(tokens, reader.notes)
     tokens = moved_next_to(by_how_much(tokens, reader.notes), reader.notes)
+    tokens = taken_to_the_bin(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
     tokens = empty_after_pour(tokens, reader.notes)
