@@ -940,3 +940,21 @@ def test_this_cup_while_holding_one_and_not_pointing_is_the_one_held() -> None:
     seq = fuser.finish()
     assert seq.status is FusionStatus.COMPLETE
     assert [(s.action, s.object_id) for s in seq.subcommands] == [("flush", None)]
+
+
+def test_wiping_a_thing_then_passing_it_passes_the_thing_not_the_towel() -> None:
+    assert steps("wipe the red cup and then pass it to me")[1] == [
+        ("clean", "cup_red", {}), ("pick", "cup_red", {}), ("pass", None, {})]
+
+
+def test_the_same_noun_again_and_the_speaker_s_own_part() -> None:
+    assert kinds("and then the bottle, just a splash of bottle") == [
+        "connector:and", "connector:then", "class:bottle", "quantity:little"]
+    # "..., I clean": what the speaker will do is no step for the robot
+    assert steps("the blue cup, you give me, I clean")[1] == [
+        ("pick", "cup_blue", {}), ("pass", None, {})]
+
+
+def test_an_order_and_a_superlative_of_one_noun_ask_for_pointing() -> None:
+    status, _ = steps("put the right-hand cup at the front into the green bowl")
+    assert status == "clarify"

@@ -441,7 +441,12 @@ class CommandFuser:
             slot.order, slot.from_right = value, value == "rightmost"
             self._note(word.text)
         elif kind == "superlative":
-            slot = self._slot_for("order")
+            slots = self._current_slots()
+            if slots and not self._after_prep and self._prev_kind in ("class", "one") and \
+                    slots[-1].order is not None and slots[-1].superlative is None:
+                slot = slots[-1]  # "the right-hand cup at the front": both describe it
+            else:
+                slot = self._slot_for("order")
             slot.superlative = value
             self._note(word.text)
         elif kind == "relation":
@@ -713,8 +718,19 @@ class CommandFuser:
         self._chosen = []
         self._previous = None
         self._last_place = None
+        wiped: str | None = None  # the object the step before wiped
         for draft in self._drafts:
             resolved = self._place_once(self._accounted(draft, previous_grasp))
+            if wiped is not None and draft.it and self.vocab.actions[draft.action].needs_held \
+                    and resolved and resolved[0][0].action == draft.action and \
+                    resolved[0][0].object_id is None and previous_grasp != wiped:
+                # "wipe the plate and then pass it to me": "it" is the plate, not the towel
+                obj = next(o for o in self.objects if o.id == wiped)
+                pick = SubCommand(action="pick", cls=obj.cls, colour=obj.colour,
+                                  object_id=wiped, words=("(implicit)",))
+                resolved = [(pick, "", ()), *resolved]
+            wiped = next((sub.object_id for sub, _, _ in resolved if sub.object_id and
+                          self.vocab.actions[sub.action].object_role == "area"), None)
             self._previous = draft
             self._last_place = next((s for s in reversed(draft.slots) if s.after_prep and
                                      s.said), self._last_place)

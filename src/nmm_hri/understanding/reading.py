@@ -544,8 +544,10 @@ class _Reader:
                     seconds.get(clause) in _REPORTING:
                 continue  # ("..., sorry, he says the cereal": his words, said for him)
             inside = [t for t in tokens if where(t) == clause]
-            if not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
-                                  "amount", "control") for t in inside):
+            mine = text == "i" and (_typed(seconds.get(clause, ""), self.vocab) or ("", ""))[
+                0] == "action" and [t.kind for t in inside] == ["action"]  # "..., I clean"
+            if mine or not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
+                                          "amount", "control") for t in inside):
                 told.add(clause)
         if not told:
             return tokens
@@ -1290,6 +1292,22 @@ def moved_next_to(tokens: list[Token], notes: list[str]) -> list[Token]:
     return out
 
 
+def restated_object(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"and then the milk, just a splash of milk": the same noun said again at once, with
+    only a size between, is one object (not a second one to pour it into)."""
+    for k, tok in enumerate(tokens):
+        if tok.kind != "class":
+            continue
+        n = k + 1
+        while n < len(tokens) and tokens[n].kind in ("quantity", "amount"):
+            n += 1
+        if n > k + 1 and n < len(tokens) and (tokens[n].kind, tokens[n].value) == (
+                "class", tok.value) and (n + 1 == len(tokens) or tokens[n + 1].kind != "relation"):
+            notes.append("the same object said again")
+            return restated_object([*tokens[:n], *tokens[n + 1:]], notes)
+    return tokens
+
+
 def empty_after_pour(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"tilt it all the way into the green bowl, empty it completely": emptying it, said
     right after a pour, says how far that pour goes; it is no second step into the bin."""
@@ -1596,7 +1614,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = taken_to_the_bin(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
-    tokens = empty_after_pour(tokens, reader.notes)
+    tokens = empty_after_pour(restated_object(tokens, reader.notes), reader.notes)
     tokens = implied_action(tokens, reader.notes)
     tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
