@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 
 import numpy as np
@@ -958,3 +959,17 @@ def test_the_same_noun_again_and_the_speaker_s_own_part() -> None:
 def test_an_order_and_a_superlative_of_one_noun_ask_for_pointing() -> None:
     status, _ = steps("put the right-hand cup at the front into the green bowl")
     assert status == "clarify"
+
+
+def test_words_a_recogniser_runs_together_or_mishears_between_the_and_a_noun() -> None:
+    assert kinds("put the bluecup in the green bowl")[:3] == ["action:put", "colour:blue",
+                                                              "class:cup"]
+    # "wait" between "the" and "cup" is a colour only where a white cup is on the table
+    assert "colour:white" not in kinds("pass me the wait cup")
+    table = [*SCENE.objects, dataclasses.replace(SCENE.objects[0], id="cup_white",
+                                                 colour="white")]
+    assert "colour:white" in [f"{t.kind}:{t.value}" for t in understand(
+        words("pass me the wait cup"), table).tokens]
+    # "than" before an action is "then"; "more than that" stays
+    assert "connector:then" in kinds("put it on the plate than go home")
+    assert "connector:then" not in kinds("a splash in the green bowl, wait, more than that")

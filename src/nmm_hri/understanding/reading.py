@@ -42,7 +42,7 @@ _KNOWERS = frozenset(("i", "you", "we", "they", "don't", "dont", "didn't", "do",
                       "who", "ya", "y'know", "you'll", "he", "she", "might", "may"))
 _AT_TIMES = frozenset(("once", "all", "last", "least", "first"))  # "at once" aims at no one
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
-                             "unless", "although", "though", "where", "when"))
+                             "till", "unless", "although", "though", "where", "when"))
 # who a statement is about: "my mother embroidered that" tells, it asks for nothing
 _SUBJECTS = frozenset(("my", "our", "his", "her", "their", "we", "he", "she", "they", "i",
                        "we've", "i've", "i'd", "he's", "she's", "they're", "we're",
@@ -123,9 +123,24 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
                         or (_typed(out[-1].text, vocab) or ("", ""))[0] == "colour"):
                     said_it[0].text = "one"  # "the red un", "t'tallest un": a noun's place
                 out += said_it
+            elif (halves := _run_together(t, vocab)) is not None:
+                out += [_Raw(x, w) for x in halves]  # "the bluecup": the recogniser ran on
             else:
                 out.append(_Raw(t, w))
     return out
+
+
+def _run_together(text: str, vocab: Vocabulary) -> tuple[str, str] | None:
+    """"bluecup" -> ("blue", "cup"): an unknown word that is a colour and a noun run
+    together, or None."""
+    if len(text) < 6 or _typed(text, vocab) is not None:
+        return None
+    for k in range(3, len(text) - 2):
+        first, second = _typed(text[:k], vocab), _typed(text[k:], vocab)
+        if first is not None and second is not None and first[0] == "colour" and \
+                second[0] == "class":
+            return text[:k], text[k:]
+    return None
 
 
 # words said inside a phrase that leave it the same phrase ("could I possibly have")
@@ -274,6 +289,17 @@ class _Reader:
                 # "pick up the read cup know the blue cup": a recogniser's "no"
                 self.notes.append("heard 'know' as 'no'")
                 self.texts[i] = self.raw[i].text = "no"
+                continue
+            if text == "than" and ((_typed(nxt, self.vocab) or ("", ""))[0] == "action" or any(
+                    kind == "action" for phrase, said in self.lex.phrases.items()
+                    if phrase[0] == nxt for kind, _ in said)):
+                self.texts[i] = self.raw[i].text = "then"  # "... on the plate than go home"
+                continue
+            if text == "wait" and i > 0 and self.texts[i - 1] in _DETERMINERS and (
+                    "white", (_typed(nxt, self.vocab) or ("", ""))[1]) in self._coloured:
+                # "pass me the wait cup": between "the" and a noun it is a colour, no marker
+                self.notes.append("heard 'wait' as 'white'")
+                self.texts[i] = self.raw[i].text = "white"
                 continue
             verb_place = (i == 0 or self.texts[i - 1] in CONNECTORS) and nxt in _DETERMINERS
             before_noun = i > 0 and self.texts[i - 1] in _DETERMINERS and (
