@@ -973,3 +973,25 @@ def test_words_a_recogniser_runs_together_or_mishears_between_the_and_a_noun() -
     # "than" before an action is "then"; "more than that" stays
     assert "connector:then" in kinds("put it on the plate than go home")
     assert "connector:then" not in kinds("a splash in the green bowl, wait, more than that")
+
+
+def test_a_stammer_and_a_lone_sound_are_not_words() -> None:
+    assert kinds("p-p-put the, the, the red cup in the b-b-bowl") == [
+        "action:put", "colour:red", "class:cup", "prep:in", "class:bowl"]
+    assert kinds("I w-w-want the, the m-m... the bottle")[-1] == "class:bottle"
+    # a number and a compound keep their hyphens' meaning
+    assert kinds("pour it forty-five degrees")[-1] == "amount:forty five"
+    assert kinds("pick the right-hand cup") == ["action:pick", "ordinal:rightmost", "class:cup"]
+
+
+def test_lifting_it_onto_a_place_and_the_same_for_another_after_it() -> None:
+    assert steps("would you mind lifting that red cup onto the plate")[1] == [
+        ("pick", "cup_red", {}), ("put", "plate", {})]
+    assert steps("take the red cup, put it on the plate, and the blue one too")[1] == [
+        ("pick", "cup_red", {}), ("put", "plate", {}), ("pick", "cup_blue", {}),
+        ("put", "plate", {})]
+    assert steps("take the red cup, put it on the plate, then the blue cup also on the "
+                 "plate")[1][-2:] == [("pick", "cup_blue", {}), ("put", "plate", {})]
+    # a pour keeps what it pours: the cup said after it is a second place to pour
+    assert steps("pick up the bottle and pour it in the red cup and then the blue cup too")[
+        1][-1] == ("pour", "cup_blue", {})

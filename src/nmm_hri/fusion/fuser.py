@@ -973,12 +973,20 @@ class CommandFuser:
             source: _Draft | None = draft.again_of
             while source is not None:  # "... then the green, then the white": the first target
                 before = [s for s in source.slots if s.said or s.relation]
-                if len(before) >= 2:
+                if len(before) >= 2 or (source.it and len(before) == 1 and before[0].after_prep
+                                        and "angle_deg" not in action.defaults):
+                    # ("take the red cup, put it on the plate, and the blue one too"; a pour
+                    # keeps what it pours: "..., then the blue cup too" is a second target)
                     slots = [slots[0], before[-1]]
                     break
                 source = source.again_of
         if draft.again_of is not None:  # "... and the blue one in the yellow one"
             before = [s for s in draft.again_of.slots if s.said or s.relation]
+            held = next((o for o in self.objects if o.id == previous_grasp), None)
+            if draft.again_of.it and before and before[0].after_prep and held is not None:
+                # "take the right cup, put it in the small bowl, and then the left one in
+                # the big bowl": "it" was the cup, so the one is a cup
+                before = [_Slot(cls=held.cls), *before]
             for k, slot in enumerate(slots):
                 if slot.cls is None and k < len(before) and before[k].cls is not None:
                     slot.one_cls = before[k].cls

@@ -26,6 +26,7 @@ from nmm_hri.vocabulary import (
     Vocabulary,
     default_vocabulary,
     is_number_word,
+    normalise_token,
     parse_number,
     split_tokens,
 )
@@ -109,11 +110,18 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
     words it stands for (lexicon [respell]: "inna di bowl" -> "into the bowl")."""
     out: list[_Raw] = []
     for w in words:
-        said = w.text.strip()
+        said = _unstammered(w.text.strip())
         if said.endswith("-") and said[:-1].isalpha() and len(said) <= 5 and \
                 _typed(said[:-1].lower(), vocab) is None and said[:-1].lower() not in CONNECTORS:
             continue
-        for t in split_tokens(w.text):
+        letters = said.rstrip(".…,").lower()
+        if said.endswith(("...", "…")) and len(letters) == 1 and letters not in ("a", "i"):
+            continue  # "the m-m... the milk": a sound, not a word
+        if said.startswith("'") and len(said) > 2:
+            h_said = "h" + normalise_token(said[1:])
+            if _typed(h_said, vocab) is not None or h_said in ("halfway", "hand"):
+                said = h_said  # "'and us the green one", "'alfway": the h dropped
+        for t in split_tokens(said):
             if t.startswith("t'") and len(t) > 2:
                 out += [_Raw("the", w), _Raw(t[2:], w)]
             elif t in respell:
@@ -128,6 +136,16 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
             else:
                 out.append(_Raw(t, w))
     return out
+
+
+def _unstammered(said: str) -> str:
+    """"p-p-put" -> "put", "th-that" -> "that", "b-b-bowl" -> "bowl": the repeated first
+    sounds of a stammer (never "forty-five" or "right-hand")."""
+    parts = said.split("-")
+    while len(parts) > 1 and parts[0] and len(parts[0]) <= 3 and parts[0].isalpha() and \
+            parts[-1].lower().startswith(parts[0].lower()):
+        parts.pop(0)
+    return "-".join(parts)
 
 
 def _run_together(text: str, vocab: Vocabulary) -> tuple[str, str] | None:
@@ -484,10 +502,14 @@ class _Reader:
                     out.append(Token("cancel", text, word))
                 else:
                     out.append(Token(typed[0], typed[1], word))
-            elif text in CONNECTORS:
+            elif text == "also" and out and out[-1].kind in NP_KINDS and \
+                    i + 1 < len(texts) and texts[i + 1] in PREPOSITIONS:
+                pass  # "then the right cup also on the plate": not a new step
+            elif text in CONNECTORS and not (text == "also" and _sentence_ends(word)):
                 out.append(Token("connector", text, word))
-            elif text in ("too", "aswell") and out and out[-1].kind in NP_KINDS:
-                # "put the yellow cup in the bowl. the white cup too": the same again
+            elif text in ("too", "aswell", "also") and out and out[-1].kind in NP_KINDS:
+                # "put the yellow cup in the bowl. the white cup too" ("... the blue also."):
+                # the same again
                 start = max((k + 1 for k, t in enumerate(out[:-1])
                              if t.word.text.rstrip().endswith((",", ".", ";", "!", "?"))),
                             default=0)
@@ -1258,9 +1280,10 @@ def one_named_after(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
-def taken_to_the_bin(tokens: list[Token], notes: list[str]) -> list[Token]:
+def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"get t'rubbish in t'bin", "carry that trash over to the garbage can": a thing taken
-    into the bin is put there (a throw); nothing else is said to be in the bin."""
+    into the bin is put there (a throw); nothing else is said to be in the bin. "liftin'
+    that cup onto the plate": "onto" / "into" say where it goes, not where it is."""
     out = list(tokens)
     for k, tok in enumerate(out):
         if (tok.kind, tok.value) != ("action", "pick"):
@@ -1274,8 +1297,9 @@ def taken_to_the_bin(tokens: list[Token], notes: list[str]) -> list[Token]:
         if prep is None or not any(t.kind in NP_KINDS for t in step[:prep]):
             continue
         place = step[_past_colours(step, prep + 1):]
-        if place and (place[0].kind, place[0].value) == ("class", "bin"):
-            notes.append("taken to the bin: thrown away")
+        if place and ((place[0].kind, place[0].value) == ("class", "bin") or (
+                step[prep].value in ("onto", "into") and place[0].kind in NP_KINDS)):
+            notes.append("taken to a place: put there")
             out[k] = Token("action", "put", tok.word)
     return out
 
@@ -1637,7 +1661,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = one_named_after(tokens, reader.notes)
     tokens = moved_next_to(by_how_much(tokens, reader.notes), reader.notes)
-    tokens = taken_to_the_bin(tokens, reader.notes)
+    tokens = taken_to_a_place(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(tokens, reader.notes), reader.notes)
