@@ -995,3 +995,18 @@ def test_lifting_it_onto_a_place_and_the_same_for_another_after_it() -> None:
     # a pour keeps what it pours: the cup said after it is a second place to pour
     assert steps("pick up the bottle and pour it in the red cup and then the blue cup too")[
         1][-1] == ("pour", "cup_blue", {})
+
+
+def test_a_last_nah_said_straight_after_the_command_is_a_tag() -> None:
+    assert steps("bring the red cup give me, nah.")[1] == [("pick", "cup_red", {}),
+                                                           ("pass", None, {})]
+    # after a pause to think it is a change of mind: the robot asks
+    assert steps("put it in the red cup... nah.")[0] == "clarify"
+
+
+def test_a_light_verb_is_looked_for_in_its_own_step_only() -> None:
+    # "take up the cloth and give the table a wipe": the wipe replaces "give", not "take"
+    # (the towel's own pick is the wipe's: one step)
+    assert steps("take up the towel and give the table a wipe down")[1] == [
+        ("clean", None, {})]
+    assert kinds("take up the towel and give the table a wipe")[0] == "action:pick"

@@ -931,9 +931,10 @@ class CommandFuser:
             # "set it down in the yellow bowl": down somewhere is a put
             draft = dataclasses.replace(draft, action="put")
             action = self.vocab.actions["put"]
-        if draft.words and draft.words[0].lower().strip(",.!?") in ("fill", "fills") and \
+        if draft.words and draft.words[0].lower().strip(",.!?") in ("fill", "fills", "full") and \
                 len(slots) == 2 and not slots[1].after_prep:
-            # "fill the bowl halfway with the milk": the milk goes into the bowl
+            # "fill the bowl halfway with the milk": the milk goes into the bowl ("full up
+            # de bowl": the word the reader heard as "fill")
             slots = [slots[1], slots[0]]
             slots[1].after_prep = True
         tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]

@@ -699,8 +699,10 @@ class _Reader:
             pos = self._first_raw.get(id(tok.word))
             if pos is None or pos == 0 or self.raw[pos - 1].text not in _NOMINAL:
                 continue
-            light = next((m for m in range(k - 1, -1, -1) if tokens[m].kind == "action"), None)
-            if light is not None and tokens[light].value != tok.value and \
+            light = next((m for m in range(k - 1, -1, -1) if tokens[m].kind in (
+                "action", "connector")), None)  # ("take the cloth and give it a wipe")
+            if light is not None and tokens[light].kind == "action" and \
+                    tokens[light].value != tok.value and \
                     tokens[light].word.text.lower().strip(",.!?") in _LIGHT_VERBS:
                 self.notes.append(f"'{tokens[light].word.text} ... a {tok.word.text}' is "
                                   f"a {tok.value}")
@@ -1618,6 +1620,18 @@ def _thrown_at_someone(tokens: list[Token]) -> str:
     return ""
 
 
+def nah_as_a_tag(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"Bring de yellow cup give me, nah." / "... for me nah": a last "nah" straight after
+    the command (no hesitation before it) softens it, as in Caribbean and London speech;
+    "pour it in the cup... nah." (a pause to think first) is still a change of mind."""
+    if len(tokens) < 2 or (tokens[-1].kind, tokens[-1].word.text.lower().strip(",.!?")) != (
+            "repair", "nah") or tokens[-2].word.text.rstrip().endswith(("...", "…", "-")) or \
+            not any(t.kind == "action" for t in tokens):
+        return tokens
+    notes.append("a last 'nah' is a tag")
+    return tokens[:-1]
+
+
 def trailing_repair(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"Small bowl on the plate. Big one, I mean.": a marker said after its correction
     belongs before it (the sentence it ends is the repair)."""
@@ -1654,7 +1668,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                      lexicon or default_lexicon())
     tokens = reader.tokens()
     tokens = collapse_restarts(tokens)
-    tokens = trailing_repair(tokens, reader.notes)
+    tokens = trailing_repair(nah_as_a_tag(tokens, reader.notes), reader.notes)
     tokens = merge_appositions(tokens, reader.notes)
     left_open = tokens[-1].value if tokens and tokens[-1].kind == "repair" and \
         tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
