@@ -142,6 +142,10 @@ class SceneObject:
         return self.position[2] - self.height_m / 2.0
 
 
+# a forearm seen shorter than this (elbow to wrist) gives no direction to trust
+MIN_FOREARM_M = 0.05
+
+
 @dataclass(frozen=True)
 class PointingRay:
     """A pointing ray r: origin r1 (elbow) and unit direction towards r2 (wrist), base frame."""
@@ -159,6 +163,22 @@ class PointingRay:
             raise ValueError("pointing ray direction must be a non-zero finite vector")
         object.__setattr__(self, "direction", (x / n, y / n, z / n))
         object.__setattr__(self, "origin", vec3(self.origin))
+
+    @classmethod
+    def from_forearm(cls, t: float, elbow: npt.ArrayLike, wrist: npt.ArrayLike, *,
+                     arm: str = "right", still: bool = False) -> PointingRay | None:
+        """The ray from the elbow through the wrist, or None where it says no direction:
+        joints lifted from invalid depth, or a forearm shorter than MIN_FOREARM_M (seen end
+        on, or two joints on one pixel). The one place a ray is made from an arm: the pose
+        lifter, fusion's skeleton input and the simulated person."""
+        e = np.asarray(elbow, dtype=np.float64)
+        w = np.asarray(wrist, dtype=np.float64)
+        if e.shape != (3,) or w.shape != (3,) or not (np.all(np.isfinite(e))
+                                                      and np.all(np.isfinite(w))):
+            return None
+        if float(np.linalg.norm(w - e)) < MIN_FOREARM_M:
+            return None
+        return cls(t=t, origin=vec3(e), direction=vec3(w - e), still=still, arm=arm)
 
 
 @dataclass(frozen=True)

@@ -293,3 +293,18 @@ def test_push_left_is_still_a_direction() -> None:
     seq = fuse(words("push the leftmost cup left finish"), [], [*ALIKE, BOWL])
     assert [s.object_id for s in seq.subcommands] == ["cup_1"]
     assert seq.subcommands[0].metric("direction") == "left"
+
+
+def test_one_ray_constructor_for_every_arm() -> None:
+    from nmm_hri.messages import MIN_FOREARM_M, PointingRay
+
+    ray = PointingRay.from_forearm(1.0, (1.0, 0.0, 0.4), (0.8, 0.0, 0.4), arm="left")
+    assert ray is not None and ray.arm == "left"
+    assert ray.direction == pytest.approx((-1.0, 0.0, 0.0))
+    # seen end on, or from invalid depth: no direction, never a ray
+    short = (1.0 - 0.5 * MIN_FOREARM_M, 0.0, 0.4)
+    assert PointingRay.from_forearm(1.0, (1.0, 0.0, 0.4), short) is None
+    assert PointingRay.from_forearm(1.0, (1.0, 0.0, float("nan")), (0.8, 0.0, 0.4)) is None
+    fuser = CommandFuser(SCENE.objects)
+    fuser.add_skeleton(Skeleton(0.0, {"right_elbow": (1.0, 0.0, 0.4), "right_wrist": short}))
+    assert not fuser._rays  # the fuser takes its rays from the same constructor

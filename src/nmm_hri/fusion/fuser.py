@@ -1540,12 +1540,7 @@ def forearm_ray(skeleton: Skeleton, arm: str = "right") -> PointingRay | None:
     wrist = skeleton.joints.get(f"{arm}_wrist")
     if elbow is None or wrist is None:
         return None
-    if not all(math.isfinite(v) for v in (*elbow, *wrist)):
-        return None  # joints lifted from invalid depth
-    direction = tuple(w - e for w, e in zip(wrist, elbow, strict=True))
-    if sum(d * d for d in direction) < 1e-6:
-        return None
-    return PointingRay(t=skeleton.t, origin=elbow, direction=direction, arm=arm)  # type: ignore[arg-type]
+    return PointingRay.from_forearm(skeleton.t, elbow, wrist, arm=arm)
 
 
 def close_after_speech(fuser: CommandFuser, tick_s: float) -> float | None:

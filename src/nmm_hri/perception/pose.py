@@ -15,6 +15,7 @@ length seen on good frames.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections import deque
@@ -231,14 +232,13 @@ class SkeletonLifter:
         wrist = self._smooth("wrist", wrist)
         joints[e_name], joints[w_name] = elbow, wrist
         skel = Skeleton(frame.t, {k: vec3(p) for k, p in joints.items()}, conf)
-        direction = wrist - elbow
-        if float(np.linalg.norm(direction)) < 0.05:
+        ray = PointingRay.from_forearm(frame.t, elbow, wrist,
+                                       arm=arm if arm in ("left", "right") else "right")
+        if ray is None:
             return SkeletonResult(SkeletonStatus.NOT_POINTING, skel, None, kp,
                                   "your forearm is too short to see a direction")
-        direction = _unit(direction)
-        still = self._still(frame.t, direction)
-        ray = PointingRay(t=frame.t, origin=vec3(elbow), direction=vec3(direction),
-                          still=still, arm=arm if arm in ("left", "right") else "right")
+        direction = np.asarray(ray.direction)
+        ray = dataclasses.replace(ray, still=self._still(frame.t, direction))
         if not self._points_at_table(elbow, direction):
             return SkeletonResult(SkeletonStatus.NOT_POINTING, skel, ray, kp,
                                   "your arm is not pointing at the table")

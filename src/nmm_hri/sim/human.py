@@ -171,9 +171,9 @@ class SimHuman:
         """The true right-forearm ray (elbow -> wrist); still=True while fully pointing."""
         j = self.joints(t)
         _, ph = self.active_gesture(t)
-        return PointingRay(t=t, origin=vec3(j["right_elbow"]),
-                           direction=vec3(j["right_wrist"] - j["right_elbow"]),
-                           still=ph >= 1.0)
+        ray = PointingRay.from_forearm(t, j["right_elbow"], j["right_wrist"], still=ph >= 1.0)
+        assert ray is not None  # the simulated forearm is always its full length
+        return ray
 
     def mocap_poses(self, t: float) -> tuple[Vec, Vec, Vec, Vec]:
         """Positions and quaternions (w, x, y, z) of the upper-arm and forearm bodies,

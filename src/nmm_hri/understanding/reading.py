@@ -41,6 +41,7 @@ _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"
 # who "knows" ("you know the blue one"); after anything else "know the" is a misheard "no"
 _KNOWERS = frozenset(("i", "you", "we", "they", "don't", "dont", "didn't", "do", "to", "let",
                       "who", "ya", "y'know", "you'll", "he", "she", "might", "may"))
+_AIMED_AT = frozenset(("my", "your", "his", "her", "him", "them", "us"))  # "throw it to him"
 _AT_TIMES = frozenset(("once", "all", "last", "least", "first"))  # "at once" aims at no one
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
                              "till", "unless", "although", "though", "where", "when"))
@@ -560,7 +561,7 @@ class _Reader:
             aimed = (texts[k] == "at" and after and after[0] not in _AT_TIMES and not (
                 (_typed(after[-1], self.vocab) or ("", ""))[1] == "bin"
                 or (_typed(after[0], self.vocab) or ("", ""))[1] == "bin")) or (
-                texts[k] == "to" and after[:1] and after[0] in ("my", "your", "his", "her", "him", "them", "us"))
+                texts[k] == "to" and after[:1] and after[0] in _AIMED_AT)
             if aimed:
                 return " ".join(texts[i:k + 3])
         return ""
