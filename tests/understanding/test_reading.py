@@ -1010,3 +1010,11 @@ def test_a_light_verb_is_looked_for_in_its_own_step_only() -> None:
     assert steps("take up the towel and give the table a wipe down")[1] == [
         ("clean", None, {})]
     assert kinds("take up the towel and give the table a wipe")[0] == "action:pick"
+
+
+def test_where_something_is_is_no_command_to_put_it_there() -> None:
+    # a recogniser's "water is in the left of the rubbish" (for "wipe whatever's in front
+    # of the rubbish"): no action was said, and a place after "is" is a description
+    assert steps("right, water is in the left of the rubbish.")[0] == "clarify"
+    assert steps("the red cup in the green bowl")[1] == [("pick", "cup_red", {}),
+                                                         ("put", "bowl_green", {})]

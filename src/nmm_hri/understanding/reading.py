@@ -607,6 +607,15 @@ class _Reader:
         self._unknown_at = [n for _, n in keep]
         return [t for t in tokens if where(t) not in told]
 
+    def says_where_it_is(self) -> bool:
+        """"... is in / on ...": the words describe where something is."""
+        def copula(raw: _Raw) -> bool:
+            said = raw.word.text.lower().strip(",.!?")
+            return said in ("is", "are") or said.endswith("'s")
+
+        return any(copula(a) and b.text in PREPOSITIONS and a.word is not b.word
+                   for a, b in itertools.pairwise(self.raw))
+
     def _says_what_it_is_like(self, n: int) -> bool:
         """raw[n] says what a thing is like: "the red one's cracked", "the bowl is dirty"."""
         def thing(text: str) -> bool:
@@ -1463,9 +1472,12 @@ def _said_alone(tokens: Sequence[Token], k: int) -> bool:
     return before and after
 
 
-def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
+def implied_action(tokens: list[Token], notes: list[str],
+                   says_where_it_is: bool = False) -> list[Token]:
     """No action said: "the red cup in the green bowl" is a put ("... halfway" a pour),
-    "red cup to me" a hand-over. Anything else stays without an action (a question)."""
+    "red cup to me" a hand-over. Anything else stays without an action (a question), and
+    so does a place said after "is" ("the water is on the left of the rubbish": where
+    something is, not where to put it)."""
     first_action = next((k for k, t in enumerate(tokens) if t.kind == "action"), None)
     if not tokens or first_action == 0:
         return tokens
@@ -1495,7 +1507,7 @@ def implied_action(tokens: list[Token], notes: list[str]) -> list[Token]:
         and t.word.text.lower().strip(",.!?…-") == "me" for k, t in enumerate(segment))
     pour_amount = first_action is None and len(spans) == 1 and not target and any(
         t.kind == "quantity" and t.value in ("half", "full") for t in segment)
-    if has_np and target:
+    if has_np and target and not says_where_it_is:
         action = "pour" if amount else "put"
     elif has_np and (to_me or me_alone):
         action = "pass"  # "Bottle... me.": bring it to me
@@ -1680,7 +1692,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(tokens, reader.notes), reader.notes)
-    tokens = implied_action(tokens, reader.notes)
+    tokens = implied_action(tokens, reader.notes, reader.says_where_it_is())
     tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
     tokens = back_said_last(tokens, reader.notes)
