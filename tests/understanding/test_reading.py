@@ -1018,3 +1018,10 @@ def test_where_something_is_is_no_command_to_put_it_there() -> None:
     assert steps("right, water is in the left of the rubbish.")[0] == "clarify"
     assert steps("the red cup in the green bowl")[1] == [("pick", "cup_red", {}),
                                                          ("put", "bowl_green", {})]
+
+
+def test_one_said_twice_after_a_marker_is_a_restart_not_a_number() -> None:
+    # a recogniser's "Hand me that one. Oops. One, One That one." (bench voices): the
+    # second "that one" is not pointed at, so the robot must ask, never keep the first
+    assert "amount:one one" not in kinds("hand me that one. oops. one, one that one.")
+    assert steps("hand me that one. oops. one, one that one.")[0] == "clarify"

@@ -824,6 +824,8 @@ class _Reader:
         if (_typed(prev, self.vocab) or ("", ""))[0] in ("colour", "pronoun") or prev in (
                 "the", "big", "small", "other", "left", "right"):
             return True
+        if set(self.texts[i:j]) == {"one"}:
+            return True  # "oops. one, one, that one": said again, not "one one"
         if j < len(self.texts):
             nxt = _typed(self.texts[j], self.vocab)
             if nxt is not None and nxt[0] == "control" and nxt[1] in _UNIT_GROUPS:
