@@ -265,8 +265,9 @@ def _bench_cli(args: argparse.Namespace) -> dict[str, Any]:
 def _bench_ui(args: argparse.Namespace) -> dict[str, Any]:
     from nmm_hri.bench.ui import run_ui_bench
 
-    # frames/s reaching a page of `nmm-hri serve`, at rest and during a pick and place
-    return run_ui_bench()
+    # frames/s reaching a page of `nmm-hri serve`, at rest and during a pick and place;
+    # STOP to standstill over --trials motions (default 10)
+    return run_ui_bench(stop_trials=args.trials or 10)
 
 
 def _bench_language(args: argparse.Namespace) -> dict[str, Any]:

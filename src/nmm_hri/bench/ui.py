@@ -5,7 +5,8 @@ time by default) as the page's tests start it. A websocket client, the page's ow
 counts the binary camera frames it receives, at rest and during a pick and place (tap the
 red cup, tap the plate, "pick this and put it there", confirm). With playwright and a
 chromium installed, the real page is opened too and its own frame counter (`nmm.frames`) is
-read over the same intervals.
+read over the same intervals. Then STOP is pressed mid-motion in ten picks: the server's
+stop report gives the time from the press to standstill (goal: p95 <= 100 ms).
 
 The frame rate used to be asserted by the browser tests (>= 10 frames/s), which failed on a
 busy machine; it is a measurement, so it is reported here against its goal.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import shutil
 import socket
@@ -194,10 +196,48 @@ def _rates(a: tuple[int, int | None, float], b: tuple[int, int | None, float]
     return out
 
 
+GOAL_STOP_P95_MS = 100.0
+STOP_OBJECTS = ("cup_blue", "bottle", "cup_red", "rubbish", "bowl_green")  # picked, then STOP
+
+
+def _stop_trials(client: _Client, n: int, timeout_s: float) -> dict[str, Any]:
+    """n times: tap an object, "pick this", confirm, and press STOP once the arm has moved
+    for a moment (0.2-0.6 s, varied); the server's stop report gives the simulated time
+    from the press until every joint is under 0.02 rad/s, and how far the tool went on."""
+    latencies, excursions = [], []
+    for k in range(n):
+        client.send(type="tap", object=STOP_OBJECTS[k % len(STOP_OBJECTS)])
+        client.wait(lambda: client.state == "listening", timeout_s, "listening state")
+        client.send(type="text", text="pick this")
+        client.wait(lambda: client.state in ("confirm", "clarify", "idle"), timeout_s,
+                    "confirmation")
+        if client.state != "confirm":
+            raise UiBenchError(f"stop trial {k + 1}: 'pick this' was not understood "
+                               f"(state {client.state})")
+        reports = client.event_count("stop_report")
+        client.send(type="confirm")
+        client.wait(lambda: client.state == "running", timeout_s, "motion")
+        time.sleep(0.2 + 0.1 * (k % 5))
+        client.send(type="stop", source="bench")
+        client.wait(lambda: client.event_count("stop_report") > reports, timeout_s,
+                    "stop report")
+        report = client.last_event("stop_report")["payload"]
+        latencies.append(float(report["latency_ms"]))
+        excursions.append(float(report["tcp_max_excursion_mm"]))
+        client.wait(lambda: client.state == "idle", timeout_s, "idle after STOP")
+    ordered = sorted(latencies)
+    p95 = ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)]
+    return {"n": n, "latency_ms": latencies, "latency_ms_p95": p95,
+            "latency_ms_max": max(latencies), "tcp_excursion_mm_max": max(excursions),
+            "goal_p95_ms": GOAL_STOP_P95_MS, "meets_goal": p95 <= GOAL_STOP_P95_MS}
+
+
 def run_ui_bench(*, time_scale: float = 2.0, fps: float = 15.0, rest_s: float = 2.0,
-                 browser: bool = True, timeout_s: float = 120.0) -> dict[str, Any]:
+                 browser: bool = True, timeout_s: float = 120.0,
+                 stop_trials: int = 10) -> dict[str, Any]:
     """Frames per second reaching a websocket client (and the page) at rest and during a
-    pick and place; the server's own stream statistics; the load while measuring."""
+    pick and place; STOP to standstill over stop_trials motions; the server's own stream
+    statistics; the load while measuring."""
     result: dict[str, Any] = {"goal_fps": GOAL_FPS, "server_fps": fps,
                               "time_scale": time_scale, "cpu_count": os.cpu_count()}
     load0 = os.getloadavg()[0]
@@ -238,6 +278,9 @@ def run_ui_bench(*, time_scale: float = 2.0, fps: float = 15.0, rest_s: float = 
             motion["render_ms_mean"] = stream.get("render_ms_mean")
             motion["lag_ms_mean"] = stream.get("lag_ms_mean")
             result["pick_and_place"] = motion
+            if stop_trials:
+                client.wait(lambda: client.state == "idle", timeout_s, "idle")
+                result["stop"] = _stop_trials(client, stop_trials, timeout_s)
         finally:
             client.close()
     result["load_avg_1min"] = round((load0 + os.getloadavg()[0]) / 2, 2)
