@@ -956,11 +956,6 @@ def test_the_same_noun_again_and_the_speaker_s_own_part() -> None:
         ("pick", "cup_blue", {}), ("pass", None, {})]
 
 
-def test_an_order_and_a_superlative_of_one_noun_ask_for_pointing() -> None:
-    status, _ = steps("put the right-hand cup at the front into the green bowl")
-    assert status == "clarify"
-
-
 def test_words_a_recogniser_runs_together_or_mishears_between_the_and_a_noun() -> None:
     assert kinds("put the bluecup in the green bowl")[:3] == ["action:put", "colour:blue",
                                                               "class:cup"]
@@ -1025,3 +1020,24 @@ def test_one_said_twice_after_a_marker_is_a_restart_not_a_number() -> None:
     # second "that one" is not pointed at, so the robot must ask, never keep the first
     assert "amount:one one" not in kinds("hand me that one. oops. one, one that one.")
     assert steps("hand me that one. oops. one, one that one.")[0] == "clarify"
+
+
+def test_a_corner_of_the_table_from_a_side_and_a_depth() -> None:
+    cup = dataclasses.replace
+    base = SCENE.objects[0]
+    # a 2 x 2 block of cups as the person sees it (front = nearer the person, +x)
+    table = [cup(base, id="back_left", position=(0.15, -0.2, 0.05)),
+             cup(base, id="back_right", position=(0.15, 0.2, 0.05)),
+             cup(base, id="front_left", position=(0.40, -0.2, 0.05)),
+             cup(base, id="front_right", position=(0.40, 0.2, 0.05))]
+
+    def picked(text: str) -> str | None:
+        seq = fuse(words(text), [], table)
+        return seq.subcommands[0].object_id if seq.status is FusionStatus.COMPLETE else None
+
+    assert picked("pick up the front cup on my right") == "front_right"
+    assert picked("pick up the cup at the back on the left") == "back_left"
+    assert picked("pick up the cup on the left, the front one") == "front_left"
+    # two as far into that corner: a question, never a guess
+    table.append(cup(base, id="near_back_left", position=(0.17, -0.21, 0.05)))
+    assert picked("pick up the cup at the back on the left") is None

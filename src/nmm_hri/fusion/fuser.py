@@ -437,13 +437,18 @@ class CommandFuser:
         elif kind == "pronoun":
             self._pronoun(value, word)
         elif kind == "ordinal":
-            slot = self._slot_for("order")
+            slots = self._current_slots()
+            if slots and not self._after_prep and slots[-1].superlative is not None and \
+                    slots[-1].order is None and self._describes_same():
+                slot = slots[-1]  # "the front cup on my right": both describe it
+            else:
+                slot = self._slot_for("order")
             slot.order, slot.from_right = value, value == "rightmost"
             self._note(word.text)
         elif kind == "superlative":
             slots = self._current_slots()
-            if slots and not self._after_prep and self._prev_kind in ("class", "one") and \
-                    slots[-1].order is not None and slots[-1].superlative is None:
+            if slots and not self._after_prep and slots[-1].order is not None and \
+                    slots[-1].superlative is None and self._describes_same():
                 slot = slots[-1]  # "the right-hand cup at the front": both describe it
             else:
                 slot = self._slot_for("order")
@@ -579,6 +584,12 @@ class CommandFuser:
         if self._pre_slot is None:
             self._pre_slot = _Slot()
         return [self._pre_slot]
+
+    def _describes_same(self) -> bool:
+        """A place word said now goes with the slot's other place word: right after its
+        noun ("the cup at the front on my left") or right after that word ("the left front
+        cup", "the cup at the front, on my left")."""
+        return self._prev_kind in ("class", "one", "ordinal", "superlative")
 
     def _slot_for(self, what: str) -> _Slot:
         slots = self._current_slots()
@@ -1245,8 +1256,7 @@ class CommandFuser:
             if not cands:
                 return _Resolved(None, (), f"I see no {what} on the table")
         if slot.superlative is not None and slot.order is not None and slot.pronoun is None:
-            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
-                             f"which {what}? please point at it")  # "the front cup on my right"
+            return self._by_corner(slot, cands, what)  # "the front cup on my right"
         described: str | None = None  # the one object a relation or superlative picks
         if slot.relation is not None and slot.landmark is not None:
             found = self._by_relation(slot, cands, what)
@@ -1489,6 +1499,24 @@ class CommandFuser:
         if len(ranked) > 1 and key(ranked[1]) - key(ranked[0]) < margin:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ranked[:2]),
                              f"which {what}? two look about the same to me")
+        return _Resolved(ranked[0].id, (Candidate(ranked[0].id, 0.0),), "")
+
+    @staticmethod
+    def _by_corner(slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
+        """"the front cup on my right", "at the back on the left": the object furthest
+        towards that corner of the table as the person sees it (front = nearer the person,
+        +x; their left = -y), when it is clearly furthest; else a question. Other pairs (an
+        ordinal count and a superlative, "the second biggest") are asked about."""
+        depth = {"closest_user": 1.0, "farthest_user": -1.0}.get(slot.superlative or "")
+        side = {"leftmost": -1.0, "rightmost": 1.0}.get(slot.order or "")
+        if depth is None or side is None or len(cands) < 2:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
+                             f"which {what}? please point at it")
+        ranked = sorted(cands, key=lambda o: -(depth * o.position[0] + side * o.position[1]))
+        score = [depth * o.position[0] + side * o.position[1] for o in ranked[:2]]
+        if score[0] - score[1] < NEAREST_MARGIN_M:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in ranked[:2]),
+                             f"which {what}? two are about as far into that corner")
         return _Resolved(ranked[0].id, (Candidate(ranked[0].id, 0.0),), "")
 
     @staticmethod
