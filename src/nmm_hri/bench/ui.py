@@ -197,7 +197,7 @@ def _rates(a: tuple[int, int | None, float], b: tuple[int, int | None, float]
 
 
 GOAL_STOP_P95_MS = 100.0
-STOP_OBJECTS = ("cup_blue", "bottle", "cup_red", "rubbish", "bowl_green")  # picked, then STOP
+STOP_OBJECTS = ("cup_blue", "bottle", "cup_red", "rubbish", "towel")  # picked, then STOP
 
 
 def _stop_trials(client: _Client, n: int, timeout_s: float) -> dict[str, Any]:
