@@ -1041,3 +1041,15 @@ def test_a_corner_of_the_table_from_a_side_and_a_depth() -> None:
     # two as far into that corner: a question, never a guess
     table.append(cup(base, id="near_back_left", position=(0.17, -0.21, 0.05)))
     assert picked("pick up the cup at the back on the left") is None
+
+
+def test_it_after_a_relation_is_the_thing_named_before() -> None:
+    # in a correction: "it" is the object corrected
+    assert kinds("give me the red cup, no, the one next to it") == [
+        "action:pass", "class:cup", "relation:near", "colour:red", "class:cup"]
+    # in the same step: the thing named first ("the first cup ... the bowl nearest to it")
+    assert kinds("pour the red cup into the bowl nearest to it")[-3:] == [
+        "relation:near", "colour:red", "class:cup"]
+    # and the same place said twice is one object, never a second one
+    assert kinds("pour the first cup, the one on the far left, into the green bowl")[:3] == [
+        "action:pour", "ordinal:first", "class:cup"]

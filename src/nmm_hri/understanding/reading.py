@@ -1033,10 +1033,23 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
             same = [sp for sp in spans if mods & {t.kind for t in before[sp[0]:sp[1]]}]
         s0, s1 = same[-1] if same else spans[-1]
         old_np = before[s0:s1]
-        if not any(t.kind == "class" for t in new_np) and not all(
-                t.kind == "pronoun" for t in new_np):  # (a bare "no, that": where it points)
+        beside_it = bool(new_np) and new_np[-1].kind == "relation" and n1 < len(content) and \
+            content[n1].kind == "it"
+        if beside_it:
+            # "the red cup, no, the one next to it": it is the red cup, the landmark
+            new_np = [*new_np, *(t for t in old_np if t.kind in ("colour", "class"))]
+            n1 += 1
+            after = content[n1:np_end(content, n1)] if n1 < len(content) and content[
+                n1].kind in NP_KINDS else []
+            if after and all(t.kind in ("colour", "one", "class") for t in after):
+                # "..., the one next to it, the yellow one": the yellow one is the one
+                new_np = [*(t for t in after if t.kind == "colour"), *new_np]
+                n1 += len(after)
+        if not any(t.kind == "class" for t in new_np[:next(
+                (k for k, t in enumerate(new_np) if t.kind == "relation"), len(new_np))]) \
+                and not all(t.kind == "pronoun" for t in new_np):  # (a bare "no, that")
             cls = [t for t in old_np if t.kind == "class"]
-            if cls and not any(t.kind == "relation" for t in new_np):
+            if cls and (beside_it or not any(t.kind == "relation" for t in new_np)):
                 # "the blue one": the one is the class said before
                 heads = [k for k, t in enumerate(new_np) if t.kind == "one"]
                 if heads:
@@ -1318,6 +1331,27 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     return out
 
 
+def landmark_it(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"pour the first cup into the bowl nearest to it": "it" after a relation is the thing
+    the step named first; its noun and colour become the landmark (a question follows if
+    they fit several). Never a relation with nothing to be relative to."""
+    for k, tok in enumerate(tokens[:-1]):
+        if tok.kind != "relation" or tokens[k + 1].kind != "it":
+            continue
+        start = max((n + 1 for n in range(k) if tokens[n].kind in ("action", "connector")),
+                    default=0)
+        spans = [sp for sp in _np_spans(tokens[start:k]) if sp[1] < k - start]
+        if not spans:
+            continue
+        a, b = spans[0]
+        named = [t for t in tokens[start + a:start + b] if t.kind in ("colour", "class")]
+        if not named:
+            continue
+        notes.append("'it' after a relation is the thing named first")
+        return landmark_it([*tokens[:k + 1], *named, *tokens[k + 2:]], notes)
+    return tokens
+
+
 def by_how_much(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"toward me by some eight centimetres": "by" before a measure says how far, it is no
     "next to"."""
@@ -1354,6 +1388,22 @@ def moved_next_to(tokens: list[Token], notes: list[str]) -> list[Token]:
             notes.append("moved next to something: a push beside it")
             out[k] = Token("action", "push", tok.word)
     return out
+
+
+_SAME_PLACE = {("first", "leftmost"), ("leftmost", "first"), ("leftmost", "leftmost"),
+               ("rightmost", "rightmost"), ("last", "rightmost"), ("rightmost", "last")}
+
+
+def restated_place(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"the first cup, the one on the far left": the same place said again after the noun
+    is one object, not a second one ("the leftmost thing")."""
+    for k in range(2, len(tokens)):
+        a, noun, b = tokens[k - 2], tokens[k - 1], tokens[k]
+        if a.kind == b.kind == "ordinal" and noun.kind == "class" and \
+                (a.value, b.value) in _SAME_PLACE:
+            notes.append("the same place said again")
+            return restated_place([*tokens[:k], *tokens[k + 1:]], notes)
+    return tokens
 
 
 def restated_object(tokens: list[Token], notes: list[str]) -> list[Token]:
@@ -1689,11 +1739,13 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
         tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = one_named_after(tokens, reader.notes)
-    tokens = moved_next_to(by_how_much(tokens, reader.notes), reader.notes)
+    tokens = moved_next_to(by_how_much(landmark_it(tokens, reader.notes), reader.notes),
+                           reader.notes)
     tokens = taken_to_a_place(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
-    tokens = empty_after_pour(restated_object(tokens, reader.notes), reader.notes)
+    tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
+                                              reader.notes), reader.notes)
     tokens = implied_action(tokens, reader.notes, reader.says_where_it_is())
     tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
