@@ -1053,3 +1053,11 @@ def test_it_after_a_relation_is_the_thing_named_before() -> None:
     # and the same place said twice is one object, never a second one
     assert kinds("pour the first cup, the one on the far left, into the green bowl")[:3] == [
         "action:pour", "ordinal:first", "class:cup"]
+
+
+def test_not_the_bottle_the_white_one_is_no_white_bottle() -> None:
+    assert kinds("pass me the bottle, no wait, not the bottle, the white one") == [
+        "action:pass", "colour:white", "one:one"]
+    # "the thing behind the plate ... in the bin": a thing and where it goes, not two places
+    assert steps("pop the thing behind the plate in the bin, it's only a wrapper")[1][-1] == (
+        "throw", None, {})

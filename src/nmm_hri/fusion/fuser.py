@@ -114,7 +114,8 @@ class _Slot:
     @property
     def said(self) -> bool:
         return bool(self.pronoun or self.cls or self.colour or self.order or self.superlative
-                    or self.head)
+                    or self.head or (self.relation and self.landmark is not None
+                                     and self.landmark.said))  # "the thing behind the plate"
 
 
 @dataclass
@@ -551,7 +552,8 @@ class CommandFuser:
                 draft.words.append(word.text)
                 return
         slots = self._current_slots()
-        if not slots or not slots[-1].said:
+        if not slots or not slots[-1].said or (slots[-1].relation is not None and slots[
+                -1].landmark is not None and slots[-1].landmark.said):  # (not "by, by the bin")
             if self._before_step:
                 slot = self._pre_slot or _Slot()
                 self._pre_slot = slot

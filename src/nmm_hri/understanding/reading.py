@@ -49,7 +49,7 @@ _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "bef
 _SUBJECTS = frozenset(("my", "our", "his", "her", "their", "we", "he", "she", "they", "i",
                        "we've", "i've", "i'd", "he's", "she's", "they're", "we're",
                        "somebody", "someone", "nobody", "everybody", "grandad's", "grandma's",
-                       "nan's", "mum's", "dad's"))
+                       "nan's", "mum's", "dad's", "it's"))
 _REPORTING = frozenset(("says", "said", "means", "meant", "wants", "wanted"))
 # a hesitation after one of these is a search for the next word: no phrase ends there
 _OPEN_ENDS = frozenset(("from", "of", "to", "towards", "toward"))
@@ -965,7 +965,8 @@ def _np_spans(tokens: list[Token]) -> list[tuple[int, int]]:
     return spans
 
 
-def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) -> list[Token]:
+def _apply_repair(before: list[Token], repair: list[Token], notes: list[str],
+                  negated: Collection[str] = ()) -> list[Token]:
     content = [t for t in repair if t.kind not in ("connector", "prep")
                and (t.kind, t.value) != ("control", "finish")]
     if not content:
@@ -1048,7 +1049,7 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str]) ->
         if not any(t.kind == "class" for t in new_np[:next(
                 (k for k, t in enumerate(new_np) if t.kind == "relation"), len(new_np))]) \
                 and not all(t.kind == "pronoun" for t in new_np):  # (a bare "no, that")
-            cls = [t for t in old_np if t.kind == "class"]
+            cls = [t for t in old_np if t.kind == "class" and t.value not in negated]
             if cls and (beside_it or not any(t.kind == "relation" for t in new_np)):
                 # "the blue one": the one is the class said before
                 heads = [k for k, t in enumerate(new_np) if t.kind == "one"]
@@ -1165,7 +1166,8 @@ def apply_structure(tokens: list[Token], notes: list[str],
                 if _take_back(out, tokens[i + 1:j], tokens[j:], notes):
                     i = j
                     continue
-                out.append(Token("repair", "not", tok.word))
+                out.append(Token("repair", "not", tok.word, said=" ".join(
+                    t.value for t in tokens[i + 1:j] if t.kind == "class")))
                 notes.append("an object said with 'not' was left out")
                 i = j
                 continue
@@ -1210,10 +1212,13 @@ def apply_structure(tokens: list[Token], notes: list[str],
     # repairs, left to right
     result: list[Token] = []
     segment: list[Token] | None = None
+    negated: set[str] = set()  # "not the bottle, the white one": no white bottle
     for tok in out:
         if tok.kind == "repair":
             if segment is not None:
-                result = _apply_repair(result, segment, notes)
+                result = _apply_repair(result, segment, notes, negated)
+                negated = set()
+            negated |= set(tok.said.split()) if tok.value == "not" else set()
             segment = []
             continue
         if segment is None:
@@ -1221,7 +1226,7 @@ def apply_structure(tokens: list[Token], notes: list[str],
         else:
             segment.append(tok)
     if segment is not None:
-        result = _apply_repair(result, segment, notes)
+        result = _apply_repair(result, segment, notes, negated)
     return result, cancelled
 
 
