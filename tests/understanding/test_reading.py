@@ -1061,3 +1061,17 @@ def test_not_the_bottle_the_white_one_is_no_white_bottle() -> None:
     # "the thing behind the plate ... in the bin": a thing and where it goes, not two places
     assert steps("pop the thing behind the plate in the bin, it's only a wrapper")[1][-1] == (
         "throw", None, {})
+
+
+def test_what_was_spilt_is_no_object_its_place_is_wiped() -> None:
+    # "milk" is the bottle's word, but spilt milk is no bottle
+    assert steps("there's some milk spilled on the table, can you wipe it?")[1] == [
+        ("clean", None, {})]
+    assert steps("I've spilt some milk on the plate, could you wipe it")[1] == [
+        ("clean", "plate", {})]
+    assert steps("there's milk all over the table, can you mop it up")[1] == [
+        ("clean", None, {})]
+    # "wipe everything" is the whole of it, and "leave the rest" asks for nothing
+    assert steps("wipe everything")[1] == [("clean", None, {"passes": 5.0})]
+    assert steps("wipe the plate, just the plate, leave the rest")[1] == [
+        ("clean", "plate", {})]

@@ -1336,6 +1336,29 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     return out
 
 
+_SPILT = frozenset(("spilled", "spilt", "spill", "spills", "spilling", "dripped", "splashed"))
+
+
+def where_it_spilt(tokens: list[Token], notes: list[str], words: Sequence[Word]) -> list[Token]:
+    """"there's milk spilled on the table, can you wipe it": what was spilt is no object
+    (the milk is not the bottle); the place it is on is what to wipe."""
+    said = [w.text.lower().strip(",.!?") for w in words]
+    spilt = any(w in _SPILT for w in said) or any(
+        a == "all" and b == "over" for a, b in itertools.pairwise(said))  # "milk all over"
+    if not spilt or not any((t.kind, t.value) == ("action", "clean") for t in tokens):
+        return tokens
+    for k, tok in enumerate(tokens[:-2]):
+        if tok.kind == "class" and tokens[k + 1].kind == "prep" and \
+                tokens[k + 1].value in ("on", "over", "onto") and \
+                tokens[_past_colours(tokens, k + 2)].kind == "class":
+            start = k
+            while start > 0 and tokens[start - 1].kind == "colour":
+                start -= 1
+            notes.append("what was spilt is no object: its place is wiped")
+            return [*tokens[:start], *tokens[k + 2:]]
+    return tokens
+
+
 def landmark_it(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"pour the first cup into the bowl nearest to it": "it" after a relation is the thing
     the step named first; its noun and colour become the landmark (a question follows if
@@ -1746,6 +1769,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = one_named_after(tokens, reader.notes)
     tokens = moved_next_to(by_how_much(landmark_it(tokens, reader.notes), reader.notes),
                            reader.notes)
+    tokens = where_it_spilt(tokens, reader.notes, words)
     tokens = taken_to_a_place(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
