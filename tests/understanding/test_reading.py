@@ -1075,3 +1075,9 @@ def test_what_was_spilt_is_no_object_its_place_is_wiped() -> None:
     assert steps("wipe everything")[1] == [("clean", None, {"passes": 5.0})]
     assert steps("wipe the plate, just the plate, leave the rest")[1] == [
         ("clean", "plate", {})]
+
+
+def test_get_before_a_past_participle_is_no_pick() -> None:
+    assert steps("push the bottle back a wee bit, it's gonnae get knocked.")[1] == [
+        ("push", "bottle", {"direction": "away", "distance_m": 0.05})]
+    assert kinds("get the red cup")[0] == "action:pick"

@@ -529,7 +529,19 @@ class _Reader:
         if not self.danger:  # (a phrase of [danger] names it better: "at me")
             self.danger = next((d for k in range(len(texts)) if (d := self._thrown_at(k))), "")
         return self._without_statements(self._there_after_place(self._keep_hold(self._for_me(
-            self._side_words(self._bin_verb(self._light_verbs(self._size_said_alone(out))))))))
+            self._side_words(self._bin_verb(self._light_verbs(self._size_said_alone(
+                self._passive_get(out)))))))))
+
+    def _passive_get(self, tokens: list[Token]) -> list[Token]:
+        """"it's gonnae get knocked": "get" before a past participle is no pick."""
+        def passive(tok: Token) -> bool:
+            n = self._first_raw.get(id(tok.word))
+            if n is None or n + 1 >= len(self.raw) or self.raw[n].text not in (
+                    "get", "gets", "getting", "got"):
+                return False
+            nxt = self.raw[n + 1].text
+            return nxt.endswith(("ed", "en")) and _typed(nxt, self.vocab) is None
+        return [t for t in tokens if not (t.kind == "action" and passive(t))]
 
     @staticmethod
     def _size_said_alone(tokens: list[Token]) -> list[Token]:
