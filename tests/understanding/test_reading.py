@@ -29,6 +29,12 @@ def rays_at(target: str, t0: float, t1: float, origin=(1.0, -0.2, 0.4)) -> list[
     return [PointingRay(t, origin, tuple(d)) for t in np.arange(t0, t1, 1 / 30)]
 
 
+def rays_at_point(xyz: tuple[float, float, float], t0: float, t1: float,
+                  origin=(1.0, -0.2, 0.4)) -> list[PointingRay]:
+    d = np.asarray(xyz) - np.asarray(origin)
+    return [PointingRay(t, origin, tuple(d)) for t in np.arange(t0, t1, 1 / 30)]
+
+
 def steps(text: str, rays: list[PointingRay] = ()) -> tuple[str, list[tuple]]:
     seq = fuse(words(text), rays, SCENE.objects)
     return seq.status.value, [(s.action, s.object_id, dict(s.metrics)) for s in seq.subcommands]
@@ -1081,3 +1087,32 @@ def test_get_before_a_past_participle_is_no_pick() -> None:
     assert steps("push the bottle back a wee bit, it's gonnae get knocked.")[1] == [
         ("push", "bottle", {"direction": "away", "distance_m": 0.05})]
     assert kinds("get the red cup")[0] == "action:pick"
+
+
+def test_a_side_corrected_goes_where_the_side_was_said() -> None:
+    # the side of a push is its direction; the side of a cup is which cup
+    assert steps("push the red cup to the left... er no, the right. To the right.")[1] == [
+        ("push", "cup_red", {"direction": "right"})]
+    assert kinds("pick up the cup on the right, no, left, the left one, sorry") == [
+        "action:pick", "class:cup", "ordinal:leftmost"]
+
+
+def test_words_and_pointing_that_disagree_on_a_side_ask() -> None:
+    cups = [dataclasses.replace(SCENE.objects[0], id="cup_left", colour="white",
+                                position=(0.3, -0.15, 0.05)),
+            dataclasses.replace(SCENE.objects[0], id="cup_right", colour="white",
+                                position=(0.3, 0.15, 0.05))]
+    t0 = 0.4
+    seq = fuse(words("the left cup, that one, give it"), rays_at_point(
+        (0.3, 0.15, 0.05), t0 - 0.3, t0 + 1.2), cups)
+    assert seq.status is FusionStatus.CLARIFY
+    assert "on your right" in seq.reason and "on your left" in seq.reason
+
+
+def test_said_alone_bit_is_a_bit_and_taken_to_the_bin_is_thrown() -> None:
+    assert steps("move the plate to me. towards me. bit.")[1] == [
+        ("push", "plate", {"direction": "toward_user", "distance_m": 0.05})]
+    assert steps("take the rubbish to the bin")[1] == [("pick", "rubbish", {}),
+                                                      ("throw", None, {})]
+    assert steps("shove the green bowl towards me a lot, it's miles away")[1][0][2] == {
+        "direction": "toward_user", "distance_m": 0.2}

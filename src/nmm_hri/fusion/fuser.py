@@ -1270,6 +1270,10 @@ class CommandFuser:
             if found.problem and slot.pronoun is None:
                 return found
             described = found.object_id
+        elif slot.order is not None and slot.pronoun is not None and slot.cls is not None \
+                and len(cands) > 1:
+            # "the left cup, that one" while pointing: the arm and the words must agree
+            described = self._by_order(slot, cands, what).object_id
         if described is not None:
             cands = [o for o in cands if o.id == described] if slot.pronoun is None else cands
         if slot.pronoun is None:
@@ -1399,8 +1403,18 @@ class CommandFuser:
         return bool(info is not None and getattr(info, what))
 
     def _name(self, object_id: str) -> str:
+        """"white cup"; where another looks the same, also its side as the person sees it
+        ("white cup on your left")."""
         obj = next((o for o in self.objects if o.id == object_id), None)
-        return object_id if obj is None else f"{obj.colour} {obj.cls}"
+        if obj is None:
+            return object_id
+        alike = sorted((o for o in self.objects if (o.colour, o.cls) == (obj.colour, obj.cls)),
+                       key=lambda o: o.position[1])
+        if len(alike) < 2:
+            return f"{obj.colour} {obj.cls}"
+        side = ("on your left" if alike[0] is obj else "on your right" if alike[-1] is obj
+                else "in the middle")
+        return f"{obj.colour} {obj.cls} {side}"
 
     def _person_xy(self) -> tuple[float, float]:
         """Where the person is (the median elbow of the rays), else across the table."""

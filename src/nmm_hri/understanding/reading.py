@@ -413,6 +413,10 @@ class _Reader:
                     word.text.rstrip().endswith((",", "...", "…", "-", ".", "!")):
                 i += 1  # "right, um... put the blue cup": a start, not a direction
                 continue
+            if texts[i] == "bit" and i > 0 and self._alone(i):
+                out.append(Token("quantity", "little", word, said="a bit"))
+                i += 1  # "Towards me. Bit.": a bit, said on its own
+                continue
             if texts[i] in _DROPPED_CLAUSES and i > 0:
                 # "wipe the bowl before I put my cereal in": a reason or a time, not a step
                 end = i
@@ -531,6 +535,12 @@ class _Reader:
         return self._without_statements(self._there_after_place(self._keep_hold(self._for_me(
             self._side_words(self._bin_verb(self._light_verbs(self._size_said_alone(
                 self._passive_get(out)))))))))
+
+    def _alone(self, n: int) -> bool:
+        """raw[n] is a word said on its own: a pause or a full stop on each side."""
+        ends = (",", ".", "!", "?", "…", "-")
+        return self.raw[n].word.text.rstrip().endswith(ends) and (
+            n == 0 or self.raw[n - 1].word.text.rstrip().endswith(ends))
 
     def _passive_get(self, tokens: list[Token]) -> list[Token]:
         """"it's gonnae get knocked": "get" before a past participle is no pick."""
@@ -992,6 +1002,25 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str],
                     *before[end:]]
         return before
     first = content[0]
+    sides = {"left": "leftmost", "right": "rightmost"}
+    said_sides = [t for t in before if t.kind == "control" and t.value in sides]
+    if first.kind == "ordinal" and first.value in sides.values() and said_sides and (
+            len(content) == 1 or content[1].kind not in NP_KINDS):
+        # "push the red cup to the left... er no, the right": the side the push goes to
+        first = Token("control", next(k for k, v in sides.items() if v == first.value),
+                      first.word)
+        content = [first, *content[1:]]
+    elif first.kind == "control" and first.value in sides and not said_sides and any(
+            t.kind == "ordinal" and t.value in sides.values() for t in before):
+        # "the cup on the right, no, left": the side of the cup
+        last = max(i for i, t in enumerate(before)
+                   if t.kind == "ordinal" and t.value in sides.values())
+        notes.append("the side was corrected")
+        rest = content[1:]
+        if rest and rest[0].kind == "ordinal" and rest[0].value == sides[first.value]:
+            rest = [t for t in rest[1:] if t.kind != "one"]  # "..., left, the left one"
+        return [*before[:last], Token("ordinal", sides[first.value], first.word),
+                *before[last + 1:], *rest]
     if first.kind == "action":
         last = max((i for i, t in enumerate(before) if t.kind == "action"), default=None)
         if last is None:
@@ -1338,6 +1367,13 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
                 break
             step.append(t)
         prep = next((n for n, t in enumerate(step) if t.kind == "prep"), None)
+        spans = _np_spans(step)
+        if prep is None and len(spans) >= 2 and (step[spans[-1][1] - 1].kind, step[
+                spans[-1][1] - 1].value) == ("class", "bin"):
+            # "take the rubbish (which is in the middle) to the bin"
+            notes.append("taken to the bin: thrown away")
+            out[k] = Token("action", "put", tok.word)
+            continue
         if prep is None or not any(t.kind in NP_KINDS for t in step[:prep]):
             continue
         place = step[_past_colours(step, prep + 1):]
