@@ -1116,3 +1116,11 @@ def test_said_alone_bit_is_a_bit_and_taken_to_the_bin_is_thrown() -> None:
                                                       ("throw", None, {})]
     assert steps("shove the green bowl towards me a lot, it's miles away")[1][0][2] == {
         "direction": "toward_user", "distance_m": 0.2}
+
+
+def test_a_colour_after_its_noun_and_put_back_where_it_was() -> None:
+    assert steps("you give me cup red, please")[1] == [("pick", "cup_red", {}),
+                                                       ("pass", None, {})]
+    assert "colour:white" not in kinds("give the table a white")[:2]
+    assert steps("pick up the red cup, pour it into the green bowl, and then put the cup "
+                 "back where it was")[1][-1] == ("put_down", None, {})

@@ -1498,6 +1498,40 @@ def restated_object(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def postposed_colour(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"you give me cup red", "cup near bowl grey": a colour right after its noun (as in
+    Vietnamese, Spanish, French...), with no noun of its own, is that noun's colour."""
+    out = list(tokens)
+    changed = False
+    for k in range(len(out) - 1):
+        a, b = out[k], out[k + 1]
+        after = out[k + 2] if k + 2 < len(out) else None
+        if a.kind == "class" and a.value != "table" and b.kind == "colour" and (
+                k == 0 or out[k - 1].kind != "colour") \
+                and (after is None or after.kind not in ("class", "one", "colour")):
+            out[k], out[k + 1] = b, a
+            changed = True
+    if changed:
+        notes.append("a colour said after its noun")
+    return out
+
+
+def put_back_where_it_was(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"then put the cup back where it was": the put and its object are the putting back
+    (of what is held), not a put on the cup."""
+    for k, tok in enumerate(tokens):
+        if (tok.kind, tok.value) != ("action", "put"):
+            continue
+        n = k + 1
+        while n < len(tokens) and tokens[n].kind in NP_KINDS | {"it"}:
+            n += 1
+        if n > k + 1 and n < len(tokens) and (tokens[n].kind, tokens[n].value) == (
+                "action", "put_down"):
+            notes.append("'put ... back where it was' is the putting back")
+            return put_back_where_it_was([*tokens[:k], *tokens[n:]], notes)
+    return tokens
+
+
 def empty_after_pour(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"tilt it all the way into the green bowl, empty it completely": emptying it, said
     right after a pour, says how far that pour goes; it is no second step into the bin."""
@@ -1807,7 +1841,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     """The structured reading of an utterance (see the module's docstring)."""
     reader = _Reader(words, objects, vocabulary or default_vocabulary(),
                      lexicon or default_lexicon())
-    tokens = reader.tokens()
+    tokens = postposed_colour(reader.tokens(), reader.notes)
     tokens = collapse_restarts(tokens)
     tokens = trailing_repair(nah_as_a_tag(tokens, reader.notes), reader.notes)
     tokens = merge_appositions(tokens, reader.notes)
@@ -1821,6 +1855,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = taken_to_a_place(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
     tokens = repeated_place(tokens, reader.notes)
+    tokens = put_back_where_it_was(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
                                               reader.notes), reader.notes)
     tokens = implied_action(tokens, reader.notes, reader.says_where_it_is())
