@@ -413,6 +413,9 @@ class _Reader:
                     word.text.rstrip().endswith((",", "...", "…", "-", ".", "!")):
                 i += 1  # "right, um... put the blue cup": a start, not a direction
                 continue
+            if texts[i] == "tidy" and i == len(texts) - 1 and i > 0 and self._alone(i):
+                i += 1  # "..., it's due tomorrow, tidy": Welsh for "great", no wipe
+                continue
             if texts[i] == "bit" and i > 0 and self._alone(i):
                 out.append(Token("quantity", "little", word, said="a bit"))
                 i += 1  # "Towards me. Bit.": a bit, said on its own
@@ -539,7 +542,7 @@ class _Reader:
     def _alone(self, n: int) -> bool:
         """raw[n] is a word said on its own: a pause or a full stop on each side."""
         ends = (",", ".", "!", "?", "…", "-")
-        return self.raw[n].word.text.rstrip().endswith(ends) and (
+        return (n == len(self.raw) - 1 or self.raw[n].word.text.rstrip().endswith(ends)) and (
             n == 0 or self.raw[n - 1].word.text.rstrip().endswith(ends))
 
     def _passive_get(self, tokens: list[Token]) -> list[Token]:
