@@ -1124,3 +1124,17 @@ def test_a_colour_after_its_noun_and_put_back_where_it_was() -> None:
     assert "colour:white" not in kinds("give the table a white")[:2]
     assert steps("pick up the red cup, pour it into the green bowl, and then put the cup "
                  "back where it was")[1][-1] == ("put_down", None, {})
+
+
+def test_a_landmark_with_a_size_and_the_one_thing_a_corner_fits() -> None:
+    bowls = [dataclasses.replace(SCENE.get("bowl_green"), id="bowl_big", colour="blue",
+                                 width_m=0.2, position=(0.3, -0.2, 0.03)),
+             dataclasses.replace(SCENE.get("bowl_green"), id="bowl_small", colour="blue",
+                                 width_m=0.12, position=(0.3, 0.25, 0.03)),
+             dataclasses.replace(SCENE.get("cup_red"), id="cup_a", position=(0.3, -0.05, 0.05)),
+             dataclasses.replace(SCENE.get("cup_red"), id="cup_b", position=(0.3, 0.1, 0.05))]
+    seq = fuse(words("grab the cup next to the big bowl"), [], bowls)
+    assert [s.object_id for s in seq.subcommands] == ["cup_a"]
+    # one cup of that colour: the corner words fit it, no question
+    seq = fuse(words("pick the red cup at the front on the right"), [], SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE

@@ -349,7 +349,14 @@ class CommandFuser:
                 self._drafts[-1].open_place = True  # "put the blue cup in the..."
             return
         landmark = self._in_landmark
-        if kind not in ("colour", "class", "one", "pronoun"):
+        # "next to the big bowl": a size or place word before the landmark's noun is its own
+        noun_next = any(t.kind in ("class", "colour") for t in self.reading.tokens[
+            self._index + 1:self._index + 2])
+        in_landmark = landmark is not None and (
+            kind in ("colour", "class", "one", "pronoun") or (
+                kind in ("superlative", "ordinal") and landmark.cls is None
+                and not landmark.head and noun_next))  # (not "by the right corner")
+        if not in_landmark:
             self._in_landmark = None
         if kind == "connector":
             self._after_connector = True
@@ -375,7 +382,7 @@ class CommandFuser:
             self._after_connector = self._after_connector and kind not in (
                 "action", "pronoun", "colour", "class", "ordinal", "superlative")
         self._last_kind = kind
-        if landmark is not None and kind in ("colour", "class", "pronoun", "one"):
+        if landmark is not None and in_landmark:
             self._fill_landmark(landmark, tok)
             if kind == "class":
                 self._last_cls = value
@@ -538,6 +545,10 @@ class CommandFuser:
             landmark.pronoun, landmark.t_start, landmark.t_end = (
                 tok.value, tok.word.t_start, tok.word.t_end)
             self._pronouns.append((tok.value, tok.word.t_start, tok.word.t_end))
+        elif tok.kind == "superlative":
+            landmark.superlative = tok.value
+        elif tok.kind == "ordinal":
+            landmark.order, landmark.from_right = tok.value, tok.value == "rightmost"
         else:
             landmark.head = True
             landmark.one_cls = self._last_cls
@@ -1441,6 +1452,14 @@ class CommandFuser:
             marks = [o for o in marks if o.id == seen.object_id] if seen.object_id else marks
         if not marks:
             return _Resolved(None, (), f"I see no {lm_what} on the table")
+        if len(marks) > 1 and (lm.superlative is not None or lm.order is not None) and (
+                lm.cls is not None or lm.colour is not None):  # (not "by the right corner")
+            # "the cup next to the big bowl": which bowl first
+            which = (self._by_superlative(lm.superlative, marks, lm_what)
+                     if lm.superlative is not None else self._by_order(lm, marks, lm_what))
+            if which.object_id is None:
+                return which
+            marks = [o for o in marks if o.id == which.object_id]
         if len(marks) > 1 and slot.relation == "near" and slot.cls is not None and \
                 len(cands) == 1 and cands[0] not in marks:
             # "the bottle next to my cup" with one bottle: which cup does not matter
@@ -1525,7 +1544,9 @@ class CommandFuser:
         ordinal count and a superlative, "the second biggest") are asked about."""
         depth = {"closest_user": 1.0, "farthest_user": -1.0}.get(slot.superlative or "")
         side = {"leftmost": -1.0, "rightmost": 1.0}.get(slot.order or "")
-        if depth is None or side is None or len(cands) < 2:
+        if len(cands) == 1:  # "the white cup, the one at the front on the right": the one
+            return _Resolved(cands[0].id, (Candidate(cands[0].id, 0.0),), "")
+        if depth is None or side is None:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? please point at it")
         ranked = sorted(cands, key=lambda o: -(depth * o.position[0] + side * o.position[1]))

@@ -1576,6 +1576,13 @@ def repeated_place(tokens: list[Token], notes: list[str]) -> list[Token]:
         prep = "in" if tokens[k].value in _PLACE_PREPS else tokens[k].value
         return (prep, *(f"{t.kind}:{t.value}" for t in tokens[k + 1:n + 1]))
 
+    for k in range(len(tokens) - 2):
+        # "take the rubbish... bin. In the bin.": the bare noun, then the same with "in"
+        if tokens[k].kind == "class" and (k == 0 or tokens[k - 1].kind != "prep") and \
+                place(k + 1) == ("in", f"class:{tokens[k].value}") and \
+                tokens[k].word.text.rstrip().endswith((".", "...", "…", ",")):
+            notes.append("the same place said twice")
+            return repeated_place([*tokens[:k], *tokens[k + 1:]], notes)
     for k in range(len(tokens)):
         first = place(k)
         if first is None:
