@@ -1138,3 +1138,15 @@ def test_a_landmark_with_a_size_and_the_one_thing_a_corner_fits() -> None:
     # one cup of that colour: the corner words fit it, no question
     seq = fuse(words("pick the red cup at the front on the right"), [], SCENE.objects)
     assert seq.status is FusionStatus.COMPLETE
+
+
+def test_a_colour_misheard_between_the_and_a_noun_and_a_noun_pointed_at_once() -> None:
+    assert kinds("pour it into the hello bowl")[-2:] == ["colour:yellow", "class:bowl"]
+    # "the cup@..., the cup, can I have the cup": the arm pointed while the first was said
+    t0 = 0.0
+    seq = fuse(words("the cup the cup give me the cup", t0), rays_at("cup_blue", 0.0, 0.9),
+               SCENE.objects)
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [("pick", "cup_blue"),
+                                                                  ("pass", None)]
+    # a side said after "to" is where a push goes, not which object
+    assert "control:left" in kinds("push the towel to left side")

@@ -1321,6 +1321,10 @@ class CommandFuser:
                 # "pour a bit in the red cup, then give us the cup": the cup said before
                 # (or the one in the gripper), not another one
                 return _Resolved(said_before.pop(), (), "")
+            pointed = self._pointed_when_said_before(slot, cands)
+            if pointed is not None:
+                # "the cup@cup_left, dear, the cup, can I have the cup": pointed at once
+                return _Resolved(pointed, (Candidate(pointed, 0.0),), "")
             names = ", ".join(o.id for o in cands)
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? I see {names}: point at it and say 'this'")
@@ -1368,6 +1372,22 @@ class CommandFuser:
                        f"please point at the {what}")
         return _Resolved(result.object_id, result.candidates, problem)
 
+
+    def _pointed_when_said_before(self, slot: _Slot, cands: list[SceneObject]) -> str | None:
+        """The one candidate the arm pointed at while the same noun was said earlier in this
+        command ("the cup@cup_left, ..., can I have the cup"), or None."""
+        seen = set()
+        for other in [*(s for d in self._drafts for s in d.slots), self._pre_slot]:
+            if other is None or other is slot or other.noun_t is None or \
+                    other.cls != slot.cls or (slot.colour and other.colour != slot.colour):
+                continue
+            during = self._rays_during(*other.noun_t)
+            if during:
+                near = resolve_deictic(during, cands, max_distance_m=self.config.max_distance_m,
+                                       min_separation=self.config.min_separation)
+                if near.object_id is not None:
+                    seen.add(near.object_id)
+        return seen.pop() if len(seen) == 1 else None
 
     def _points_at_something(self, t_start: float, t_end: float) -> bool:
         """The arm points at an object around these times (a tracked arm at rest gives rays

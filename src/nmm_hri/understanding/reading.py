@@ -314,11 +314,13 @@ class _Reader:
                     if phrase[0] == nxt for kind, _ in said)):
                 self.texts[i] = self.raw[i].text = "then"  # "... on the plate than go home"
                 continue
-            if text == "wait" and i > 0 and self.texts[i - 1] in _DETERMINERS and (
-                    "white", (_typed(nxt, self.vocab) or ("", ""))[1]) in self._coloured:
-                # "pass me the wait cup": between "the" and a noun it is a colour, no marker
-                self.notes.append("heard 'wait' as 'white'")
-                self.texts[i] = self.raw[i].text = "white"
+            colour = "white" if text == "wait" else lex.soundalike.get(text, "")
+            if i > 0 and self.texts[i - 1] in _DETERMINERS and colour in self.colours and (
+                    colour, (_typed(nxt, self.vocab) or ("", ""))[1]) in self._coloured:
+                # "pass me the wait cup", "the hello bowl": between "the" and a noun it is a
+                # colour (one of that colour is on the table), not a marker or a greeting
+                self.notes.append(f"heard {text!r} as {colour!r}")
+                self.texts[i] = self.raw[i].text = colour
                 continue
             verb_place = (i == 0 or self.texts[i - 1] in CONNECTORS) and nxt in _DETERMINERS
             before_noun = i > 0 and self.texts[i - 1] in _DETERMINERS and (
