@@ -49,7 +49,8 @@ _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "bef
 _SUBJECTS = frozenset(("my", "our", "his", "her", "their", "we", "he", "she", "they", "i",
                        "we've", "i've", "i'd", "he's", "she's", "they're", "we're",
                        "somebody", "someone", "nobody", "everybody", "grandad's", "grandma's",
-                       "nan's", "mum's", "dad's", "it's"))
+                       "nan's", "mum's", "dad's", "it's", "we'll", "they'll", "he'll",
+                       "she'll"))
 _REPORTING = frozenset(("says", "said", "means", "meant", "wants", "wanted"))
 # a hesitation after one of these is a search for the next word: no phrase ends there
 _OPEN_ENDS = frozenset(("from", "of", "to", "towards", "toward"))
