@@ -160,7 +160,12 @@ def test_the_bin_is_where_a_throw_goes() -> None:
 def test_describing_words_before_a_noun_are_harmless_but_unknown_nouns_are_not() -> None:
     assert steps("pick up the lovely red cup")[1] == [("pick", "cup_red", {})]
     assert understand(words("pick up the awfully red cup"), SCENE.objects).unknown == ()
-    assert understand(words("pour it between the bowls"), SCENE.objects).unknown == ("between",)
+    # "between" is read now; what lies between the two bowls is rubbish, no container:
+    # nothing is poured (the verifier refuses a pour into it)
+    from nmm_hri.messages import Verdict
+    from nmm_hri.pipeline import interpret
+    held = dataclasses.replace(SCENE, holding="cup_red")
+    assert interpret(words("pour it between the bowls"), [], held).verdict is not Verdict.OK
     status, _ = steps("pick up the turquoise cup")
     assert status == "clarify"  # a colour no cup has, not any cup
 
@@ -1150,3 +1155,22 @@ def test_a_colour_misheard_between_the_and_a_noun_and_a_noun_pointed_at_once() -
                                                                   ("pass", None)]
     # a side said after "to" is where a push goes, not which object
     assert "control:left" in kinds("push the towel to left side")
+
+
+def test_between_two_things() -> None:
+    base = SCENE.get("cup_red")
+    table = [dataclasses.replace(base, id="left_cup", position=(0.3, -0.3, 0.05)),
+             dataclasses.replace(base, id="right_cup", position=(0.3, 0.3, 0.05)),
+             dataclasses.replace(SCENE.get("rubbish"), id="wrapper", position=(0.32, 0.0, 0.01)),
+             dataclasses.replace(SCENE.get("bottle"), position=(0.1, 0.5, 0.1))]
+
+    def picked(text: str) -> str | None:
+        seq = fuse(words(text), [], table)
+        return seq.subcommands[0].object_id if seq.status is FusionStatus.COMPLETE else None
+
+    assert kinds("pour it into the bowl between the box and the cup")[-4:] == [
+        "relation:between", "class:box", "relation:and_between", "class:cup"]
+    assert picked("throw away the thing between the two cups") == "wrapper"
+    # nothing between them: a question, never the nearest thing anyway
+    assert picked("pick up the thing between the rubbish and the bottle") == "right_cup"
+    assert picked("pick up the thing between the rubbish and the right cup") is None

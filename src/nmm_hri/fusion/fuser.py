@@ -107,6 +107,7 @@ class _Slot:
     superlative: str | None = None  # closest_user, farthest_user, biggest, smallest
     relation: str | None = None  # near, behind, front, left_of, right_of ...
     landmark: _Slot | None = None  # ... the object it is relative to
+    landmark2: _Slot | None = None  # "between the box and the cup": the second one
     noun_t: tuple[float, float] | None = None  # when the noun was said (pointing, no pronoun)
     one_cls: str | None = None  # "the blue one": the class said last before it
     after_prep: bool = False  # "into the bowl": said after a preposition (a target)
@@ -462,6 +463,12 @@ class CommandFuser:
                 slot = self._slot_for("order")
             slot.superlative = value
             self._note(word.text)
+        elif kind == "relation" and value == "and_between":
+            slots = self._current_slots() if not self._before_step else (
+                [self._pre_slot] if self._pre_slot is not None else [])
+            if slots and slots[-1].relation == "between":
+                slots[-1].landmark2 = _Slot()  # "between the box and the cup"
+                self._in_landmark = slots[-1].landmark2
         elif kind == "relation":
             self._relation(value, word)
         elif kind == "quantity":
@@ -1454,32 +1461,86 @@ class CommandFuser:
             return float(origins[0]), float(origins[1])
         return PERSON_XY_DEFAULT
 
-    def _by_relation(self, slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
-        """"the cup next to the bottle", "the bowl behind the plate": geometry on the scene,
-        from the person's side (behind = farther from the person)."""
-        assert slot.landmark is not None and slot.relation is not None
+    def _landmark_marks(self, lm: _Slot, lm_what: str
+                        ) -> tuple[list[SceneObject], _Resolved | None]:
+        """The objects a landmark's words (and the arm, for "that one") fit."""
         marks = list(self.objects)
-        lm = slot.landmark
         if lm.cls is not None:
             marks = [o for o in marks if o.cls == lm.cls]
         if lm.colour is not None:
             marks = [o for o in marks if o.colour == lm.colour]
-        lm_what = " ".join(x for x in (lm.colour, lm.cls) if x) or "object"
         if lm.pronoun is not None and lm.t_start is not None and lm.t_end is not None:
             seen = resolve_deictic(self._rays_at(lm.t_start, lm.t_end), marks,
                                    max_distance_m=self.config.max_distance_m,
                                    min_separation=self.config.min_separation)
             marks = [o for o in marks if o.id == seen.object_id] if seen.object_id else marks
         if not marks:
-            return _Resolved(None, (), f"I see no {lm_what} on the table")
+            return marks, _Resolved(None, (), f"I see no {lm_what} on the table")
         if len(marks) > 1 and (lm.superlative is not None or lm.order is not None) and (
                 lm.cls is not None or lm.colour is not None):  # (not "by the right corner")
             # "the cup next to the big bowl": which bowl first
             which = (self._by_superlative(lm.superlative, marks, lm_what)
                      if lm.superlative is not None else self._by_order(lm, marks, lm_what))
             if which.object_id is None:
-                return which
+                return marks, which
             marks = [o for o in marks if o.id == which.object_id]
+        return marks, None
+
+    def _between(self, slot: _Slot, marks: list[SceneObject], cands: list[SceneObject],
+                 what: str, lm_what: str) -> _Resolved:
+        """"the bowl between the box and the cup", "the thing between the two cups": the
+        object clearly nearest the middle of the two, and between them, else a question.
+        A place with no noun ("pour it between the bowls") is asked about: a gap between
+        two things is no container."""
+        if slot.after_prep and slot.cls is None and slot.colour is None:
+            return _Resolved(None, (), f"what between the {lm_what}s do you mean?")
+        if slot.landmark2 is not None:
+            lm2 = slot.landmark2
+            lm2_what = " ".join(x for x in (lm2.colour, lm2.cls) if x) or "object"
+            second, problem = self._landmark_marks(lm2, lm2_what)
+            if problem is not None:
+                return problem
+            ends = [*marks[:1], *second[:1]] if len(marks) == 1 and len(second) == 1 else []
+            if not ends:
+                many = marks if len(marks) > 1 else second
+                return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in many),
+                                 f"which {lm_what if len(marks) > 1 else lm2_what} do you "
+                                 f"mean? I see {len(many)}")
+        elif len(marks) == 2:
+            ends = marks  # "between the two cups"
+        else:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in marks),
+                             f"between which two? I see {len(marks)} of them")
+        a, b = (np.array(o.position[:2]) for o in ends)
+        span = b - a
+        length2 = max(float(np.dot(span, span)), 1e-9)
+
+        def along(o: SceneObject) -> float:
+            return float(np.dot(np.array(o.position[:2]) - a, span)) / length2
+
+        middle = (a + b) / 2
+        pool = sorted((o for o in cands if o.id not in {e.id for e in ends}
+                       and 0.1 < along(o) < 0.9),
+                      key=lambda o: float(np.linalg.norm(np.array(o.position[:2]) - middle)))
+        if not pool:
+            return _Resolved(None, (), f"I see no {what} between them")
+        gaps = [float(np.linalg.norm(np.array(o.position[:2]) - middle)) for o in pool[:2]]
+        if len(pool) > 1 and gaps[1] - gaps[0] < NEAREST_MARGIN_M:
+            return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in pool[:2]),
+                             f"which {what}? two are about as far between them")
+        return _Resolved(pool[0].id, (Candidate(pool[0].id, 0.0),), "")
+
+    def _by_relation(self, slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
+        """"the cup next to the bottle", "the bowl behind the plate": geometry on the scene,
+        from the person's side (behind = farther from the person)."""
+        assert slot.landmark is not None and slot.relation is not None
+        lm = slot.landmark
+        lm_what = " ".join(x for x in (lm.colour, lm.cls) if x) or "object"
+        marks, problem = self._landmark_marks(lm, lm_what)
+        if problem is not None:
+            return problem
+        if slot.relation == "between":
+            return self._between(slot, marks, cands, what, lm_what)
         if len(marks) > 1 and slot.relation == "near" and slot.cls is not None and \
                 len(cands) == 1 and cands[0] not in marks:
             # "the bottle next to my cup" with one bottle: which cup does not matter

@@ -1413,6 +1413,25 @@ def where_it_spilt(tokens: list[Token], notes: list[str], words: Sequence[Word])
     return tokens
 
 
+def between_two(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"the bowl between the box and the cup": the "and" joins the two landmarks of one
+    relation; it starts no new step."""
+    for k, tok in enumerate(tokens):
+        if (tok.kind, tok.value) != ("relation", "between"):
+            continue
+        n = k + 1
+        while n < len(tokens) and tokens[n].kind in ("colour", "superlative", "ordinal"):
+            n += 1
+        if n + 1 < len(tokens) and tokens[n].kind in ("class", "one") and \
+                (tokens[n + 1].kind, tokens[n + 1].value) == ("connector", "and") and \
+                n + 2 < len(tokens) and tokens[n + 2].kind in ("colour", "class", "superlative",
+                                                                "ordinal"):
+            notes.append("'between' two things")
+            return [*tokens[:n + 1], Token("relation", "and_between", tokens[n + 1].word),
+                    *tokens[n + 2:]]
+    return tokens
+
+
 def landmark_it(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"pour the first cup into the bowl nearest to it": "it" after a relation is the thing
     the step named first; its noun and colour become the landmark (a question follows if
@@ -1862,8 +1881,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
         tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = one_named_after(tokens, reader.notes)
-    tokens = moved_next_to(by_how_much(landmark_it(tokens, reader.notes), reader.notes),
-                           reader.notes)
+    tokens = moved_next_to(by_how_much(landmark_it(between_two(tokens, reader.notes),
+                                                   reader.notes), reader.notes), reader.notes)
     tokens = where_it_spilt(tokens, reader.notes, words)
     tokens = taken_to_a_place(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
