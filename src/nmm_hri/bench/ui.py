@@ -219,8 +219,10 @@ def _stop_trials(client: _Client, n: int, timeout_s: float) -> dict[str, Any]:
         client.wait(lambda: client.state == "running", timeout_s, "motion")
         time.sleep(0.2 + 0.1 * (k % 5))
         client.send(type="stop", source="bench")
-        client.wait(lambda: client.event_count("stop_report") > reports, timeout_s,
-                    "stop report")
+        def reported(before: int = reports) -> bool:
+            return client.event_count("stop_report") > before
+
+        client.wait(reported, timeout_s, "stop report")
         report = client.last_event("stop_report")["payload"]
         latencies.append(float(report["latency_ms"]))
         excursions.append(float(report["tcp_max_excursion_mm"]))

@@ -1019,14 +1019,14 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str],
     elif first.kind == "control" and first.value in sides and not said_sides and any(
             t.kind == "ordinal" and t.value in sides.values() for t in before):
         # "the cup on the right, no, left": the side of the cup
-        last = max(i for i, t in enumerate(before)
-                   if t.kind == "ordinal" and t.value in sides.values())
+        side_at = max(i for i, t in enumerate(before)
+                      if t.kind == "ordinal" and t.value in sides.values())
         notes.append("the side was corrected")
         rest = content[1:]
         if rest and rest[0].kind == "ordinal" and rest[0].value == sides[first.value]:
             rest = [t for t in rest[1:] if t.kind != "one"]  # "..., left, the left one"
-        return [*before[:last], Token("ordinal", sides[first.value], first.word),
-                *before[last + 1:], *rest]
+        return [*before[:side_at], Token("ordinal", sides[first.value], first.word),
+                *before[side_at + 1:], *rest]
     if first.kind == "action":
         last = max((i for i, t in enumerate(before) if t.kind == "action"), default=None)
         if last is None:
