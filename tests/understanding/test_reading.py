@@ -1174,3 +1174,16 @@ def test_between_two_things() -> None:
     # nothing between them: a question, never the nearest thing anyway
     assert picked("pick up the thing between the rubbish and the bottle") == "right_cup"
     assert picked("pick up the thing between the rubbish and the right cup") is None
+
+
+def test_the_pushed_thing_pointed_at_again_and_into_the_landmark() -> None:
+    # "shift the box there@box away": pointing at the box again is no place to push it to
+    t0 = 0.0
+    seq = fuse(words("push the plate there away from me", t0), rays_at("plate", 0.9, 1.6),
+               SCENE.objects)
+    assert [(s.action, s.object_id, dict(s.metrics)) for s in seq.subcommands] == [
+        ("push", "plate", {"direction": "away"})]
+    assert steps("put the cup behind the green bowl into it")[1][-1] == (
+        "put", "bowl_green", {})
+    # "the wife" after "the" is a noun, no wipe
+    assert "action:clean" not in kinds("push the plate away, I can't see the wife")

@@ -1151,7 +1151,10 @@ class CommandFuser:
         if action.object_role == "contact" and len(slots) >= 2:
             ref = self._resolve_slot(slots[1], exclude=None)
             self._used.add(id(slots[1]))
-            if ref.object_id:
+            pushed = self._resolve_slot(slots[0], exclude=None).object_id
+            if ref.object_id and ref.object_id == pushed and "direction" in metrics:
+                pass  # "shift the box there@box away from me": the box again, not a place
+            elif ref.object_id:
                 metrics["near"] = ref.object_id
             elif ref.problem:
                 out.append((self._sub(draft.action, slots[1], ref, metrics, draft.words),

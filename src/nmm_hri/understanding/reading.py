@@ -346,7 +346,9 @@ class _Reader:
                          and (prev is None or prev[0] != "colour"  # ("the blue yin": no blue bin)
                               or (prev[1], value) in self._coloured))
                         or (kind == "colour" and value in self.colours)
-                        or (kind == "action" and (not said_actions or clause_start))
+                        or (kind == "action" and (not said_actions or clause_start)
+                            and not (i > 0 and self.texts[i - 1] in _DETERMINERS | _SUBJECTS
+                                     and nxt not in _DETERMINERS | {"it"}))  # ("the wife")
                         or kind in ("control", "superlative", "quantity"))
             else:
                 fits = target in phrase_words
@@ -1413,6 +1415,23 @@ def where_it_spilt(tokens: list[Token], notes: list[str], words: Sequence[Word])
     return tokens
 
 
+def into_the_landmark(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"put the cup behind the grey bowl into it": "it" after "into" is the landmark just
+    named (the cup is what is put, so it cannot go into itself)."""
+    for k in range(1, len(tokens)):
+        if tokens[k].kind != "it" or tokens[k - 1].kind != "prep":
+            continue
+        rel = max((n for n in range(k - 1) if tokens[n].kind == "relation"), default=None)
+        if rel is None or any(t.kind in ("action", "connector") for t in tokens[rel:k]):
+            continue
+        landmark = [t for t in tokens[rel + 1:k - 1] if t.kind in ("colour", "class")]
+        if not landmark or landmark[-1].kind != "class":
+            continue
+        notes.append("'into it' is the landmark just named")
+        return [*tokens[:k], *landmark, *tokens[k + 1:]]
+    return tokens
+
+
 def between_two(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"the bowl between the box and the cup": the "and" joins the two landmarks of one
     relation; it starts no new step."""
@@ -1881,6 +1900,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
         tokens[-1].value in _CHANGE_MARKERS and any(t.kind == "action" for t in tokens) else ""
     tokens, cancelled = apply_structure(tokens, reader.notes, words)
     tokens = one_named_after(tokens, reader.notes)
+    tokens = into_the_landmark(tokens, reader.notes)
     tokens = moved_next_to(by_how_much(landmark_it(between_two(tokens, reader.notes),
                                                    reader.notes), reader.notes), reader.notes)
     tokens = where_it_spilt(tokens, reader.notes, words)
