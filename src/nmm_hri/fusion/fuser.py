@@ -1620,8 +1620,7 @@ class CommandFuser:
                              f"which {what}? two look about the same to me")
         return _Resolved(ranked[0].id, (Candidate(ranked[0].id, 0.0),), "")
 
-    @staticmethod
-    def _by_corner(slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
+    def _by_corner(self, slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
         """"the front cup on my right", "at the back on the left": the object furthest
         towards that corner of the table as the person sees it (front = nearer the person,
         +x; their left = -y), when it is clearly furthest; else a question. Other pairs (an
@@ -1630,6 +1629,12 @@ class CommandFuser:
         side = {"leftmost": -1.0, "rightmost": 1.0}.get(slot.order or "")
         if len(cands) == 1:  # "the white cup, the one at the front on the right": the one
             return _Resolved(cands[0].id, (Candidate(cands[0].id, 0.0),), "")
+        if depth is None and side is not None and slot.superlative is not None:
+            # "the small bowl, on my right": the size and the side must pick the same one
+            by_size = self._by_superlative(slot.superlative, cands, what).object_id
+            by_side = self._by_order(slot, cands, what).object_id
+            if by_size is not None and by_size == by_side:
+                return _Resolved(by_size, (Candidate(by_size, 0.0),), "")
         if depth is None or side is None:
             return _Resolved(None, tuple(Candidate(o.id, 0.0) for o in cands),
                              f"which {what}? please point at it")
