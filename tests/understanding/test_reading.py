@@ -1187,3 +1187,13 @@ def test_the_pushed_thing_pointed_at_again_and_into_the_landmark() -> None:
         "put", "bowl_green", {})
     # "the wife" after "the" is a noun, no wipe
     assert "action:clean" not in kinds("push the plate away, I can't see the wife")
+
+
+def test_inches_list_markers_and_over_to_me_after_a_push() -> None:
+    assert steps("scoot the plate toward me, about four inches")[1] == [
+        ("push", "plate", {"direction": "toward_user", "distance_m": 0.1})]
+    assert steps("First, take the bottle. Second, pour into the red cup. Third, return the "
+                 "bottle to its place.")[1] == [("pick", "bottle", {}), ("pour", "cup_red", {}),
+                                               ("put_down", None, {})]
+    assert steps("push the plate... push it over to me")[1] == [
+        ("push", "plate", {"direction": "toward_user"})]

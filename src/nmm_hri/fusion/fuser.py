@@ -40,8 +40,8 @@ from nmm_hri.vocabulary import (
     split_tokens,
 )
 
-_UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
-                "passes": "passes"}
+_UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "inches": "distance_m",
+                "seconds": "hold_s", "passes": "passes"}
 _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
 # how often a driver should poll(now) while listening: a pause's end is found this much late
 # at worst, and a poll that does not close costs microseconds
@@ -720,6 +720,8 @@ class CommandFuser:
             return
         metric = _UNIT_METRIC[unit_group]
         value = tok.amount
+        if unit_group == "inches":
+            value = float(round(value * 2.54))  # "about four inches": 10 cm, to the centimetre
         draft.metrics[metric] = value / 100.0 if metric == "distance_m" else value
         if metric == "passes":
             draft.metrics[metric] = int(value)

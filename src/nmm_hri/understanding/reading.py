@@ -60,7 +60,7 @@ _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "
                       "bit", "really", "quite", "a bit", "rather"))
 # "give the table a wipe": an action said as a noun after one of these makes "give" light
 _NOMINAL = frozenset(("a", "an", "another", "quick", "good", "little", "proper", "wee"))
-_UNIT_GROUPS = frozenset(("degrees", "centimetres", "seconds", "passes"))
+_UNIT_GROUPS = frozenset(("degrees", "centimetres", "inches", "seconds", "passes"))
 _DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
 # cancels that, with a new object or place after them, correct instead ("actually no, in the
 # green bowl")
@@ -1542,6 +1542,35 @@ def restated_object(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def list_markers(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"First, take the bottle. Second, pour into the red cup.": an ordinal said on its own
+    before an action counts the steps; it picks no object."""
+    out = [t for k, t in enumerate(tokens) if not (
+        t.kind == "ordinal" and t.value in ("first", "second", "third", "fourth", "fifth")
+        and t.word.text.rstrip().endswith((",", ".", ":", ";")) and k + 1 < len(tokens)
+        and (tokens[k + 1].kind == "action" or (
+            (k == 0 or tokens[k - 1].word.text.rstrip().endswith((".", ";", "!")))
+            and tokens[k + 1].kind in NP_KINDS)))]  # ("First, the left cup into the bowl")
+    if len(out) < len(tokens):
+        notes.append("'first, second...' count the steps")
+    return out
+
+
+def pushed_over_to_me(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"push the plate... push it over to me": in a push, "over to me" is where it goes,
+    not a hand-over."""
+    out = list(tokens)
+    for k, tok in enumerate(out):
+        if (tok.kind, tok.value) != ("action", "pass") or k == 0 or \
+                tok.word.text.lower().strip(",.!?") not in ("over", "to", "across"):
+            continue
+        before = next((t for t in reversed(out[:k]) if t.kind in ("action", "connector")), None)
+        if before is not None and (before.kind, before.value) == ("action", "push"):
+            notes.append("'over to me' after a push is its direction")
+            out[k] = Token("control", "toward_user", tok.word)
+    return out
+
+
 def postposed_colour(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"you give me cup red", "cup near bowl grey": a colour right after its noun (as in
     Vietnamese, Spanish, French...), with no noun of its own, is that noun's colour."""
@@ -1892,7 +1921,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     """The structured reading of an utterance (see the module's docstring)."""
     reader = _Reader(words, objects, vocabulary or default_vocabulary(),
                      lexicon or default_lexicon())
-    tokens = postposed_colour(reader.tokens(), reader.notes)
+    tokens = pushed_over_to_me(list_markers(postposed_colour(reader.tokens(), reader.notes),
+                                            reader.notes), reader.notes)
     tokens = collapse_restarts(tokens)
     tokens = trailing_repair(nah_as_a_tag(tokens, reader.notes), reader.notes)
     tokens = merge_appositions(tokens, reader.notes)

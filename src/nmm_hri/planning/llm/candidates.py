@@ -33,8 +33,8 @@ from nmm_hri.vocabulary import (
     split_tokens,
 )
 
-_UNITS = {"degrees": "angle_deg", "centimetres": "distance_m", "seconds": "hold_s",
-          "passes": "passes"}
+_UNITS = {"degrees": "angle_deg", "centimetres": "distance_m", "inches": "distance_m",
+          "seconds": "hold_s", "passes": "passes"}
 # common English function words: never an action, never an object (not tuned per command)
 _FILLER = frozenset("""a an the it its to of for me my mine please could would can you your
 will shall should and or then now with one up down out off in into on onto at over from by
@@ -262,6 +262,7 @@ def read_drafts(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | Non
         draft = drafts[-1]
         if kind is not None and kind[0] == "control" and kind[1] in _UNITS:
             metric = _UNITS[kind[1]]
+            value = float(round(value * 2.54)) if kind[1] == "inches" else value
         elif value >= 10 and "angle_deg" in vocab.actions[draft.action].defaults:
             metric = "angle_deg"  # "pour it ninety": a bare, large number is the angle
         else:
