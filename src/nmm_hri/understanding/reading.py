@@ -41,7 +41,8 @@ _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"
 # who "knows" ("you know the blue one"); after anything else "know the" is a misheard "no"
 _KNOWERS = frozenset(("i", "you", "we", "they", "don't", "dont", "didn't", "do", "to", "let",
                       "who", "ya", "y'know", "you'll", "he", "she", "might", "may"))
-_AIMED_AT = frozenset(("my", "your", "his", "her", "him", "them", "us"))  # "throw it to him"
+_AIMED_AT = frozenset(("my", "your", "his", "her", "him", "them", "us", "ma'am", "mam",
+                       "aunty", "auntie"))  # "throw it to him"
 _AT_TIMES = frozenset(("once", "all", "last", "least", "first"))  # "at once" aims at no one
 _DROPPED_CLAUSES = frozenset(("because", "cause", "cos", "'cause", "since", "before", "whilst",
                              "till", "unless", "although", "though", "where", "when"))
