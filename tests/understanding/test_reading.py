@@ -1197,3 +1197,12 @@ def test_inches_list_markers_and_over_to_me_after_a_push() -> None:
                                                ("put_down", None, {})]
     assert steps("push the plate... push it over to me")[1] == [
         ("push", "plate", {"direction": "toward_user"})]
+
+
+def test_a_hand_after_stop_is_a_body_part_never_a_hand_over() -> None:
+    # "stop! my hand is in the way": the words after the stop are no hand-over
+    for text in ("my hand is in the way", "her hand is there"):
+        assert not any(k.startswith("action:") for k in kinds(text)), text
+    assert steps("can you hand over the towel? I want to wipe my hands")[1] == [
+        ("pick", "towel", {}), ("pass", None, {})]
+    assert kinds("put it in my hand") == ["action:pass"]

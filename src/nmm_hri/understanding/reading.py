@@ -41,6 +41,7 @@ _LIGHT_VERBS = frozenset(("give", "gives", "giving", "do", "have", "take", "gie"
 # who "knows" ("you know the blue one"); after anything else "know the" is a misheard "no"
 _KNOWERS = frozenset(("i", "you", "we", "they", "don't", "dont", "didn't", "do", "to", "let",
                       "who", "ya", "y'know", "you'll", "he", "she", "might", "may"))
+_POSSESSIVES = frozenset(("my", "her", "his", "your", "their", "our", "me"))
 _AIMED_AT = frozenset(("my", "your", "his", "her", "him", "them", "us", "ma'am", "mam",
                        "aunty", "auntie"))  # "throw it to him"
 _AT_TIMES = frozenset(("once", "all", "last", "least", "first"))  # "at once" aims at no one
@@ -418,6 +419,9 @@ class _Reader:
             if i == 0 and texts[i] in ("right", "ok", "okay", "alright", "now") and \
                     word.text.rstrip().endswith((",", "...", "…", "-", ".", "!")):
                 i += 1  # "right, um... put the blue cup": a start, not a direction
+                continue
+            if texts[i] in ("hand", "hands") and i > 0 and texts[i - 1] in _POSSESSIVES:
+                i += 1  # "stop! my hand is in the way": a body part, never a hand-over
                 continue
             if texts[i] == "tidy" and i == len(texts) - 1 and i > 0 and self._alone(i):
                 i += 1  # "..., it's due tomorrow, tidy": Welsh for "great", no wipe
