@@ -446,21 +446,13 @@ class CommandFuser:
         elif kind == "pronoun":
             self._pronoun(value, word)
         elif kind == "ordinal":
-            slots = self._current_slots()
-            if slots and not self._after_prep and slots[-1].superlative is not None and \
-                    slots[-1].order is None and self._describes_same():
-                slot = slots[-1]  # "the front cup on my right": both describe it
-            else:
-                slot = self._slot_for("order")
+            slot = self._place_slot(has_other=lambda s: s.superlative is not None
+                                    and s.order is None)
             slot.order, slot.from_right = value, value == "rightmost"
             self._note(word.text)
         elif kind == "superlative":
-            slots = self._current_slots()
-            if slots and not self._after_prep and slots[-1].order is not None and \
-                    slots[-1].superlative is None and self._describes_same():
-                slot = slots[-1]  # "the right-hand cup at the front": both describe it
-            else:
-                slot = self._slot_for("order")
+            slot = self._place_slot(has_other=lambda s: s.order is not None
+                                    and s.superlative is None)
             slot.superlative = value
             self._note(word.text)
         elif kind == "relation" and value == "and_between":
@@ -604,6 +596,15 @@ class CommandFuser:
         if self._pre_slot is None:
             self._pre_slot = _Slot()
         return [self._pre_slot]
+
+    def _place_slot(self, has_other: Callable[[_Slot], bool]) -> _Slot:
+        """The slot an ordinal or superlative goes to: the last one when it holds the other
+        kind of place word just said ("the front cup on my right", "the right-hand cup at
+        the front": both describe one cup), else the usual one."""
+        slots = self._current_slots()
+        if slots and not self._after_prep and has_other(slots[-1]) and self._describes_same():
+            return slots[-1]
+        return self._slot_for("order")
 
     def _describes_same(self) -> bool:
         """A place word said now goes with the slot's other place word: right after its

@@ -1366,6 +1366,16 @@ def one_named_after(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def _rest_of_step(tokens: list[Token], k: int) -> list[Token]:
+    """The tokens after tokens[k] up to the next action or connector."""
+    step = []
+    for t in tokens[k + 1:]:
+        if t.kind in ("action", "connector"):
+            break
+        step.append(t)
+    return step
+
+
 def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"get t'rubbish in t'bin", "carry that trash over to the garbage can": a thing taken
     into the bin is put there (a throw); nothing else is said to be in the bin. "liftin'
@@ -1374,11 +1384,7 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     for k, tok in enumerate(out):
         if (tok.kind, tok.value) != ("action", "pick"):
             continue
-        step = []
-        for t in out[k + 1:]:
-            if t.kind in ("action", "connector"):
-                break
-            step.append(t)
+        step = _rest_of_step(out, k)
         prep = next((n for n, t in enumerate(step) if t.kind == "prep"), None)
         spans = _np_spans(step)
         if prep is None and len(spans) >= 2 and (step[spans[-1][1] - 1].kind, step[
@@ -1501,11 +1507,7 @@ def moved_next_to(tokens: list[Token], notes: list[str]) -> list[Token]:
         if (tok.kind, tok.value) != ("action", "put") or \
                 tok.word.text.lower().strip(",.!?…-") not in _MOVE_WORDS:
             continue
-        step = []
-        for t in out[k + 1:]:
-            if t.kind in ("action", "connector"):
-                break
-            step.append(t)
+        step = _rest_of_step(out, k)
         near = next((n for n, t in enumerate(step) if (t.kind, t.value) == ("relation", "near")),
                     None)
         if near and not any(t.kind in ("prep", "control") for t in step) and any(
