@@ -51,6 +51,20 @@ def test_a_pointed_word_is_timed_where_it_is_spoken() -> None:
     assert gap > 0.3
 
 
+def test_every_written_word_keeps_its_time_when_the_synthesiser_speaks_fewer() -> None:
+    # espeak speaks "hand me that one" as fewer words than written: the last fragment and
+    # the pointing on it must still be timed in that fragment, never dropped
+    item = {"id": "x", "scene": "clutter", "holding": None,
+            "say": "hand me that@cup_green one - oops, wrong one, that@cup_white one",
+            "expect": ["pick cup_white", "pass"]}
+    audio, truth = speak_item(item, "espeak:en-gb-x-gbclan+f2", 160)
+    assert [w for w, _, _, _ in truth] == ["hand", "me", "that", "one", "oops", "wrong",
+                                           "one", "that", "one"]
+    white = next(x for x in truth if x[1] == "cup_white")
+    oops = next(x for x in truth if x[0] == "oops")
+    assert white[2] > oops[3] and white[3] <= len(audio) / 16000
+
+
 def test_commands_spoken_by_unseen_voices_go_through_the_whole_stack() -> None:
     result = run_voices_bench(ROOT, part="heldout", per_voice=1,
                               voices=("espeak:en-us+m7", "piper"), conditions=("clean",))

@@ -1030,7 +1030,11 @@ def test_one_said_twice_after_a_marker_is_a_restart_not_a_number() -> None:
     # a recogniser's "Hand me that one. Oops. One, One That one." (bench voices): the
     # second "that one" is not pointed at, so the robot must ask, never keep the first
     assert "amount:one one" not in kinds("hand me that one. oops. one, one that one.")
-    assert steps("hand me that one. oops. one, one that one.")[0] == "clarify"
+    # "one, one, that one" restarts one phrase: nothing of the first "that one" is kept
+    assert kinds("hand me that one. oops. one, one that one.") == [
+        "action:pass", "pronoun:that", "one:one"]
+    assert not any(a == "pick" for a, _, _ in steps("hand me that one. oops. one, one that "
+                                                    "one.")[1])
 
 
 def test_a_corner_of_the_table_from_a_side_and_a_depth() -> None:

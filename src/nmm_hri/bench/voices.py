@@ -121,19 +121,23 @@ def speak_item(item: dict[str, Any], voice: str, wpm: int
                 gaps.append(pause + 0.08)
             fragments.append([])
         fragments[-1].append((re.sub(r"[^\w'°-]", "", word) or word, target))
-    text = " | ".join(" ".join(w for w, _ in f) for f in fragments)
-    res = synthesise(text, voice=voice, rate=wpm / BASE_WPM, gaps_s=gaps or 0.35)
+    texts = [" ".join(w for w, _ in f) for f in fragments]
+    res = synthesise(" | ".join(texts), voice=voice, rate=wpm / BASE_WPM, gaps_s=gaps or 0.35)
     samples = resample(res.samples, res.sample_rate_hz)
-    # the synthesiser's word times, fragment by fragment, onto the written words
+    # the synthesiser's word times, fragment by fragment, onto the written words. It may
+    # speak a fragment as more or fewer words than were written ("oops", "t'table"): how
+    # many each fragment gave comes from speaking it alone (the same clip, cached), so a
+    # later fragment's words, and the pointing timed on them, are never lost or shifted.
+    counts = [len(synthesise(t, voice=voice, rate=wpm / BASE_WPM).words) for t in texts]
     truth: list[tuple[str, str | None, float, float]] = []
     spoken = list(res.words)
     k = 0
-    for frag in fragments:
-        mine = spoken[k:k + len(frag)]
-        k += len(frag)
+    for frag, n in zip(fragments, counts, strict=True):
+        mine = spoken[k:k + n]
+        k += n
         for i, (w, target) in enumerate(frag):
             if mine:
-                wt = mine[min(i, len(mine) - 1)]
+                wt = mine[min(len(mine) - 1, i * len(mine) // len(frag))]
                 truth.append((w, target, wt.t_start, wt.t_end))
     return samples, truth
 

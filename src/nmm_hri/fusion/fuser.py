@@ -1389,6 +1389,8 @@ class CommandFuser:
     def _pointed_when_said_before(self, slot: _Slot, cands: list[SceneObject]) -> str | None:
         """The one candidate the arm pointed at while the same noun was said earlier in this
         command ("the cup@cup_left, ..., can I have the cup"), or None."""
+        if slot.cls is None:
+            return None
         seen = set()
         for other in [*(s for d in self._drafts for s in d.slots), self._pre_slot]:
             if other is None or other is slot or other.noun_t is None or \

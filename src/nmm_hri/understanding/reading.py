@@ -1549,6 +1549,17 @@ def restated_object(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def lone_ones_restarted(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"oops, one, one, that one": a "one" said on its own and then again with more is a
+    restart of the same phrase, not an object of its own."""
+    out = [t for k, t in enumerate(tokens) if not (
+        t.kind == "one" and (k == 0 or tokens[k - 1].kind not in NP_KINDS - {"one"})
+        and k + 1 < len(tokens) and tokens[k + 1].kind in ("one", "pronoun"))]
+    if len(out) < len(tokens):
+        notes.append("'one, one, that one': a restart")
+    return out
+
+
 def list_markers(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"First, take the bottle. Second, pour into the red cup.": an ordinal said on its own
     before an action counts the steps; it picks no object."""
@@ -1930,6 +1941,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                      lexicon or default_lexicon())
     tokens = pushed_over_to_me(list_markers(postposed_colour(reader.tokens(), reader.notes),
                                             reader.notes), reader.notes)
+    tokens = lone_ones_restarted(tokens, reader.notes)
     tokens = collapse_restarts(tokens)
     tokens = trailing_repair(nah_as_a_tag(tokens, reader.notes), reader.notes)
     tokens = merge_appositions(tokens, reader.notes)
