@@ -1210,3 +1210,11 @@ def test_a_hand_after_stop_is_a_body_part_never_a_hand_over() -> None:
     assert steps("can you hand over the towel? I want to wipe my hands")[1] == [
         ("pick", "towel", {}), ("pass", None, {})]
     assert kinds("put it in my hand") == ["action:pass"]
+
+
+def test_a_recogniser_s_right_water_is_in_the_left_of_the_rubbish_is_no_push() -> None:
+    # heard for "wipe whatever's in front of the rubbish there" (bench voices, brown noise):
+    # a leading "right" opens a sentence, and a place after "is" is a description
+    assert steps("right water is in the left of the rubbish")[0] == "clarify"
+    assert steps("bottle. back a bit.")[1] == [
+        ("push", "bottle", {"direction": "away", "distance_m": 0.05})]

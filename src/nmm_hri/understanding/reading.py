@@ -1767,7 +1767,9 @@ def implied_action(tokens: list[Token], notes: list[str],
         and t.word.text.lower().strip(",.!?…-") == "me" for k, t in enumerate(segment))
     pour_amount = first_action is None and len(spans) == 1 and not target and any(
         t.kind == "quantity" and t.value in ("half", "full") for t in segment)
-    if has_np and target and not says_where_it_is:
+    if says_where_it_is:
+        return tokens  # "water is in the left of the rubbish": no step is implied
+    if has_np and target:
         action = "pour" if amount else "put"
     elif has_np and (to_me or me_alone):
         action = "pass"  # "Bottle... me.": bring it to me
@@ -1783,7 +1785,8 @@ def implied_action(tokens: list[Token], notes: list[str],
         action = "pour"
     elif first_action is None and len(spans) == 1 and not any(
             t.kind in ("connector", "it") for t in segment) and any(
-            t.kind == "control" and t.value in ("left", "right", "away") for t in segment):
+            t.kind == "control" and t.value in ("left", "right", "away")
+            for t in segment[1:]):  # (a "right" said first opens a sentence, no direction)
         action = "push"  # "Bottle. Back a bit.": moved along the table, that way
     elif first_action is None and len(spans) >= 2 and here:
         action = "pass"  # "Cup. Blue one. Here.": bring it here
