@@ -29,6 +29,22 @@ _TENS = {
 _DIGITS = re.compile(r"^\d+(\.\d+)?$")
 # a place in a row, counted from its start: "the second cup from the left", "the third one"
 ORDINAL_INDEX = {"first": 0, "second": 1, "third": 2, "fourth": 3, "fifth": 4, "sixth": 5}
+# what a unit word group of vocabulary.toml measures: the program metric it sets
+UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "inches": "distance_m",
+               "seconds": "hold_s", "passes": "passes"}
+
+
+def metric_value(unit_group: str, amount: float) -> tuple[str, float | int]:
+    """A number said with its unit as the metric it sets: 10 centimetres -> distance_m 0.1,
+    inches to the whole centimetre ("about four inches": 10 cm), passes a whole number."""
+    metric = UNIT_METRIC[unit_group]
+    if unit_group == "inches":
+        amount = float(round(amount * 2.54))
+    if metric == "distance_m":
+        return metric, amount / 100.0
+    if metric == "passes":
+        return metric, int(amount)
+    return metric, amount
 
 
 def is_number_word(token: str) -> bool:

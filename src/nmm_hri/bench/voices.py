@@ -125,14 +125,13 @@ def speak_item(item: dict[str, Any], voice: str, wpm: int
     res = synthesise(" | ".join(texts), voice=voice, rate=wpm / BASE_WPM, gaps_s=gaps or 0.35)
     samples = resample(res.samples, res.sample_rate_hz)
     # the synthesiser's word times, fragment by fragment, onto the written words. It may
-    # speak a fragment as more or fewer words than were written ("oops", "t'table"): how
-    # many each fragment gave comes from speaking it alone (the same clip, cached), so a
-    # later fragment's words, and the pointing timed on them, are never lost or shifted.
-    counts = [len(synthesise(t, voice=voice, rate=wpm / BASE_WPM).words) for t in texts]
+    # speak a fragment as more or fewer words than were written ("oops", "t'table"): each
+    # fragment's own count keeps a later fragment's words, and the pointing timed on them,
+    # from being lost or shifted.
     truth: list[tuple[str, str | None, float, float]] = []
     spoken = list(res.words)
     k = 0
-    for frag, n in zip(fragments, counts, strict=True):
+    for frag, n in zip(fragments, res.fragment_words, strict=True):
         mine = spoken[k:k + n]
         k += n
         for i, (w, target) in enumerate(frag):

@@ -34,14 +34,14 @@ from nmm_hri.messages import (
 from nmm_hri.understanding import Lexicon, Reading, Token, default_lexicon, understand
 from nmm_hri.vocabulary import (
     ORDINAL_INDEX,
+    UNIT_METRIC,
     ActionDefinition,
     Vocabulary,
     default_vocabulary,
+    metric_value,
     split_tokens,
 )
 
-_UNIT_METRIC = {"degrees": "angle_deg", "centimetres": "distance_m", "inches": "distance_m",
-                "seconds": "hold_s", "passes": "passes"}
 _DIRECTION_GROUPS = ("left", "right", "away", "toward_user")
 # how often a driver should poll(now) while listening: a pause's end is found this much late
 # at worst, and a poll that does not close costs microseconds
@@ -136,6 +136,7 @@ class _Draft:
     measure_words: dict[str, str] = field(default_factory=dict)  # metric -> "16 centimetres"
     again_of: _Draft | None = None  # ellipsis: "... and the blue one": the step it repeats
     after_connector: bool = False  # opened after "and" / "then"
+    said: str = ""  # the words its action was read from, as repaired ("full up" -> "fill up")
     pre: _Slot | None = None  # an object said before the action ("the red cup, pick it up")
 
 
@@ -318,7 +319,7 @@ class CommandFuser:
         if role == "target" and not draft.slots:
             return True
         # the action's main metric (a pour's angle, a wipe's passes) not said yet
-        main = next((m for m in _UNIT_METRIC.values() if m in action.defaults), None)
+        main = next((m for m in UNIT_METRIC.values() if m in action.defaults), None)
         return main is not None and main not in draft.metrics
 
     def finish(self) -> CommandSequence:
@@ -390,7 +391,7 @@ class CommandFuser:
             return
         if kind == "action":
             wish = self._drafts[-1] if self._drafts else None
-            opened = _Draft(action=value, words=[word.text],
+            opened = _Draft(action=value, words=[word.text], said=tok.said or word.text,
                             after_connector=self._after_connector)
             step = []
             for later in self.reading.tokens[self._index + 1:]:
@@ -714,18 +715,13 @@ class CommandFuser:
         if unit_group is None:  # a bare number: the action's main metric
             defaults = self.vocab.actions[draft.action].defaults
             unit_group = next(
-                (g for g, m in _UNIT_METRIC.items() if m in defaults), None
+                (g for g, m in UNIT_METRIC.items() if m in defaults), None
             )
         if unit_group is None:
             self._ignored.append(tok.value)
             return
-        metric = _UNIT_METRIC[unit_group]
-        value = tok.amount
-        if unit_group == "inches":
-            value = float(round(value * 2.54))  # "about four inches": 10 cm, to the centimetre
-        draft.metrics[metric] = value / 100.0 if metric == "distance_m" else value
-        if metric == "passes":
-            draft.metrics[metric] = int(value)
+        metric, value = metric_value(unit_group, tok.amount)
+        draft.metrics[metric] = value
         draft.measure_words.setdefault(metric, f"{tok.value} {tok.unit or ''}".strip())
         draft.words.append(tok.value)
 
@@ -965,10 +961,9 @@ class CommandFuser:
             # "set it down in the yellow bowl": down somewhere is a put
             draft = dataclasses.replace(draft, action="put")
             action = self.vocab.actions["put"]
-        if draft.words and draft.words[0].lower().strip(",.!?") in ("fill", "fills", "full") and \
+        if draft.said.lower().strip(",.!?").split()[:1] in (["fill"], ["fills"]) and \
                 len(slots) == 2 and not slots[1].after_prep:
-            # "fill the bowl halfway with the milk": the milk goes into the bowl ("full up
-            # de bowl": the word the reader heard as "fill")
+            # "fill the bowl halfway with the milk": the milk goes into the bowl
             slots = [slots[1], slots[0]]
             slots[1].after_prep = True
         tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]

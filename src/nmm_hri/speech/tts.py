@@ -49,6 +49,9 @@ class SynthResult:
     samples: npt.NDArray[np.float32]
     sample_rate_hz: int
     words: tuple[WordTime, ...]
+    # synthesise(): how many of the words each fragment was spoken as (a synthesiser may
+    # speak "hand me that one" as fewer words than written)
+    fragment_words: tuple[int, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -323,17 +326,19 @@ def synthesise(
         raise SynthesisError(f"{len(fragments)} fragments need {len(fragments) - 1} gaps, "
                              f"got {len(gaps)}")
     key = json.dumps([fragments, voice, round(rate, 3), [round(g, 4) for g in gaps],
-                      round(lead_s, 4), round(tail_s, 4), 4])
+                      round(lead_s, 4), round(tail_s, 4), 5])
     path = cache_dir("tts") / (hashlib.sha1(key.encode()).hexdigest()[:20] + ".npz")
     if use_cache and path.exists():
         return _load_cached(path)
     tts = get_voice(voice)
     parts: list[npt.NDArray[np.float32]] = []
     words: list[WordTime] = []
+    counts: list[int] = []
     sr = 0
     cursor = 0.0
     for i, fragment in enumerate(fragments):
         res = tts.speak(fragment, rate=rate)
+        counts.append(len(res.words))
         sr = res.sample_rate_hz
         clip, t_first = _crop_silence(res)
         if i == 0:
@@ -347,7 +352,8 @@ def synthesise(
         parts.append(clip)
         cursor += len(clip) / sr
     parts.append(np.zeros(int(tail_s * sr), np.float32))
-    result = SynthResult(np.concatenate(parts).astype(np.float32), sr, tuple(words))
+    result = SynthResult(np.concatenate(parts).astype(np.float32), sr, tuple(words),
+                         tuple(counts))
     if use_cache:
         _save_cached(path, result)
     return result
@@ -367,7 +373,8 @@ def _crop_silence(res: SynthResult) -> tuple[npt.NDArray[np.float32], float]:
 def _save_cached(path: Path, res: SynthResult) -> None:
     tmp = path.with_suffix(".tmp.npz")
     np.savez(tmp, samples=res.samples, sr=res.sample_rate_hz,
-             words=json.dumps([[w.text, w.t_start, w.t_end] for w in res.words]))
+             words=json.dumps([[w.text, w.t_start, w.t_end] for w in res.words]),
+             fragment_words=np.asarray(res.fragment_words, dtype=np.int64))
     tmp.replace(path)
 
 
@@ -375,4 +382,5 @@ def _load_cached(path: Path) -> SynthResult:
     with np.load(path) as data:
         words = tuple(WordTime(str(t), float(a), float(b))
                       for t, a, b in json.loads(str(data["words"])))
-        return SynthResult(data["samples"].astype(np.float32), int(data["sr"]), words)
+        return SynthResult(data["samples"].astype(np.float32), int(data["sr"]), words,
+                           tuple(int(n) for n in data["fragment_words"]))

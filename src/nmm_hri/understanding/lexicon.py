@@ -40,6 +40,12 @@ class Lexicon:
         return max(sizes, default=1)
 
     @cached_property
+    def action_starts(self) -> frozenset[str]:
+        """The first words of the phrases that say an action ("go" of "go home")."""
+        return frozenset(p[0] for p, said in self.phrases.items()
+                         if any(kind == "action" for kind, _ in said))
+
+    @cached_property
     def phrase_words(self) -> frozenset[str]:
         """Every word that is part of some phrase (never repaired as a mishearing)."""
         return frozenset(w for p in self.phrases for w in p)

@@ -312,9 +312,8 @@ class _Reader:
                 self.notes.append("heard 'know' as 'no'")
                 self.texts[i] = self.raw[i].text = "no"
                 continue
-            if text == "than" and ((_typed(nxt, self.vocab) or ("", ""))[0] == "action" or any(
-                    kind == "action" for phrase, said in self.lex.phrases.items()
-                    if phrase[0] == nxt for kind, _ in said)):
+            if text == "than" and ((_typed(nxt, self.vocab) or ("", ""))[0] == "action"
+                                   or nxt in lex.action_starts):
                 self.texts[i] = self.raw[i].text = "then"  # "... on the plate than go home"
                 continue
             colour = "white" if text == "wait" else lex.soundalike.get(text, "")

@@ -27,14 +27,14 @@ from dataclasses import dataclass
 from nmm_hri.messages import CommandSequence, IntentStep, ParamValue, PointedAt, SceneState, Word
 from nmm_hri.planning.llm.prompt import Example, PromptData
 from nmm_hri.vocabulary import (
+    UNIT_METRIC,
     Vocabulary,
     is_number_word,
+    metric_value,
     parse_number,
     split_tokens,
 )
 
-_UNITS = {"degrees": "angle_deg", "centimetres": "distance_m", "inches": "distance_m",
-          "seconds": "hold_s", "passes": "passes"}
 # common English function words: never an action, never an object (not tuned per command)
 _FILLER = frozenset("""a an the it its to of for me my mine please could would can you your
 will shall should and or then now with one up down out off in into on onto at over from by
@@ -260,15 +260,13 @@ def read_drafts(tokens: Sequence[_Token], cues: Sequence[tuple[str, float] | Non
             return
         kind = vocab.classify(next_token) if next_token else None
         draft = drafts[-1]
-        if kind is not None and kind[0] == "control" and kind[1] in _UNITS:
-            metric = _UNITS[kind[1]]
-            value = float(round(value * 2.54)) if kind[1] == "inches" else value
+        if kind is not None and kind[0] == "control" and kind[1] in UNIT_METRIC:
+            metric, amount = metric_value(kind[1], value)
         elif value >= 10 and "angle_deg" in vocab.actions[draft.action].defaults:
-            metric = "angle_deg"  # "pour it ninety": a bare, large number is the angle
+            metric, amount = "angle_deg", value  # "pour it ninety": a bare number is the angle
         else:
             return  # "the blue one" is not one degree
-        draft.metrics[metric] = (value / 100.0 if metric == "distance_m"
-                                 else int(value) if metric == "passes" else value)
+        draft.metrics[metric] = amount
 
     used_pointed: set[float] = set()
     near_words = set(vocab.control.get("near", ())) | {"to"}
