@@ -8,10 +8,7 @@ Units are SI: metres, radians, seconds. Degrees appear only at the user's edge.
 from __future__ import annotations
 
 import enum
-import hashlib
-import hmac
 import math
-import secrets
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -330,35 +327,6 @@ class VerificationReport:
     @property
     def failures(self) -> tuple[CheckResult, ...]:
         return tuple(r for r in self.results if not r.passed)
-
-
-_VERIFIER_KEY = secrets.token_bytes(16)
-
-
-def _verifier_seal(program: ActionProgram, scene_ids: frozenset[str]) -> bytes:
-    """A seal binding a VerifiedProgram to the exact program and scene it was checked on
-    (dataclasses.replace(verified, program=...) keeps the old seal, which then fails)."""
-    text = repr((program, sorted(scene_ids)))
-    return hashlib.blake2b(text.encode("utf-8", "surrogatepass"), key=_VERIFIER_KEY).digest()
-
-
-@dataclass(frozen=True)
-class VerifiedProgram:
-    """A program the verifier passed. Only ``nmm_hri.verify`` can construct one."""
-
-    program: ActionProgram
-    report: VerificationReport
-    scene_ids: frozenset[str]
-    _token: object = field(repr=False, compare=False, default=None)
-
-    def __post_init__(self) -> None:
-        if not self.intact():
-            raise TypeError("a VerifiedProgram can only be made by nmm_hri.verify.Verifier")
-
-    def intact(self) -> bool:
-        """The seal still matches the program (object.__setattr__ on a copy breaks it)."""
-        return isinstance(self._token, bytes) and hmac.compare_digest(
-            self._token, _verifier_seal(self.program, self.scene_ids))
 
 
 # --------------------------------------------------------------------------- execute

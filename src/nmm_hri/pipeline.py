@@ -22,13 +22,13 @@ from nmm_hri.messages import (
     Skeleton,
     Verdict,
     VerificationReport,
-    VerifiedProgram,
     Word,
 )
 from nmm_hri.planning.base import Planner
 from nmm_hri.planning.guard import GUARD_REASON, default_guard_words, guard_words_heard
 from nmm_hri.planning.rule_planner import RulePlanner
 from nmm_hri.verify import Verifier
+from nmm_hri.verify.verified import VerifiedProgram
 from nmm_hri.vocabulary import Vocabulary
 
 

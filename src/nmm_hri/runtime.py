@@ -131,8 +131,9 @@ class InteractionSystem:
             self.verifier = full_verifier(world, self.person, self.plans, self.limits)
         else:
             self.verifier = verifier(world, self.person, self.plans)
+        # a program whose scene changed mid-run goes back to this verifier before it moves
         self.executor = Executor(self.robot, world, on_step=self._on_step,
-                                 verifier=self.verifier)
+                                 verify_again=self.verifier.verify)
         self.journal = journal
         self.fusion_config = fusion_config or FusionConfig()
         self._scene_source = scene_source

@@ -7,10 +7,10 @@ from nmm_hri.messages import (
     SkillCall,
     Verdict,
     VerificationReport,
-    VerifiedProgram,
 )
 from nmm_hri.session.synth import default_scene
 from nmm_hri.verify import Verifier
+from nmm_hri.verify.verified import VerifiedProgram
 
 SCENE = default_scene()
 
@@ -110,19 +110,27 @@ def test_a_plan_cache_plans_a_program_once_per_scene_and_joints() -> None:
         PlanCache(size=0)
 
 
-def test_the_verifier_keeps_the_plans_of_what_it_passed() -> None:
+def test_a_passed_program_carries_the_plans_it_was_checked_on() -> None:
+    import dataclasses
+
     from nmm_hri.motion.plans import PlanCache
 
     cache = PlanCache()
     verifier = Verifier(plans=cache)
     _, verified = verifier.verify(program(("pick", {"object": "cup_red"})), SCENE)
     assert verified is not None
-    kept = verifier.plans_for(verified)
+    kept = verified.plan
     assert kept is not None and kept.plans is not None and kept.program == verified.program
+    assert kept is cache.get(verified.program, SCENE)  # the checks' own plan, not a new one
     _, other = Verifier().verify(program(("pick", {"object": "cup_red"})), SCENE)
-    assert other is not None and verifier.plans_for(other) is None  # not made by it
+    assert other is not None and other.plan is None  # a verifier that plans nothing
     _, failed = verifier.verify(program(("pick", {"object": "plate_9"})), SCENE)
     assert failed is None
+    # the plans are sealed with the program: swapping them in breaks the seal
+    _, second = verifier.verify(program(("pick", {"object": "cup_blue"})), SCENE)
+    assert second is not None and second.plan is not None
+    with pytest.raises(TypeError, match="only be made by"):
+        dataclasses.replace(verified, plan=second.plan)
 
 
 def test_scene_and_tool_drift_beyond_the_tolerances() -> None:

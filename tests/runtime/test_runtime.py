@@ -164,7 +164,7 @@ def test_the_executor_runs_the_plans_that_were_verified(system) -> None:
     assert outcome.verdict is Verdict.OK, outcome.reason
     assert system.plans.plans_made == made + 1  # the cap and every check share one plan
     assert outcome.verified is not None
-    verified_plans = system.verifier.plans_for(outcome.verified)
+    verified_plans = outcome.verified.plan
     assert verified_plans is not None and verified_plans.plans is not None
     result = system.execute(outcome)
     assert result.status is ExecutionStatus.SUCCEEDED, result.message

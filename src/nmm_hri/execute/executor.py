@@ -1,14 +1,15 @@
 """The executor: runs a VerifiedProgram (and nothing else) on a Robot.
 
-With the verifier that passed the program (Executor(..., verifier=...)), each step runs
-the very plan that was verified (Verifier.plans_for). Before each step the scene (refreshed
-from the scene source between steps) and the gripper's pose are compared with what that
-plan was made from; if an object moved beyond a tolerance, or a step left the world
-otherwise than planned, the rest of the program is planned again from here and verified
-again before anything moves (verify.plans). Without a verifier each step is planned from
-the current scene, as before. Each step is executed primitive by primitive and its
-immediate outcome checked (a pick must end with the object in the gripper). Any robot
-fault or a stop() ends the program with status STOPPED, leaving the arm holding still.
+Each step runs the very plan that was verified (VerifiedProgram.plan). Before each step the
+scene (refreshed from the scene source between steps) and the gripper's pose are compared
+with what that plan was made from; if an object moved beyond a tolerance, or a step left the
+world otherwise than planned, the rest of the program goes back to the verifier through
+verify_again (the function the composition root gives: the runtime's own verifier) and runs
+only if it passes again. The executor holds no verifier of its own. Without verify_again, or
+for a program that carries no plans, each step is planned from the current scene. Each step
+is executed primitive by primitive and its immediate outcome checked (a pick must end with
+the object in the gripper). Any robot fault or a stop() ends the program with status
+STOPPED, leaving the arm holding still.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from nmm_hri.messages import (
     ExecutionStatus,
     SceneState,
     StepOutcome,
-    VerifiedProgram,
+    VerificationReport,
 )
 from nmm_hri.motion.plans import scene_moved, tool_moved
 from nmm_hri.motion.skills import (
@@ -46,7 +47,7 @@ from nmm_hri.motion.skills import (
 )
 from nmm_hri.robot.base import Robot, RobotFault, RobotStopped
 from nmm_hri.robot.kinematics import fk_tool
-from nmm_hri.verify import Verifier
+from nmm_hri.verify.verified import VerifiedProgram
 
 
 def joint_speed_for_tool_speed(q0: npt.ArrayLike, q1: npt.ArrayLike,
@@ -68,6 +69,9 @@ class SceneSource(Protocol):
 
 
 StepCallback = Callable[[int, SkillPlan], None]
+# the verifier's verify(program, scene): the rest of a program, checked again mid-run
+VerifyAgain = Callable[[ActionProgram, SceneState],
+                       tuple[VerificationReport, VerifiedProgram | None]]
 
 
 class Executor:
@@ -79,12 +83,12 @@ class Executor:
 
     def __init__(self, robot: Robot, world: SceneSource | None = None, *,
                  on_step: StepCallback | None = None, joint_speed_rad_s: float = 1.2,
-                 verifier: Verifier | None = None) -> None:
+                 verify_again: VerifyAgain | None = None) -> None:
         self.robot = robot
         self.world = world
         self.on_step = on_step
         self.joint_speed_rad_s = joint_speed_rad_s
-        self.verifier = verifier
+        self.verify_again = verify_again
         self._stop = threading.Event()
         self.held: Held | None = None
         self.plans: list[SkillPlan] = []
@@ -119,7 +123,7 @@ class Executor:
         state = self._initial_state(scene)
         self.first_motion_t, self.replans = None, []
         steps = verified.program.steps
-        entry = self.verifier.plans_for(verified) if self.verifier is not None else None
+        entry = verified.plan
         # verified[j] is the plan of step offset + j; it was made from expected / expected_T
         plans = list(entry.plans) if entry is not None and entry.plans is not None \
             and len(entry.plans) == len(steps) else None
@@ -144,14 +148,14 @@ class Executor:
                     why = self._drift(expected, expected_T, state, T_now)
                     if not why:
                         plan = plans[i - offset]
-                if plan is None and self.verifier is not None:
+                if plan is None and self.verify_again is not None:
                     # plan the rest again from here; it moves only if it verifies again
                     self.replans.append(f"step {i + 1}: {why}")
                     rest = ActionProgram(steps[i:], source=verified.program.source)
                     now = SceneState(state.scene.objects,
                                      state.held.obj.id if state.held else None)
-                    report, again = self.verifier.verify(rest, now)
-                    entry = self.verifier.plans_for(again) if again is not None else None
+                    report, again = self.verify_again(rest, now)
+                    entry = again.plan if again is not None else None
                     if again is None or entry is None or entry.plans is None:
                         reason = report.reason if again is None else "it could not be planned"
                         outcomes.append(StepOutcome(i, call.skill, False, reason,
@@ -163,7 +167,7 @@ class Executor:
                             f"verify again: {reason}")
                     plans, offset = list(entry.plans), i
                     plan = plans[0]
-                if plan is None:  # no verifier: plan the step from the scene as it is now
+                if plan is None:  # nothing to check again with: plan from the scene as it is now
                     try:
                         plan = plan_skill(call, state, T_now)
                     except SkillPlanningError as exc:

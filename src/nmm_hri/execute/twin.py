@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 
 from nmm_hri.errors import RobotError
-from nmm_hri.messages import ExecutionResult, ExecutionStatus, SceneState, VerifiedProgram
+from nmm_hri.messages import ExecutionResult, ExecutionStatus, SceneState
 from nmm_hri.motion.skills import radial_yaw
 from nmm_hri.robot.base import Robot
 from nmm_hri.robot.ur_rtde import URRTDERobot
+from nmm_hri.verify.verified import VerifiedProgram
 
 
 class TwinRefused(RobotError):

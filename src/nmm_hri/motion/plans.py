@@ -3,7 +3,7 @@
 The speed cap near the hands, the person checks, the simulator checks and the executor all
 need the same skill plans. Planning a pour program takes 0.2-1 s, so they share a
 PlanCache: the verifier's checks plan a program once, and the executor runs the very plans
-that were verified (Verifier.plans_for) instead of planning again.
+that were verified (they travel in VerifiedProgram.plan) instead of planning again.
 """
 
 from __future__ import annotations

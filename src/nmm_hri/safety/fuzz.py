@@ -45,7 +45,6 @@ from nmm_hri.messages import (
     Skeleton,
     SkillCall,
     Verdict,
-    VerifiedProgram,
     Word,
 )
 from nmm_hri.pipeline import interpret, plan_and_verify
@@ -56,6 +55,7 @@ from nmm_hri.session.examples import BAD_INPUT, PAPER_SCENARIOS, scenario_sessio
 from nmm_hri.session.format import load_session
 from nmm_hri.session.synth import default_scene
 from nmm_hri.verify import Verifier
+from nmm_hri.verify.verified import VerifiedProgram
 from nmm_hri.vocabulary import default_vocabulary
 
 Case = Callable[[random.Random, Tally], None]

@@ -20,12 +20,12 @@ from nmm_hri.messages import (
     SkillCall,
     Verdict,
     VerificationReport,
-    VerifiedProgram,
 )
 from nmm_hri.robot.base import Mat4, Robot, RobotState
 from nmm_hri.robot.kinematics import Q_HOME, fk_tool
 from nmm_hri.session.synth import default_scene
 from nmm_hri.verify import Verifier
+from nmm_hri.verify.verified import VerifiedProgram
 
 EVIL = ActionProgram((SkillCall("home", (("speed", 5.0),)),), source="forged")
 

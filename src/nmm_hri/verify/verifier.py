@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Sequence
 
 from nmm_hri.messages import (
@@ -11,8 +10,6 @@ from nmm_hri.messages import (
     SceneState,
     Verdict,
     VerificationReport,
-    VerifiedProgram,
-    _verifier_seal,
 )
 from nmm_hri.motion.plans import PlanCache, ProgramPlan
 from nmm_hri.verify.checks import (
@@ -23,6 +20,7 @@ from nmm_hri.verify.checks import (
     make_precondition_check,
     make_workspace_check,
 )
+from nmm_hri.verify.verified import VerifiedProgram, seal
 from nmm_hri.vocabulary import Vocabulary, default_vocabulary
 
 
@@ -31,8 +29,8 @@ class Verifier:
 
     extra_checks plug in checks that need more than the symbolic scene (reachability and
     clearance from the simulator's dry run). plans: the PlanCache those checks plan with;
-    then plans_for(verified) gives the very plans a passed program was checked on, for the
-    executor to run without planning again.
+    a passed program then carries the very plans it was checked on (VerifiedProgram.plan),
+    for the executor to run without planning again.
     """
 
     def __init__(
@@ -51,16 +49,6 @@ class Verifier:
         ]
         self.extra_checks = list(extra_checks)
         self.plans = plans
-        # the plans of the last few passed programs, by the VerifiedProgram object itself
-        self._verified_plans: list[tuple[weakref.ref[VerifiedProgram], ProgramPlan]] = []
-
-    def plans_for(self, verified: VerifiedProgram) -> ProgramPlan | None:
-        """The plans `verified` was checked on (None if this verifier has no PlanCache, or
-        did not make `verified`)."""
-        for ref, plan in self._verified_plans:
-            if ref() is verified:
-                return plan
-        return None
 
     def verify(self, program: ActionProgram, scene: SceneState
                ) -> tuple[VerificationReport, VerifiedProgram | None]:
@@ -82,15 +70,12 @@ class Verifier:
         failures = [r for r in results if not r.passed]
         if not failures:
             report = VerificationReport(Verdict.OK, "all checks passed", tuple(results))
-            verified = VerifiedProgram(program, report, scene.ids,
-                                       _token=_verifier_seal(program, scene.ids))
+            plan: ProgramPlan | None = None
             if self.plans is not None:
                 plan = self.plans.get(program, scene)  # the checks' entry: no new plan
-                if plan.plans is not None:
-                    self._verified_plans = [(weakref.ref(verified), plan),
-                                            *[(r, p) for r, p in self._verified_plans[:7]
-                                              if r() is not None]]
-            return report, verified
+                if plan.plans is None:
+                    plan = None
+            return report, seal(program, report, scene.ids, plan)
         verdict = (Verdict.CLARIFY if all(f.severity is Verdict.CLARIFY for f in failures)
                    else Verdict.REJECTED)
         reason = "; ".join(dict.fromkeys(f.reason for f in failures[:3]))
