@@ -1218,3 +1218,68 @@ def test_a_recogniser_s_right_water_is_in_the_left_of_the_rubbish_is_no_push() -
     assert steps("right water is in the left of the rubbish")[0] == "clarify"
     assert steps("bottle. back a bit.")[1] == [
         ("push", "bottle", {"direction": "away", "distance_m": 0.05})]
+
+
+def test_a_longer_phrase_reads_words_a_danger_phrase_starts() -> None:
+    # "on me right" is "on my right" (Irish, Newfoundland), not something put on the person
+    reading = understand(words("hand me the cup, the one on me right"), SCENE.objects)
+    assert reading.danger == ""
+    assert understand(words("put it on me"), SCENE.objects).danger == "on me"
+
+
+def test_a_side_said_again_after_the_direction_is_the_direction() -> None:
+    assert steps("push the plate to the left! the left! a bit")[1] == [
+        ("push", "plate", {"direction": "left", "distance_m": 0.05})]
+    # a side with its own noun is still which object
+    assert "ordinal:leftmost" in kinds("push it to the left, the left cup")
+
+
+def test_a_thing_named_then_taken_to_the_bin_is_thrown() -> None:
+    assert steps("Please, the rubbish, take it to the bin.")[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {})]
+
+
+def test_far_said_of_where_it_is_is_no_distance() -> None:
+    assert steps("that plate's a bit far, push it toward me")[1] == [
+        ("push", "plate", {"direction": "toward_user"})]
+    assert steps("the plate is too far, push it toward me a lot")[1] == [
+        ("push", "plate", {"direction": "toward_user", "distance_m": 0.2})]
+    assert steps("the bottle, it is a bit close to me, push it away a little")[1] == [
+        ("push", "bottle", {"direction": "away", "distance_m": 0.05})]
+
+
+def test_little_straight_after_the_action_is_how_much() -> None:
+    assert steps("plate push little to me")[1] == [
+        ("push", "plate", {"direction": "toward_user", "distance_m": 0.05})]
+    assert "superlative:smallest" in kinds("push the little bowl to me")
+
+
+def test_words_of_a_story_before_the_command_are_left_out() -> None:
+    assert steps("my late husband always used that blue cup, every morning, anyway, would "
+                 "you put it on the plate")[1] == [("pick", "cup_blue", {}),
+                                                   ("put", "plate", {})]
+    assert steps("she's spilt a bit on the table, can you wipe it up")[1] == [
+        ("clean", None, {"passes": 1.0})]
+    # an unknown word in the command itself still asks, and so does a thing named alone
+    assert steps("I want you to smush the red cup")[0] == "clarify"
+    assert steps("the banana, give it to me")[0] == "clarify"
+
+
+def test_a_side_said_while_pointing_at_the_other_one_asks() -> None:
+    cups = [dataclasses.replace(SCENE.objects[0], id="cup_left", colour="white",
+                                position=(0.3, -0.15, 0.05)),
+            dataclasses.replace(SCENE.objects[0], id="cup_right", colour="white",
+                                position=(0.3, 0.15, 0.05)), SCENE.get("plate")]
+    said = words("put the left cup on the plate")  # the arm on the right cup at "cup"
+    cup = said[3]
+    seq = fuse(said, rays_at_point((0.3, 0.15, 0.05), cup.t_start, cup.t_end), cups)
+    assert seq.status is FusionStatus.CLARIFY
+    assert "on your right" in seq.reason and "'the left cup'" in seq.reason
+    left = fuse(said, rays_at_point((0.3, -0.15, 0.05), cup.t_start, cup.t_end), cups)
+    assert left.status is FusionStatus.COMPLETE
+    assert left.subcommands[0].object_id == "cup_left"
+
+
+def test_a_last_tak_is_polish_yes_not_take() -> None:
+    assert steps("give me the red cup, tak?")[1] == [("pick", "cup_red", {}), ("pass", None, {})]
+    assert steps("tak the red cup")[1] == [("pick", "cup_red", {})]

@@ -1297,7 +1297,7 @@ class CommandFuser:
             cands = [o for o in cands if o.id == described] if slot.pronoun is None else cands
         if slot.pronoun is None:
             if slot.order is not None and len(cands) > 1:
-                return self._by_order(slot, cands, what)
+                return self._order_and_arm(slot, cands, what)
             rays = self._rays_at(*slot.noun_t) if slot.noun_t is not None else []
             if len(cands) == 1:
                 only = Candidate(cands[0].id, 0.0)
@@ -1442,6 +1442,22 @@ class CommandFuser:
         obj = next((o for o in self.objects if o.id == object_id), None)
         info = self.vocab.classes.get(obj.cls) if obj is not None else None
         return bool(info is not None and getattr(info, what))
+
+    def _order_and_arm(self, slot: _Slot, cands: list[SceneObject], what: str) -> _Resolved:
+        """"put the left cup@cup_right on the plate": the place word picks one, and an arm on
+        another of them while the noun is said makes it a question, not a guess."""
+        found = self._by_order(slot, cands, what)
+        during = self._rays_during(*slot.noun_t) if slot.noun_t is not None else []
+        if found.object_id is None or not during:
+            return found
+        seen = resolve_deictic(during, cands, max_distance_m=self.config.max_distance_m,
+                               min_separation=self.config.min_separation)
+        if seen.object_id is None or seen.object_id == found.object_id:
+            return found
+        said = {"leftmost": "left", "rightmost": "right"}.get(slot.order or "", slot.order)
+        return _Resolved(None, (Candidate(found.object_id, 0.0), seen.candidates[0]),
+                         f"you pointed at the {self._name(seen.object_id)} but said "
+                         f"'the {said} {what}': which do you mean?")
 
     def _name(self, object_id: str) -> str:
         """"white cup"; where another looks the same, also its side as the person sees it

@@ -57,6 +57,11 @@ _REPORTING = frozenset(("says", "said", "means", "meant", "wants", "wanted"))
 # a hesitation after one of these is a search for the next word: no phrase ends there
 _OPEN_ENDS = frozenset(("from", "of", "to", "towards", "toward"))
 _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "some", "any"))
+_STORY_SUBJECTS = frozenset(("i", "we", "he", "she", "they", "my", "his", "our", "their",
+                             "i'm", "i've", "we've", "he's", "she's", "they're", "we're",
+                             "i'll", "we'll", "she'll", "he'll"))
+_DEGREE_WORDS = frozenset(("a", "bit", "little", "too", "so", "quite", "very", "rather",
+                           "awfully", "really", "pretty", "kinda", "bit", "tad", "wee"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
                       "bit", "really", "quite", "a bit", "rather"))
@@ -429,6 +434,15 @@ class _Reader:
                 out.append(Token("quantity", "little", word, said="a bit"))
                 i += 1  # "Towards me. Bit.": a bit, said on its own
                 continue
+            if word.text.lower().strip(",.!?") == "tak" and (
+                    i == len(texts) - 1 or word.text.rstrip().endswith("?")):
+                i += 1  # "..., red kubek, tak?": Polish "yes", a tag (else Scots "take")
+                continue
+            far = self._said_far_away(i)
+            if far:  # "that plate's a bit far, push it toward me": where it is, not how far
+                self.notes.append(f"'{' '.join(texts[i:i + far])}' says where it is")
+                i += far
+                continue
             if texts[i] in _DROPPED_CLAUSES and i > 0:
                 # "wipe the bowl before I put my cereal in": a reason or a time, not a step
                 end = i
@@ -437,15 +451,16 @@ class _Reader:
                 self.notes.append(f"'{' '.join(texts[i:end])}' is not a step")
                 i = end
                 continue
-            n = _match(texts, i, lex.danger, danger_len)
-            if n and not self.danger:
-                self.danger = " ".join(texts[i:i + n])
             sizes = {
                 "cancel": _match(texts, i, lex.cancel, longest),
                 "repair": _match(texts, i, lex.repair, longest),
                 "negation": _match(texts, i, lex.negation, longest),
                 "phrase": _match(texts, i, lex.phrases, longest, ends[i]),
             }
+            n = _match(texts, i, lex.danger, danger_len)
+            if n and not self.danger and sizes["phrase"] <= n:
+                # (a longer phrase reads the words otherwise: "the one on me right")
+                self.danger = " ".join(texts[i:i + n])
             best = max(sizes.values())
             if best > 1 or (best == 1 and (sizes["phrase"] == 1
                                            or _typed(texts[i], self.vocab) is None)):
@@ -803,6 +818,36 @@ class _Reader:
             self._command_clauses = found
         return clause in self._command_clauses
 
+    def _in_a_story(self, i: int) -> bool:
+        """Word i is in something the speaker tells before asking ("my late husband always
+        used that blue cup, ..., would you put it on the plate"): its clause has a subject
+        before it (my, I, she...) and no action word, and a later clause has one."""
+        ids = self.clause
+        here = ids[i]
+        start = next(n for n in range(i + 1) if ids[n] == here)
+        if not any(t in _STORY_SUBJECTS for t in self.texts[start:i + 1]):
+            return False
+        acted = [ids[n] for n, r in enumerate(self.raw)
+                 if any(kind == "action" for kind, _ in self._known(r.text) or ())]
+        return here not in acted and any(c > here for c in acted)
+
+    def _said_far_away(self, i: int) -> int:
+        """How many words from i say that something is far or near ("the plate's a bit far",
+        "it is a bit close to me"): after "is" or a "'s", a few degree words, then "far" or
+        "close to me"; else 0."""
+        prev = self.texts[i - 1] if i > 0 else ""
+        if not (prev in ("is", "are", "was", "looks") or prev.endswith("'s")):
+            return 0
+        for n, text in enumerate(self.texts[i:i + 4]):
+            if text in ("far", "faraway"):
+                return n + 1
+            if text in ("close", "near") and self.texts[i + n + 1:i + n + 3] in (
+                    ["to", "me"], ["me"]):  # "it is a bit close to me"
+                return n + 1 + self.texts[i + n + 1:i + n + 3].index("me") + 1
+            if text not in _DEGREE_WORDS:
+                return 0
+        return 0
+
     def _harmless(self, i: int) -> bool:
         """An unknown word that cannot change the program: an adverb ("awfully"), a
         describing word right before a known noun ("the dirty plate", "the lovely cup") or
@@ -815,6 +860,9 @@ class _Reader:
         prev = self.texts[i - 1] if i > 0 else ""
         if prev not in _DETERMINERS and (prev in _COPULAS or prev.endswith("'s")):
             self.notes.append(f"'{text}' taken as a description")
+            return True
+        if prev not in _DETERMINERS and self._in_a_story(i):
+            self.notes.append(f"'{text}' is in a story told before the command")
             return True
         for n in (1, 2, 3):  # "the spoon - no - cup": the word is taken back at once
             after = self.texts[i + 1 + n] if i + 1 + n < len(self.texts) else ""
@@ -1386,7 +1434,10 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
         step = _rest_of_step(out, k)
         prep = next((n for n, t in enumerate(step) if t.kind == "prep"), None)
         spans = _np_spans(step)
-        if prep is None and len(spans) >= 2 and (step[spans[-1][1] - 1].kind, step[
+        named_before = len(spans) >= 2 or (len(spans) == 1 and spans[0][0] > 0 and any(
+            t.kind == "it" for t in step[:spans[0][0]]) and any(
+            t.kind in NP_KINDS for t in out[:k]))  # "the rubbish, take it to the bin"
+        if prep is None and named_before and (step[spans[-1][1] - 1].kind, step[
                 spans[-1][1] - 1].value) == ("class", "bin"):
             # "take the rubbish (which is in the middle) to the bin"
             notes.append("taken to the bin: thrown away")
@@ -1647,6 +1698,42 @@ def empty_after_pour(tokens: list[Token], notes: list[str]) -> list[Token]:
 
 
 _PLACE_PREPS = frozenset(("in", "into", "inside"))
+
+
+_SIDE_OF = {"leftmost": "left", "rightmost": "right"}
+
+
+def repeated_direction(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"push the little bowl to the left! the left! a bit": a side said again straight after
+    the direction is the direction again, not a second object (the leftmost one)."""
+    out: list[Token] = []
+    for k, tok in enumerate(tokens):
+        nxt = tokens[k + 1] if k + 1 < len(tokens) else None
+        if tok.kind == "ordinal" and out and (out[-1].kind, out[-1].value) == (
+                "control", _SIDE_OF.get(tok.value)) and (
+                nxt is None or nxt.kind not in ("class", "colour", "one", "relation")):
+            notes.append("the direction said twice")
+            continue
+        out.append(tok)
+    return out
+
+
+def little_as_an_amount(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"plate push little to me", "pour it small": a size word straight after the action
+    (or its "it") that describes no noun is how much, not the smallest object."""
+    out = list(tokens)
+    for k in range(1, len(out)):
+        tok, prev = out[k], out[k - 1]
+        nxt = out[k + 1] if k + 1 < len(out) else None
+        actor = out[k - 2] if prev.kind == "it" and k > 1 else prev
+        if (tok.kind, tok.value) == ("superlative", "smallest") and \
+                tok.word.text.lower().strip(",.!?") in ("little", "small") and \
+                (actor.kind, actor.value) in (("action", "push"), ("action", "pour")) and \
+                (nxt is None or nxt.kind not in ("class", "colour", "one", "superlative",
+                                                  "ordinal", "relation")):
+            notes.append(f"'{tok.word.text.strip(',.!?')}' after the action is how much")
+            out[k] = Token("quantity", "little", tok.word, said=tok.word.text)
+    return out
 
 
 def repeated_place(tokens: list[Token], notes: list[str]) -> list[Token]:
@@ -1956,8 +2043,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                                                    reader.notes), reader.notes), reader.notes)
     tokens = where_it_spilt(tokens, reader.notes, words)
     tokens = taken_to_a_place(tokens, reader.notes)
-    tokens = action_first(tokens, reader.notes)
-    tokens = repeated_place(tokens, reader.notes)
+    tokens = little_as_an_amount(action_first(tokens, reader.notes), reader.notes)
+    tokens = repeated_direction(repeated_place(tokens, reader.notes), reader.notes)
     tokens = put_back_where_it_was(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
                                               reader.notes), reader.notes)
