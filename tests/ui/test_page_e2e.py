@@ -357,3 +357,35 @@ def test_stop_during_a_motion_halts_the_arm_within_200_ms(ui: PageWatch, served:
     ui.screenshot("stopped")
     assert served.get("/api/stats")["stop_latencies_ms"]
     assert ui.errors == []
+
+
+def test_with_the_microphone_always_on_a_command_needs_no_button(
+        page_hearing: Any, served: Served, bench: Bench) -> None:
+    """"Listen all the time" on: Chromium's fake microphone says the command (Piper's voice)
+    with no button held; the listener cuts the utterance from the stream (Silero VAD), the
+    speech stage recognises it, and the robot asks to go ahead with the right program."""
+    info = served.get("/api/info")
+    if not info["listener"]["available"]:
+        pytest.skip(f"no command listener: {info['listener']['reason']}")
+    ui, _ = page_hearing("pick the blue cup, and put it in the yellow bowl")
+    page = ui.page
+    ui.wait_state("idle")
+    assert "no button" in page.inner_text("#alwaysrow").lower()
+    outcomes = ui.event_count("outcome_view")
+    heard0 = info["listener"]["utterances"]
+    t0 = time.monotonic()
+    page.check("#always")  # the microphone opens and says the command; nothing is held
+    view = ui.wait_event("outcome_view", after=outcomes, timeout_s=90)
+    bench["always_on"] = {"open_to_outcome_s": round(time.monotonic() - t0, 2)}
+    assert page.get_attribute("#mic", "aria-pressed") == "false"  # the button was never held
+    assert served.get("/api/info")["listener"]["utterances"] > heard0
+    heard = " ".join(w["text"] for w in view["transcript"]).lower()
+    bench["always_on"]["transcript"] = heard
+    assert all(w in heard for w in ("pick", "blue", "cup", "yellow", "bowl")), heard
+    ui.wait_state("confirm", timeout_s=10)
+    program = page.inner_text("#program")
+    assert "pick up the blue cup" in program and "yellow bowl" in program, program
+    page.click("#cancel")
+    page.uncheck("#always")
+    ui.wait_state("idle")
+    assert ui.errors == []

@@ -16,12 +16,14 @@ import json
 import logging
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from nmm_hri.cli_args import UsageError, check_port_free, port, positive_float, positive_int
 from nmm_hri.errors import NmmHriError
 from nmm_hri.ui.hub import FRAME, Hub
+from nmm_hri.ui.listener import CommandListener
 from nmm_hri.ui.speech_service import SpeechService, detect
 from nmm_hri.ui.stop_words import StopSpotter
 from nmm_hri.ui.voice import SpokenFeedback
@@ -52,7 +54,8 @@ def _require() -> None:
 
 def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
                voice: SpokenFeedback | None = None,
-               stop_words: StopSpotter | None = None) -> Any:
+               stop_words: StopSpotter | None = None,
+               listener: CommandListener | None = None) -> Any:
     """The FastAPI application for a running world thread."""
     from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
     from fastapi.responses import FileResponse, JSONResponse, Response
@@ -93,11 +96,19 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
         return {"available": stop_words.running, "reason": stop_words.reason,
                 "heard": [w for _, w in stop_words.heard], "samples": stop_words.samples}
 
+    def listener_status() -> dict[str, Any]:
+        if listener is None:
+            return {"available": False, "reason": speech.reason or "speech is not installed",
+                    "utterances": 0}
+        return {"available": listener.running, "reason": listener.reason,
+                "utterances": listener.utterances}
+
     @app.get("/api/info")
     async def info() -> Any:
         return JSONResponse({"ready": world.ready.is_set(), "error": world.error,
                              "info": world.info, "speech": speech.status(),
                              "voice": voice_status(), "stop_words": stop_words_status(),
+                             "listener": listener_status(),
                              "examples": _examples()})
 
     @app.get("/api/stats")
@@ -137,6 +148,7 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
                                            "speech": speech.status(),
                                            "voice": voice_status(),
                                            "stop_words": stop_words_status(),
+                                           "listener": listener_status(),
                                            "examples": _examples(), "error": world.error}))
         for old in history[-100:]:  # for the technical view's event log only
             await socket.send_text(json.dumps({**old, "replay": True}, default=str))
@@ -157,6 +169,7 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
 
         task = asyncio.create_task(sender())
         listening = False  # this page has the robot's voice on
+        robot_speaking = False  # this page plays the robot's voice: not a command
         try:
             while True:
                 msg = dict(await socket.receive())
@@ -166,6 +179,8 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
                     speech.add_pcm16(msg["bytes"])
                     if stop_words is not None:  # "stop" at any time, not only at the end
                         stop_words.feed(msg["bytes"])
+                    if listener is not None and not speech.held and not robot_speaking:
+                        listener.feed(msg["bytes"])  # "Listen all the time": no button
                 elif msg.get("text") is not None:
                     request = _parse(msg["text"])
                     if request.get("type") == "voice":
@@ -173,9 +188,15 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
                         if voice is not None and on != listening:
                             voice.listen(on)
                             listening = on
+                    elif request.get("type") == "listen" and listener is not None:
+                        listener.reset()  # always-on switched: no half utterance carries over
+                    elif request.get("type") == "robot_speaking":
+                        robot_speaking = bool(request.get("on"))
+                        if robot_speaking and listener is not None:
+                            listener.reset()
                     elif request:
                         try:
-                            _handle(request, world, speech)
+                            _handle(request, world, speech, listener)
                         except (TypeError, ValueError) as exc:  # a malformed request
                             log.warning("bad request %.80r: %s", request, exc)
         except (WebSocketDisconnect, RuntimeError):
@@ -183,6 +204,8 @@ def create_app(world: WorldThread, hub: Hub, speech: SpeechService,
         finally:
             task.cancel()
             hub.remove(client)
+            if listener is not None:
+                listener.reset()
             if listening and voice is not None:
                 voice.listen(False)
 
@@ -206,7 +229,24 @@ def _parse(text: str) -> dict[str, Any]:
     return msg if isinstance(msg, dict) else {}
 
 
-def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> None:
+def _heard(world: WorldThread) -> tuple[Callable[[list[tuple[str, float, float, float]]], None],
+                                        Callable[[str], None]]:
+    """What to do with an utterance's words (held or not) and with a failed recognition."""
+    def on_words(words: list[tuple[str, float, float, float]]) -> None:
+        if any(w[0].strip(".,!?").lower() in ("stop", "halt", "freeze") for w in words):
+            world.stop_now("word")
+        world.submit("heard", words=words)
+
+    def on_error(reason: str) -> None:
+        world.hub.publish_event({"type": "event", "kind": "notice",
+                                 "payload": {"text": reason}})
+        world.submit("heard", words=[], reason=reason)
+
+    return on_words, on_error
+
+
+def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService,
+            listener: CommandListener | None = None) -> None:
     kind = str(msg.get("type", ""))
     if kind == "stop":
         world.stop_now(str(msg.get("source", "button")))
@@ -227,19 +267,11 @@ def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService) -> N
         world.submit("act", name=str(msg.get("name", "")))
     elif kind == "mic_start":
         speech.start()
+        if listener is not None:  # the button takes over what the listener had begun
+            listener.reset()
         world.submit("mic_start")
     elif kind == "mic_stop":
-        def on_words(words: list[tuple[str, float, float, float]]) -> None:
-            if any(w[0].strip(".,!?").lower() in ("stop", "halt", "freeze") for w in words):
-                world.stop_now("word")
-            world.submit("heard", words=words)
-
-        def on_error(reason: str) -> None:
-            world.hub.publish_event({"type": "event", "kind": "notice",
-                                     "payload": {"text": reason}})
-            world.submit("heard", words=[], reason=reason)
-
-        speech.finish(on_words, on_error)
+        speech.finish(*_heard(world))
 
 
 def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | None = None,
@@ -267,12 +299,19 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
                            "payload": {"text": f"heard '{word}': STOP"}})
 
     stop_words = StopSpotter(spoken_stop)
-    app = create_app(world, hub, speech, feedback, stop_words)
+    listener = None
+    if speech.recogniser is not None:
+        on_words, on_error = _heard(world)
+        listener = CommandListener(speech.recogniser, lambda: world.submit("mic_start"),
+                                   on_words, on_error)
+    app = create_app(world, hub, speech, feedback, stop_words, listener)
     print(f"NMM-HRI web interface: http://{host}:{port}/  (Ctrl-C to quit)", flush=True)
     try:
         uvicorn.run(app, host=host, port=port, log_level=log_level, ws="websockets-sansio")
     finally:
         stop_words.close()
+        if listener is not None:
+            listener.close()
         feedback.close()
         world.shutdown()
         world.join(5)

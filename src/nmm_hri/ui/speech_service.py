@@ -89,6 +89,7 @@ class SpeechService:
         self._chunks: list[npt.NDArray[np.int16]] = []
         self._lock = threading.Lock()
         self.samples_received = 0
+        self.held = False  # the talk button is down: the audio is that utterance
 
     @property
     def available(self) -> bool:
@@ -118,6 +119,7 @@ class SpeechService:
     def start(self) -> None:
         with self._lock:
             self._chunks = []
+            self.held = True
 
     def add_pcm16(self, data: bytes) -> None:
         pcm = np.frombuffer(data[: len(data) - len(data) % 2], dtype="<i2")
@@ -131,6 +133,7 @@ class SpeechService:
         """Recognise what was collected since start(), in a worker thread."""
         with self._lock:
             chunks, self._chunks = self._chunks, []
+            self.held = False
         samples = (np.concatenate(chunks).astype(np.float32) / 32768.0) if chunks \
             else np.zeros(0, np.float32)
         if self.recogniser is None:

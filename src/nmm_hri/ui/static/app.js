@@ -305,9 +305,10 @@
 
   // ------------------------------------------------------------------ microphone
   // The microphone is open while the talk button is held, and all the time when "Listen
-  // for stop" is on: every chunk goes to the server, whose keyword spotter halts the arm
-  // on "stop" / "freeze" / "halt" at once; only what is said while the button is held is a
-  // command. The meter shows the level of each ~100 ms chunk.
+  // all the time" is on: every chunk goes to the server, whose keyword spotter halts the
+  // arm on "stop" / "freeze" / "halt" at once, and whose listener (when speech is
+  // installed) takes each utterance said without the button as a command. The meter shows
+  // the level of each ~100 ms chunk.
   const mic = { stream: null, ctx: null, node: null, src: null, sink: null, on: false,
     open: false, opening: null, available: false };
   nmm.level = 0; nmm.levelMax = 0;
@@ -394,14 +395,30 @@
     $("micstatus").textContent = "Recognising...";
   }
   $("always").addEventListener("change", async () => {
+    send({ type: "listen", on: $("always").checked });
     if ($("always").checked) {
-      if (await openMic()) $("micstatus").textContent = "Listening for “stop”.";
+      if (await openMic()) $("micstatus").textContent = nmm.listens
+        ? "Listening: just speak, no button needed. Say “stop” at any time."
+        : "Listening for “stop”.";
       else $("always").checked = false;
     } else {
       if (!mic.on) closeMic();
       $("micstatus").textContent = "";
     }
   });
+  // the robot's own words must not come back in as a command
+  let speaking = 0;
+  function robotSpeaking(on) {
+    speaking = Math.max(0, speaking + (on ? 1 : -1));
+    send({ type: "robot_speaking", on: speaking > 0 });
+  }
+  function robotStartsSpeaking(maxMs) {  // -> end(): once, also if no "ended" ever comes
+    let ended = false;
+    const end = () => { if (!ended) { ended = true; robotSpeaking(false); } };
+    robotSpeaking(true);
+    setTimeout(end, maxMs);
+    return end;
+  }
   nmm.micStart = micStart; nmm.micStop = micStop;
   const micBtn = $("mic");
   micBtn.addEventListener("pointerdown", (ev) => {
@@ -524,6 +541,9 @@
       window.speechSynthesis.cancel();
       const u = new window.SpeechSynthesisUtterance(text);
       u.lang = "en";
+      let end = () => {};
+      u.onstart = () => { end = robotStartsSpeaking(20000); };
+      u.onend = u.onerror = () => end();
       u.rate = settings.rate || 1;
       rec.rate = u.rate;
       window.speechSynthesis.speak(u);
@@ -546,7 +566,8 @@
         const src = voice.ctx.createBufferSource();
         src.buffer = buf;
         src.connect(voice.ctx.destination);
-        src.onended = () => { rec.played = true; done(); };
+        const end = robotStartsSpeaking(1000 * buf.duration + 500);
+        src.onended = () => { rec.played = true; end(); done(); };
         src.start();
         setTimeout(done, 1000 * buf.duration + 500);  // a suspended output must not block
       }));
@@ -565,7 +586,7 @@
       fillExamples(msg.examples || []);
       showSpeech(msg.speech);
       showVoice(msg.voice);
-      showStopWords(msg.stop_words);
+      showStopWords(msg.stop_words, msg.listener);
       showStages(msg.info);
       showError(msg.error);
       return;
@@ -599,9 +620,12 @@
       micBtn.hidden = false;
     }
   }
-  function showStopWords(sw) {
+  function showStopWords(sw, listener) {
     if (!sw) return;
-    $("alwaysrow").hidden = !sw.available;
+    nmm.listens = !!(listener && listener.available);
+    $("alwaysrow").hidden = !sw.available && !nmm.listens;
+    $("alwayslabel").textContent = nmm.listens ? "Listen all the time (no button)"
+      : "Listen for “stop” all the time";
   }
   function fillExamples(list) {
     const sel = $("example");
