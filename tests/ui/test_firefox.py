@@ -267,3 +267,61 @@ def test_firefox_one_screen_plain_words_and_axe_at_both_sizes(firefox: Bidi,
                                            "viewport": {"width": 1280, "height": 980}})
     assert violations == [], "\n".join(violations)
     assert ff.console_errors() == []
+
+
+def _tap_object(ff: Bidi, object_id: str) -> None:
+    """A real pointer click in the middle of the object's tap area on the camera view."""
+    box = ff.js(f"nmm.tapAreas().find(a => a.id === {json.dumps(object_id)}).box")
+    ff.cmd("input.performActions", {"context": ff.context, "actions": [{
+        "type": "pointer", "id": "mouse", "actions": [
+            {"type": "pointerMove", "x": round((box["left"] + box["right"]) / 2),
+             "y": round((box["top"] + box["bottom"]) / 2)},
+            {"type": "pointerDown", "button": 0}, {"type": "pointerUp", "button": 0}]}]})
+
+
+@pytest.mark.parametrize("size", [(1280, 800), (390, 844)])
+def test_firefox_full_flow_tap_answer_confirm_reload_and_stop_at_both_sizes(
+        firefox: Bidi, size: tuple[int, int]) -> None:
+    """Tap an object, answer a question with a tap, go ahead, reload the page mid-motion (it
+    shows the present motion), STOP (the arm halts, every part of the page says so), and the
+    next command starts clean: in Firefox, at a desktop and a phone size."""
+    from .test_simple_view import assert_plain, one_screen
+
+    ff = firefox
+    width, height = size
+    ff.cmd("browsingContext.setViewport", {"context": ff.context,
+                                           "viewport": {"width": width, "height": height}})
+    page = _FirefoxPage(ff, width, height)
+    where = f"firefox {width}x{height}"
+    ff.wait("['idle', 'done', 'stopped'].indexOf(nmm.phase) >= 0")
+    _tap_object(ff, "bottle")  # a tap on the camera view selects it
+    ff.wait("nmm.state === 'listening' && nmm.view.selected.length === 1")
+    ff.js("nmm.send({type: 'cancel'})")
+    ff.wait("nmm.state === 'idle'")
+    ff.js("nmm.send({type: 'text', text: 'pick the cup'})")  # two cups: a question
+    ff.wait("nmm.phase === 'question'")
+    ff.click("#candidates button.cand")  # answered by a tap on its big button
+    ff.wait("nmm.state === 'confirm'")
+    assert "pick up the" in ff.js("document.getElementById('program').textContent")
+    ff.click("#confirm")
+    ff.wait("nmm.phase === 'moving' && nmm.header.arm_speed > 0.2", timeout_s=60)
+    one_screen(page, f"{where} moving")
+    assert_plain(page, f"{where} moving")
+    ff.cmd("browsingContext.reload", {"context": ff.context, "wait": "complete"})
+    ff.wait("window.nmm && nmm.view && nmm.frames > 1", timeout_s=30)
+    assert ff.js("nmm.phase") == "moving", "a page opened mid-motion shows the motion"
+    ff.click("#stop")
+    ff.wait("nmm.phase === 'stopped'", timeout_s=30)
+    status = ff.js("document.getElementById('status').innerText")
+    outcome = ff.js("document.getElementById('outcome').innerText")
+    assert "Stopped" in status and "Stopped" in outcome, (status, outcome)
+    one_screen(page, f"{where} stopped")
+    assert_plain(page, f"{where} stopped")
+    ff.js("nmm.send({type: 'text', text: 'pick the cup'})")
+    ff.wait("nmm.phase === 'question'")
+    assert ff.js("document.getElementById('outcome').offsetParent") is None  # nothing old
+    ff.click("#candidates button.cancel")
+    ff.wait("nmm.phase === 'idle'")
+    ff.cmd("browsingContext.setViewport", {"context": ff.context,
+                                           "viewport": {"width": 1280, "height": 980}})
+    assert ff.console_errors() == []
