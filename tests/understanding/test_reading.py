@@ -1283,3 +1283,38 @@ def test_a_side_said_while_pointing_at_the_other_one_asks() -> None:
 def test_a_last_tak_is_polish_yes_not_take() -> None:
     assert steps("give me the red cup, tak?")[1] == [("pick", "cup_red", {}), ("pass", None, {})]
     assert steps("tak the red cup")[1] == [("pick", "cup_red", {})]
+
+
+def test_an_action_word_between_the_and_a_noun_describes_it() -> None:
+    assert steps("that empty red cup, bin it")[1] == [("pick", "cup_red", {}),
+                                                     ("throw", None, {})]
+    assert steps("empty the red cup")[1] == [("pick", "cup_red", {}), ("flush", None, {})]
+
+
+def test_a_not_said_before_a_pause_negates_nothing_after_it() -> None:
+    assert steps("if it is not problem, the plate you wipe, please")[1] == [
+        ("clean", "plate", {})]
+
+
+def test_not_the_big_one_takes_back_no_small_one() -> None:
+    reading = understand(words("the small bowl, please, give it me, not the big one"),
+                         SCENE.objects)
+    assert "superlative:smallest" in [f"{t.kind}:{t.value}" for t in reading.tokens]
+
+
+def test_a_correction_goes_to_the_last_step_s_own_object() -> None:
+    assert steps("put the red cup in the green bowl and then give me the plate... no, the "
+                 "blue cup")[1] == [("pick", "cup_red", {}), ("put", "bowl_green", {}),
+                                    ("pick", "cup_blue", {}), ("pass", None, {})]
+    # a thing said first is the same step's: the correction still finds it by its class
+    assert steps("the green bowl, pour the bottle into it... I mean the yellow bowl")[1] == [
+        ("pick", "bottle", {}), ("pour", "bowl_yellow", {})]
+
+
+def test_actually_no_then_a_direction_corrects_the_direction() -> None:
+    assert steps("slide the bottle towards me, actually no, to my left, a bit")[1] == [
+        ("push", "bottle", {"direction": "left", "distance_m": 0.05})]
+
+
+def test_the_one_by_the_bin_is_which_one_not_where_it_goes() -> None:
+    assert kinds("pick up the cup on my right side, the one by the bin")[0] == "action:pick"

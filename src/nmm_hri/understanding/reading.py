@@ -521,6 +521,12 @@ class _Reader:
                     out.extend(Token(k, v, word) for k, v in found)
                     i += 1
                     continue
+            if typed is not None and typed[0] == "action" and i > 0 and \
+                    texts[i - 1] in _DETERMINERS and i + 1 < len(texts) and \
+                    (_typed(texts[i + 1], self.vocab) or ("", ""))[0] in ("class", "colour"):
+                self.notes.append(f"'{text}' describes the {texts[i + 1]}")
+                i += 1  # "that empty box, bin it", "the clean cup": a describing word
+                continue
             if typed is not None and (typed[0] == "action" or typed == ("control", "finish")) \
                     and i > 0 and texts[i - 1] in ("it's", "its", "is", "was", "looks", "seems",
                                                    "that's"):
@@ -582,15 +588,23 @@ class _Reader:
 
     @staticmethod
     def _size_said_alone(tokens: list[Token]) -> list[Token]:
-        """"pour. little. green bowl": a size word said on its own right after a pour or a
-        push is how much, not which ("the little green bowl")."""
+        """"pour. little. green bowl", "plate push little to me": a size word said on its
+        own, or describing no noun, right after a pour or a push (or its "it") is how much,
+        not which ("the little green bowl")."""
         out = list(tokens)
         for k in range(1, len(out)):
             tok, prev = out[k], out[k - 1]
-            if (tok.kind, tok.value) == ("superlative", "smallest") \
-                    and tok.word.text.rstrip().endswith((".", ",", "!", ";")) \
-                    and prev.kind == "action" and prev.value in ("pour", "push"):
-                out[k] = Token("quantity", "little", tok.word)
+            nxt = out[k + 1] if k + 1 < len(out) else None
+            actor = out[k - 2] if prev.kind == "it" and k > 1 else prev
+            if (tok.kind, tok.value) != ("superlative", "smallest") or \
+                    (actor.kind, actor.value) not in (("action", "pour"), ("action", "push")):
+                continue
+            alone = tok.word.text.rstrip().endswith((".", ",", "!", ";")) and actor is prev
+            no_noun = tok.word.text.lower().strip(",.!?") in ("little", "small") and (
+                nxt is None or nxt.kind not in ("class", "colour", "one", "superlative",
+                                                "ordinal", "relation"))
+            if alone or no_noun:
+                out[k] = Token("quantity", "little", tok.word, said=tok.word.text)
         return out
 
     def _thrown_at(self, i: int) -> str:
@@ -1128,6 +1142,15 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str],
                 (t.kind, t.value) == ("class", "bin") for t in before[spans[-1][0]:spans[-1][1]]):
             # "throw the red cup in the bin, no wait, the pink one": the bin has no colour
             spans = spans[:-1]
+        last_action = max((k for k, t in enumerate(before) if t.kind == "action"), default=-1)
+        own = [sp for sp in spans if sp[0] > last_action and before[sp[0] - 1].kind not in (
+            "prep", "relation") and not any(t.kind == "it" for t in before[sp[0]:sp[1]])]
+        said_as_place = next((t.kind for t in repair if t.kind != "connector"), "") == "prep"
+        if same and own and same[-1][0] < last_action and not said_as_place and any(
+                t.kind == "action" for t in before[:same[-1][0]]):
+            # "put the red cup in the green bowl and then give me the plate... no, the blue
+            # cup": the last step's own object is corrected, not a cup of an earlier step
+            same = [own[-1]]
         if not new_cls and not same:
             # "small bowl on the plate. big one, I mean": a size corrects the one said with
             # a size, a colour the one said with a colour
@@ -1167,12 +1190,23 @@ def _contradicts(a: Sequence[Token], b: Sequence[Token]) -> bool:
     """Two noun phrases name different things ("the red one" / "the blue cup")."""
     if any(t.kind == "superlative" and t.value == "other" for t in (*a, *b)):
         return True  # "this cup, not the other one": the other is another thing
-    for kind in ("class", "colour"):
+    for kind in ("class", "colour", "superlative", "ordinal"):
+        # ("the small bowl, ..., not the big one": the big one is another bowl)
         va = {t.value for t in a if t.kind == kind}
         vb = {t.value for t in b if t.kind == kind}
         if va and vb and not va & vb:
             return True
     return False
+
+
+def _pause_between(first: Token, second: Token, words: Sequence[Word]) -> bool:
+    """A comma or a full stop falls between two tokens' words ("if it is not problem, the
+    plate you wipe": the "not" ends before the plate)."""
+    ids = {id(w): n for n, w in enumerate(words)}
+    a, b = ids.get(id(first.word)), ids.get(id(second.word))
+    if a is None or b is None or b <= a:
+        return False
+    return any(w.text.rstrip().endswith((",", ".", "!", "?", ";")) for w in words[a:b])
 
 
 def _take_back(out: list[Token], negated: Sequence[Token], rest: Sequence[Token],
@@ -1230,9 +1264,12 @@ def apply_structure(tokens: list[Token], notes: list[str],
                     if last is not None:
                         after = _apply_repair(before[last:], after, notes)
                 tokens = after
-            elif any(t.kind in NP_KINDS for t in after) and (
+            elif (any(t.kind in NP_KINDS for t in after) and (
                     not tokens[i].word.text.rstrip().endswith((",", ".", "!", "?", "-", "…"))
-                    or tokens[i].value in _CORRECTING_CANCELS):
+                    or tokens[i].value in _CORRECTING_CANCELS)) or (
+                    tokens[i].value in _CORRECTING_CANCELS and any(
+                        t.kind == "control" and t.value in _DIRECTIONS for t in after)):
+                # ("slide the bottle towards me, actually no, to my left": the direction)
                 # "no, forget the bottle, the towel": a correction, not a cancel
                 tokens = tokens[:i] + [Token("repair", tokens[i].value, tokens[i].word)] + after
             else:
@@ -1261,6 +1298,10 @@ def apply_structure(tokens: list[Token], notes: list[str],
                 skip_until_break = True
                 notes.append(f"not {nxt.value}: that step was left out")
                 i += 2  # the negated action and what follows it, to the next step
+                continue
+            if nxt is not None and nxt.kind in NP_KINDS and _pause_between(tok, nxt, words):
+                notes.append("a 'not' that ends before the next thing said negates nothing")
+                i += 1
                 continue
             if nxt is not None and nxt.kind in NP_KINDS:
                 j = np_end(tokens, i + 1)
@@ -1437,8 +1478,10 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
         named_before = len(spans) >= 2 or (len(spans) == 1 and spans[0][0] > 0 and any(
             t.kind == "it" for t in step[:spans[0][0]]) and any(
             t.kind in NP_KINDS for t in out[:k]))  # "the rubbish, take it to the bin"
+        last_np = step[spans[-1][0]:spans[-1][1]] if spans else []
         if prep is None and named_before and (step[spans[-1][1] - 1].kind, step[
-                spans[-1][1] - 1].value) == ("class", "bin"):
+                spans[-1][1] - 1].value) == ("class", "bin") and not any(
+                t.kind == "relation" for t in last_np):  # ("the one by the bin": which one)
             # "take the rubbish (which is in the middle) to the bin"
             notes.append("taken to the bin: thrown away")
             out[k] = Token("action", "put", tok.word)
@@ -1715,24 +1758,6 @@ def repeated_direction(tokens: list[Token], notes: list[str]) -> list[Token]:
             notes.append("the direction said twice")
             continue
         out.append(tok)
-    return out
-
-
-def little_as_an_amount(tokens: list[Token], notes: list[str]) -> list[Token]:
-    """"plate push little to me", "pour it small": a size word straight after the action
-    (or its "it") that describes no noun is how much, not the smallest object."""
-    out = list(tokens)
-    for k in range(1, len(out)):
-        tok, prev = out[k], out[k - 1]
-        nxt = out[k + 1] if k + 1 < len(out) else None
-        actor = out[k - 2] if prev.kind == "it" and k > 1 else prev
-        if (tok.kind, tok.value) == ("superlative", "smallest") and \
-                tok.word.text.lower().strip(",.!?") in ("little", "small") and \
-                (actor.kind, actor.value) in (("action", "push"), ("action", "pour")) and \
-                (nxt is None or nxt.kind not in ("class", "colour", "one", "superlative",
-                                                  "ordinal", "relation")):
-            notes.append(f"'{tok.word.text.strip(',.!?')}' after the action is how much")
-            out[k] = Token("quantity", "little", tok.word, said=tok.word.text)
     return out
 
 
@@ -2043,7 +2068,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                                                    reader.notes), reader.notes), reader.notes)
     tokens = where_it_spilt(tokens, reader.notes, words)
     tokens = taken_to_a_place(tokens, reader.notes)
-    tokens = little_as_an_amount(action_first(tokens, reader.notes), reader.notes)
+    tokens = action_first(tokens, reader.notes)
     tokens = repeated_direction(repeated_place(tokens, reader.notes), reader.notes)
     tokens = put_back_where_it_was(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
