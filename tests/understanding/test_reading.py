@@ -1318,3 +1318,14 @@ def test_actually_no_then_a_direction_corrects_the_direction() -> None:
 
 def test_the_one_by_the_bin_is_which_one_not_where_it_goes() -> None:
     assert kinds("pick up the cup on my right side, the one by the bin")[0] == "action:pick"
+
+
+def test_read_where_a_step_starts_is_the_verb_not_red() -> None:
+    assert steps("read me what's written on the plate")[0] == "clarify"
+    assert steps("pick the read cup")[1] == [("pick", "cup_red", {})]
+
+
+def test_she_wants_after_a_step_with_that_object_is_no_hand_over() -> None:
+    assert steps("tip the bottle into the red cup, sorry, blue cup, she wants the blue "
+                 "one")[1] == [("pick", "bottle", {}), ("pour", "cup_blue", {})]
+    assert steps("she wants the blue cup")[1] == [("pick", "cup_blue", {}), ("pass", None, {})]

@@ -351,7 +351,9 @@ class _Reader:
                 fits = ((kind == "class" and value in self.classes
                          and (prev is None or prev[0] != "colour"  # ("the blue yin": no blue bin)
                               or (prev[1], value) in self._coloured))
-                        or (kind == "colour" and value in self.colours)
+                        or (kind == "colour" and value in self.colours and not (
+                            clause_start and nxt in _DETERMINERS | {"me", "it", "us", "out"}))
+                        # ("read me what's written on the box": a verb where a step starts)
                         or (kind == "action" and (not said_actions or clause_start)
                             and not (i > 0 and self.texts[i - 1] in _DETERMINERS | _SUBJECTS
                                      and nxt not in _DETERMINERS | {"it"}))  # ("the wife")
@@ -1642,6 +1644,29 @@ def restated_object(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+_WANTS = frozenset(("she wants", "he wants", "she'd like", "he'd like", "she would like",
+                    "he would like"))
+
+
+def wanted_restated(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"tip the bottle into the red cup, sorry, blue cup, she wants the blue one": a carer's
+    "she wants X" after a step that already has X says why, it is no hand-over of X."""
+    last = max((k for k, t in enumerate(tokens) if t.kind == "action"), default=None)
+    if last is None or tokens[last].said not in _WANTS or not any(
+            t.kind == "action" for t in tokens[:last]):
+        return tokens
+    wanted = tokens[last + 1:]
+    said = {(t.kind, t.value) for t in wanted if t.kind in ("class", "colour")}
+    before = {(t.kind, t.value) for t in tokens[:last] if t.kind in ("class", "colour")}
+    if said and said <= before and all(t.kind in NP_KINDS | {"connector"} for t in wanted):
+        notes.append("'she wants ...' restates the step's object")
+        end = last
+        while end > 0 and tokens[end - 1].kind == "connector":
+            end -= 1
+        return tokens[:end]
+    return tokens
+
+
 def lone_ones_restarted(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"oops, one, one, that one": a "one" said on its own and then again with more is a
     restart of the same phrase, not an object of its own."""
@@ -2074,7 +2099,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
                                               reader.notes), reader.notes)
     tokens = implied_action(tokens, reader.notes, reader.says_where_it_is())
-    tokens = repeat_steps(postposed_same(tokens, reader.notes), reader.notes)
+    tokens = wanted_restated(repeat_steps(postposed_same(tokens, reader.notes), reader.notes),
+                             reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
     tokens = back_said_last(tokens, reader.notes)
     reader.danger = reader.danger or _thrown_at_someone(tokens)
