@@ -1329,3 +1329,76 @@ def test_she_wants_after_a_step_with_that_object_is_no_hand_over() -> None:
     assert steps("tip the bottle into the red cup, sorry, blue cup, she wants the blue "
                  "one")[1] == [("pick", "bottle", {}), ("pour", "cup_blue", {})]
     assert steps("she wants the blue cup")[1] == [("pick", "cup_blue", {}), ("pass", None, {})]
+
+
+def test_a_side_said_alone_after_a_push_is_its_direction() -> None:
+    assert steps("Blue cup. Push. Left side.")[1] == [("push", "cup_blue", {"direction": "left"})]
+    assert "ordinal:leftmost" in kinds("push the plate, the left one")
+
+
+def test_the_before_a_size_keeps_it_a_size_of_the_noun() -> None:
+    assert steps("push ... the ... small - bowl ... no ... the - red ... cup ... away")[1] == [
+        ("push", "cup_red", {"direction": "away"})]
+
+
+def test_each_thing_said_alone_then_pour() -> None:
+    assert steps("Red cup, blue cup, pour.")[1] == [("pick", "cup_red", {}),
+                                                    ("pour", "cup_blue", {})]
+
+
+def test_dont_spill_it_is_a_caution_and_is_it_empty_asks_nothing() -> None:
+    assert steps("pick up the bottle and pour it in the red cup, don't spill it")[1] == [
+        ("pick", "bottle", {}), ("pour", "cup_red", {})]
+    assert steps("pour it in the red cup. don't")[0] == "cancelled"
+    assert steps("is the red cup empty? then put it on the plate")[1] == [
+        ("pick", "cup_red", {}), ("put", "plate", {})]
+
+
+def test_by_my_hand_is_which_one_or_a_hand_over() -> None:
+    assert steps("I need the towel, by my left hand")[1] == [("pick", "towel", {}),
+                                                            ("pass", None, {})]
+    assert steps("bring the blue cup over and set it down just in reach, by my right "
+                 "hand")[1] == [("pick", "cup_blue", {}), ("pass", None, {})]
+
+
+def test_what_was_said_before_robot_comma_was_for_someone_else() -> None:
+    assert steps("Nana, don't throw it yourself, just ask. Robot, throw the rubbish in the "
+                 "bin.")[1] == [("pick", "rubbish", {}), ("throw", None, {})]
+    assert steps("pick up the red cup, robot.")[1] == [("pick", "cup_red", {})]
+
+
+def test_an_action_word_after_has_describes() -> None:
+    assert steps("wipe the plate for me, it has dust.")[1] == [("clean", "plate", {})]
+
+
+def test_a_last_no_asked_straight_after_the_command_is_a_tag() -> None:
+    assert steps("that rubbish, put it in the bin, no?")[1] == [("pick", "rubbish", {}),
+                                                               ("throw", None, {})]
+    assert steps("pour the milk in the red cup... no?")[0] == "clarify"
+
+
+def test_a_word_cut_off_and_begun_again_is_no_unknown_word() -> None:
+    assert steps("The re-, the red, pick the red.")[1] == [("pick", "cup_red", {})]
+    assert steps("could you, please, the cu-, the cup, the red one, pick it up")[1] == [
+        ("pick", "cup_red", {})]
+
+
+def test_pointing_at_two_of_a_kind_for_one_object_asks() -> None:
+    said = words("give me the cup there, there")  # the arm on the red cup, then the blue
+    rays = [*rays_at("cup_red", said[4].t_start, said[4].t_end),
+            *rays_at("cup_blue", said[5].t_start, said[5].t_end)]
+    seq = fuse(said, rays, SCENE.objects)
+    assert seq.status is FusionStatus.CLARIFY and "pointed at two" in seq.reason
+    # one after the other for two objects of the program is no question
+    both = words("pick this and put it in that")
+    rays = [*rays_at("cup_red", both[1].t_start, both[1].t_end),
+            *rays_at("cup_blue", both[6].t_start, both[6].t_end)]
+    assert fuse(both, rays, SCENE.objects).status is FusionStatus.COMPLETE
+
+
+def test_pointing_at_a_push_and_its_landmark_is_no_question() -> None:
+    said = words("push the red cup near the blue cup")
+    rays = [*rays_at("cup_red", said[3].t_start, said[3].t_end),
+            *rays_at("cup_blue", said[6].t_start, said[6].t_end)]
+    seq = fuse(said, rays, SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason

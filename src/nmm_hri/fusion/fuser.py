@@ -94,6 +94,9 @@ class FusionConfig:
     max_words: int = 120
 
 
+_DEICTIC_WORDS = frozenset(("this", "that", "these", "those", "there", "here"))
+
+
 @dataclass
 class _Slot:
     pronoun: str | None = None
@@ -808,7 +811,40 @@ class CommandFuser:
         if problems:
             return CommandSequence(tuple(subs), FusionStatus.CLARIFY, reason=problems[0][0],
                                    **common)  # type: ignore[arg-type]
+        two = self._pointed_at_two(subs)
+        if two:
+            return CommandSequence(tuple(subs), FusionStatus.CLARIFY, reason=two,
+                                   **common)  # type: ignore[arg-type]
         return CommandSequence(tuple(subs), FusionStatus.COMPLETE, **common)  # type: ignore[arg-type]
+
+    def _pointed_at_two(self, subs: list[SubCommand]) -> str:
+        """"Give me the cup, there@cup_red, there@cup_yellow": the arm was on two things of
+        one kind while "this" / "there" / the noun was said, and the program uses one of
+        them: which? (Not after a correction: "the cup@cup_left, no, the cup@cup_right".)"""
+        if any("corrected" in n or "taken back" in n for n in self.reading.notes):
+            return ""
+        by_class: dict[str, list[str]] = {}
+        for w in self._transcript:
+            said = split_tokens(w.text)
+            kinds = [(self.vocab.classify(t) or ("", ""))[0] for t in said]
+            if not any(t in _DEICTIC_WORDS for t in said) and "class" not in kinds:
+                continue
+            rays = self._rays_during(w.t_start, w.t_end)
+            if not rays:
+                continue
+            seen = resolve_deictic(rays, self.objects, max_distance_m=self.config.max_distance_m,
+                                   min_separation=self.config.min_separation)
+            obj = next((o for o in self.objects if o.id == seen.object_id), None)
+            if obj is not None and obj.id not in by_class.setdefault(obj.cls, []):
+                by_class[obj.cls].append(obj.id)
+        ids_here = {o.id for o in self.objects}
+        used = {sub.object_id for sub in subs if sub.object_id} | {
+            v for sub in subs for _, v in sub.metrics if isinstance(v, str) and v in ids_here}
+        for ids in by_class.values():  # (a push's "near" landmark is used too)
+            if len(ids) > 1 and used & set(ids) and set(ids) - used:
+                names = " or the ".join(self._name(i) for i in ids[:2])
+                return f"you pointed at two: the {names}. Which one do you mean?"
+        return ""
 
     def _place_once(self, resolved: list[tuple[SubCommand, str, tuple[Candidate, ...]]]
                     ) -> list[tuple[SubCommand, str, tuple[Candidate, ...]]]:

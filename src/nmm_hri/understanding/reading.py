@@ -60,6 +60,9 @@ _DETERMINERS = frozenset(("the", "a", "an", "this", "that", "these", "those", "s
 _STORY_SUBJECTS = frozenset(("i", "we", "he", "she", "they", "my", "his", "our", "their",
                              "i'm", "i've", "we've", "he's", "she's", "they're", "we're",
                              "i'll", "we'll", "she'll", "he'll"))
+# after these an action word says what something is or has ("it's clean", "it has dust")
+_DESCRIBED_BY = frozenset(("it's", "its", "is", "was", "looks", "seems", "that's", "has",
+                           "had"))
 _DEGREE_WORDS = frozenset(("a", "bit", "little", "too", "so", "quite", "very", "rather",
                            "awfully", "really", "pretty", "kinda", "bit", "tad", "wee"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
@@ -469,6 +472,12 @@ class _Reader:
                 kind = next(k for k in ("cancel", "repair", "negation", "phrase")
                             if sizes[k] == best)
                 phrase = _key(texts[i:i + best], lex.phrases)
+                if kind == "phrase" and best == 1 and i > 0 and texts[i - 1] in _DESCRIBED_BY \
+                        and [k for k, _ in lex.phrases[phrase]] == ["action"]:
+                    self.notes.append(f"'{texts[i - 1]} {texts[i]}' describes, it asks "
+                                      "for nothing")
+                    i += 1  # "wipe the green bowl for me, it has dust"
+                    continue
                 if kind == "phrase":
                     out.extend(Token(k, v, word, said=" ".join(phrase))
                                for k, v in lex.phrases[phrase])
@@ -523,6 +532,11 @@ class _Reader:
                     out.extend(Token(k, v, word) for k, v in found)
                     i += 1
                     continue
+            if typed is not None and typed[0] == "action" and word.text.rstrip().endswith("?") \
+                    and texts[self._clause_start(i)] in ("is", "are", "was", "were", "does"):
+                self.notes.append(f"'{text}?' asks about it, it asks for nothing")
+                i += 1  # "is the cup empty? then put it in the bowl"
+                continue
             if typed is not None and typed[0] == "action" and i > 0 and \
                     texts[i - 1] in _DETERMINERS and i + 1 < len(texts) and \
                     (_typed(texts[i + 1], self.vocab) or ("", ""))[0] in ("class", "colour"):
@@ -530,8 +544,7 @@ class _Reader:
                 i += 1  # "that empty box, bin it", "the clean cup": a describing word
                 continue
             if typed is not None and (typed[0] == "action" or typed == ("control", "finish")) \
-                    and i > 0 and texts[i - 1] in ("it's", "its", "is", "was", "looks", "seems",
-                                                   "that's"):
+                    and i > 0 and texts[i - 1] in _DESCRIBED_BY:
                 self.notes.append(f"'{texts[i - 1]} {text}' describes, it asks for nothing")
                 i += 1
                 continue
@@ -588,8 +601,7 @@ class _Reader:
             return nxt.endswith(("ed", "en")) and _typed(nxt, self.vocab) is None
         return [t for t in tokens if not (t.kind == "action" and passive(t))]
 
-    @staticmethod
-    def _size_said_alone(tokens: list[Token]) -> list[Token]:
+    def _size_said_alone(self, tokens: list[Token]) -> list[Token]:
         """"pour. little. green bowl", "plate push little to me": a size word said on its
         own, or describing no noun, right after a pour or a push (or its "it") is how much,
         not which ("the little green bowl")."""
@@ -601,7 +613,10 @@ class _Reader:
             if (tok.kind, tok.value) != ("superlative", "smallest") or \
                     (actor.kind, actor.value) not in (("action", "pour"), ("action", "push")):
                 continue
-            alone = tok.word.text.rstrip().endswith((".", ",", "!", ";")) and actor is prev
+            n = self._first_raw.get(id(tok.word))
+            after_the = n is not None and n > 0 and self.raw[n - 1].text in _DETERMINERS
+            alone = tok.word.text.rstrip().endswith((".", ",", "!", ";")) and actor is prev \
+                and not after_the  # ("push ... the ... small - bowl": which bowl)
             no_noun = tok.word.text.lower().strip(",.!?") in ("little", "small") and (
                 nxt is None or nxt.kind not in ("class", "colour", "one", "superlative",
                                                 "ordinal", "relation"))
@@ -671,6 +686,28 @@ class _Reader:
         self.unknown = [w for w, _ in keep]
         self._unknown_at = [n for _, n in keep]
         return [t for t in tokens if where(t) not in told]
+
+    def addressed_to_the_robot(self, tokens: list[Token]) -> list[Token]:
+        """"Okay nana, you say give me, and then the thing. Robot, give nana the red cup.":
+        when the robot is called by name to start a sentence, what came before was said to
+        someone else (it is dropped, with its unknown words, if a command follows)."""
+        raw = self.raw
+        called = [n for n, r in enumerate(raw) if n > 0 and r.text in _ROBOT_NAMES
+                  and r.word.text.rstrip().endswith((",", ":", "!", "."))
+                  and raw[n - 1].word is not r.word
+                  and raw[n - 1].word.text.rstrip().endswith((".", "!", "?", ";"))]
+        if not called:
+            return tokens
+        cut = called[-1]
+        after = {id(r.word) for r in raw[cut + 1:]}
+        rest = [t for t in tokens if id(t.word) in after]
+        if not any(t.kind == "action" for t in rest) or len(rest) == len(tokens):
+            return tokens
+        self.notes.append("what was said before 'Robot,' was for someone else")
+        keep = [(w, n) for w, n in zip(self.unknown, self._unknown_at, strict=True) if n > cut]
+        self.unknown = [w for w, _ in keep]
+        self._unknown_at = [n for _, n in keep]
+        return rest
 
     def says_where_it_is(self) -> bool:
         """"... is in / on ...": the words describe where something is."""
@@ -840,12 +877,17 @@ class _Reader:
         before it (my, I, she...) and no action word, and a later clause has one."""
         ids = self.clause
         here = ids[i]
-        start = next(n for n in range(i + 1) if ids[n] == here)
+        start = self._clause_start(i)
         if not any(t in _STORY_SUBJECTS for t in self.texts[start:i + 1]):
             return False
         acted = [ids[n] for n, r in enumerate(self.raw)
                  if any(kind == "action" for kind, _ in self._known(r.text) or ())]
         return here not in acted and any(c > here for c in acted)
+
+    def _clause_start(self, i: int) -> int:
+        """The first raw token of token i's clause."""
+        here = self.clause[i]
+        return next(n for n in range(i + 1) if self.clause[n] == here)
 
     def _said_far_away(self, i: int) -> int:
         """How many words from i say that something is far or near ("the plate's a bit far",
@@ -871,6 +913,10 @@ class _Reader:
         nothing of a command ("..., I'm having toast on it"). A word after "the", "a",
         "this" may be the object itself ("the banana"): never harmless."""
         text = self.texts[i]
+        if len(text) <= 4 and self.raw[i].word.text.rstrip(",.!? ").endswith("-") and (
+                i + 1 == len(self.raw) or self.raw[i + 1].word is not self.raw[i].word):
+            self.notes.append(f"'{text}-' was cut off")
+            return True  # "the cu-, the cup", "on the pl- no, in the box": a word begun again
         if text in self.lex.soundalike:
             return False  # a known mishearing that does not fit here: ask
         prev = self.texts[i - 1] if i > 0 else ""
@@ -1243,6 +1289,18 @@ def _opens_clause(tok: Token, words: Sequence[Word]) -> bool:
         "no", "oh", "actually", "please", "just", "wait", "and", "but", "so", "now")
 
 
+_CAUTIONS = frozenset(("spill", "drown", "overfill", "flood", "splash", "slop", "drip",
+                       "rush", "hurry", "overdo", "knock"))
+
+
+def _a_caution(tok: Token, words: Sequence[Word]) -> bool:
+    """"bowl, twenty degrees, don't drown it", "don't spill it": how to do it, no cancel."""
+    k = next((n for n, w in enumerate(words) if w is tok.word), None)
+    if k is None or k + 1 >= len(words):
+        return False
+    return words[k + 1].text.lower().strip(",.!?") in _CAUTIONS and k > 0
+
+
 def apply_structure(tokens: list[Token], notes: list[str],
                     words: Sequence[Word] = ()) -> tuple[list[Token], str]:
     """Cancels, negations and repairs applied; returns the tokens and the cancel phrase (or
@@ -1327,6 +1385,10 @@ def apply_structure(tokens: list[Token], notes: list[str],
             if nxt is not None and nxt.kind in ("quantity", "amount"):
                 out.append(Token("repair", "not", tok.word))  # "not all of it, just a bit"
                 i += 2
+                continue
+            if _a_caution(tok, words):
+                notes.append("'don't spill it': a caution, not a cancel")
+                i += 1
                 continue
             if tok.value != "not" and not any(t.kind in NP_KINDS or t.kind == "action"
                                               for t in tokens[i + 1:]) and \
@@ -1667,6 +1729,38 @@ def wanted_restated(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+_BY_MY_HAND = frozenset(("by my left hand", "by my right hand", "next to my left hand",
+                         "next to my right hand"))
+
+
+def set_down_by_my_hand(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"set it down right by my right hand, where I can grab it": put down by the person's
+    hand is handing it over (after "bring the blue cup over and ..." it is that hand-over
+    said again). Elsewhere "the cup by my left hand" is which cup (a corner of the table)."""
+    at = next((k for k, t in enumerate(tokens) if t.said in _BY_MY_HAND), None)
+    if at is None:
+        return tokens
+    act = max((n for n in range(at) if tokens[n].kind == "action"), default=None)
+    if act is None or tokens[act].value not in ("put_down", "put") or any(
+            t.kind in NP_KINDS - {"superlative", "ordinal"} for t in tokens[act + 1:at]):
+        return tokens
+    corner = [k for k in range(at, len(tokens)) if tokens[k].said == tokens[at].said]
+    rest = [t for k, t in enumerate(tokens) if k > act and k not in corner]
+    earlier = [t for t in tokens[:act] if t.kind == "action"]
+    if earlier and earlier[-1].value == "pass":
+        start = act
+        while start > 0 and tokens[start - 1].kind == "connector":
+            start -= 1
+        notes.append("'set it down by my hand': the hand-over said again")
+        return [*tokens[:start], *(t for t in rest if t.kind not in ("it",))]
+    notes.append("'set it down by my hand': a hand-over")
+    return [*tokens[:act], Token("action", "pass", tokens[act].word, said=tokens[act].said),
+            *rest]
+
+
+_ROBOT_NAMES = frozenset(("robot", "robbie", "robby"))
+
+
 def lone_ones_restarted(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"oops, one, one, that one": a "one" said on its own and then again with more is a
     restart of the same phrase, not an object of its own."""
@@ -1786,6 +1880,33 @@ def repeated_direction(tokens: list[Token], notes: list[str]) -> list[Token]:
     return out
 
 
+def side_as_direction(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"Blue cup. Push. Left side.": a side that describes no noun, in a push whose object
+    is already said and that has no direction yet, is where it goes (not the leftmost thing
+    to push it near)."""
+    out = list(tokens)
+    for k, tok in enumerate(out):
+        if tok.kind != "ordinal" or tok.value not in _SIDE_OF:
+            continue
+        nxt = out[k + 1] if k + 1 < len(out) else None
+        if nxt is not None and nxt.kind in ("class", "colour", "one", "relation", "superlative"):
+            continue
+        act = max((n for n in range(k) if out[n].kind == "action"), default=None)
+        if act is None or out[act].value != "push" or any(
+                t.kind == "action" for t in out[k + 1:k + 2]):
+            continue
+        step = out[act + 1:k]
+        fronted = out[:act] if not any(t.kind == "action" for t in out[:act]) else []
+        has_object = any(t.kind in NP_KINDS | {"it"} for t in [*step, *fronted])
+        has_direction = any(t.kind == "control" and t.value in _DIRECTIONS | {"near"}
+                            for t in out[act + 1:])
+        if has_object and not has_direction and (not step or step[-1].kind not in (
+                "colour", "superlative", "prep")):
+            notes.append(f"'{tok.word.text.strip(',.!?')}' after a push is where it goes")
+            out[k] = Token("control", _SIDE_OF[tok.value], tok.word)
+    return out
+
+
 def repeated_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"put it in the bin. In the bin, love.": the same place said again at once is said
     once (not a second target)."""
@@ -1829,11 +1950,12 @@ def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
     spans = _np_spans(before)
     if len(spans) == 2 and tokens[first].value in ("pour", "put") and not any(
             t.kind in ("prep", "connector") for t in before) and all(
-            before[end - 1].word.text.rstrip().endswith(".") for _, end in spans) and \
+            before[end - 1].word.text.rstrip().endswith((".", ",")) for _, end in spans) and \
             (tokens[first].word.text.rstrip().endswith(".")
              or tokens[first].word is tokens[-1].word) and all(
             any(t.kind == "class" for t in before[a:b]) for a, b in spans):
-        # "Milk. Bowl. Pour.": each said alone, the thing first, then where it goes
+        # "Milk. Bowl. Pour.", "Cup, bowl, pour.": each said alone, the thing first, then
+        # where it goes
         before = [*before[:spans[1][0]], Token("prep", "into", before[spans[1][0]].word),
                   *before[spans[1][0]:]]
     if len(spans) < 2 or not any(t.kind == "prep" for t in before) or any(
@@ -2034,13 +2156,18 @@ def _thrown_at_someone(tokens: list[Token]) -> str:
 
 def nah_as_a_tag(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"Bring de yellow cup give me, nah." / "... for me nah": a last "nah" straight after
-    the command (no hesitation before it) softens it, as in Caribbean and London speech;
+    the command (no hesitation before it) softens it, as in Caribbean and London speech, and
+    so does a last ", no?" asked straight after it (Sri Lankan and Indian English);
     "pour it in the cup... nah." (a pause to think first) is still a change of mind."""
-    if len(tokens) < 2 or (tokens[-1].kind, tokens[-1].word.text.lower().strip(",.!?")) != (
-            "repair", "nah") or tokens[-2].word.text.rstrip().endswith(("...", "…", "-")) or \
-            not any(t.kind == "action" for t in tokens):
+    last = tokens[-1] if tokens else None
+    tag = last is not None and last.kind == "repair" and (
+        last.word.text.lower().strip(",.!?") == "nah" or (  # "..., put it in the bin, no?"
+            last.word.text.lower().rstrip() == "no?" and len(tokens) >= 2
+            and tokens[-2].word.text.rstrip().endswith(",")))
+    if len(tokens) < 2 or not tag or tokens[-2].word.text.rstrip().endswith(
+            ("...", "…", "-")) or not any(t.kind == "action" for t in tokens):
         return tokens
-    notes.append("a last 'nah' is a tag")
+    notes.append(f"a last '{tokens[-1].word.text.strip(',.!?')}' is a tag")
     return tokens[:-1]
 
 
@@ -2078,7 +2205,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     """The structured reading of an utterance (see the module's docstring)."""
     reader = _Reader(words, objects, vocabulary or default_vocabulary(),
                      lexicon or default_lexicon())
-    tokens = pushed_over_to_me(list_markers(postposed_colour(reader.tokens(), reader.notes),
+    tokens = reader.addressed_to_the_robot(reader.tokens())
+    tokens = pushed_over_to_me(list_markers(postposed_colour(tokens, reader.notes),
                                             reader.notes), reader.notes)
     tokens = lone_ones_restarted(tokens, reader.notes)
     tokens = collapse_restarts(tokens)
@@ -2094,13 +2222,15 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = where_it_spilt(tokens, reader.notes, words)
     tokens = taken_to_a_place(tokens, reader.notes)
     tokens = action_first(tokens, reader.notes)
-    tokens = repeated_direction(repeated_place(tokens, reader.notes), reader.notes)
+    tokens = side_as_direction(repeated_direction(repeated_place(tokens, reader.notes),
+                                                  reader.notes), reader.notes)
     tokens = put_back_where_it_was(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
                                               reader.notes), reader.notes)
     tokens = implied_action(tokens, reader.notes, reader.says_where_it_is())
     tokens = wanted_restated(repeat_steps(postposed_same(tokens, reader.notes), reader.notes),
                              reader.notes)
+    tokens = set_down_by_my_hand(tokens, reader.notes)
     tokens = measure_of_the_step(tokens, reader.notes)
     tokens = back_said_last(tokens, reader.notes)
     reader.danger = reader.danger or _thrown_at_someone(tokens)
