@@ -191,3 +191,33 @@ def test_the_carer_sets_the_arm_that_points(world: tuple[WorldThread, Hub]) -> N
     wt.submit("pointing_arm", arm="right")
     _wait(lambda: wt.system.fusion_config.arm == "right", 10)
 
+
+
+def test_words_that_call_a_command_off() -> None:
+    from nmm_hri.ui.world_thread import calls_off
+
+    for text in ("no", "ah, no need", "never mind", "forget it", "wait!", "cancel that"):
+        assert calls_off(text), text
+    for text in ("put it on the plate", "the blue one is nice", "yes", "slower"):
+        assert not calls_off(text), text
+
+
+def test_a_cancel_said_while_the_arm_moves_stops_it(world: tuple[WorldThread, Hub]) -> None:
+    """"Bottle. Give me. ... Ah, no. No need.": heard while the motion runs, it stops it (a
+    cancel is a stop once the arm moves); other words do not."""
+    wt, hub = world
+    wt.submit("tap", object_id="cup_red")
+    wt.submit("text", text="pick this")
+    _wait(lambda: wt.state == "confirm", 20)
+    wt.submit("text", text="yes")
+    _wait(lambda: wt.state == "running", 20)
+    _wait(lambda: len(_events(hub, "step")) > 0, 30)
+    stops = len(_events(hub, "stop_report"))
+    # as the server does with each typed text or recognised utterance
+    assert not wt.stop_if_called_off("the blue one is nice")  # no cancel: the arm goes on
+    time.sleep(0.5)
+    assert wt.state == "running" and len(_events(hub, "stop_report")) == stops
+    assert wt.stop_if_called_off("ah, no need, forget it")
+    _wait(lambda: len(_events(hub, "stop_report")) > stops, 30)
+    _wait(lambda: wt.state == "idle", 20)
+    assert _events(hub, "result_view")[-1]["status"] == "stopped"

@@ -235,6 +235,8 @@ def _heard(world: WorldThread) -> tuple[Callable[[list[tuple[str, float, float, 
     def on_words(words: list[tuple[str, float, float, float]]) -> None:
         if any(w[0].strip(".,!?").lower() in ("stop", "halt", "freeze") for w in words):
             world.stop_now("word")
+        else:
+            world.stop_if_called_off(" ".join(w[0] for w in words))
         world.submit("heard", words=words)
 
     def on_error(reason: str) -> None:
@@ -251,7 +253,9 @@ def _handle(msg: dict[str, Any], world: WorldThread, speech: SpeechService,
     if kind == "stop":
         world.stop_now(str(msg.get("source", "button")))
     elif kind == "text":
-        world.submit("text", text=str(msg.get("text", ""))[:500])
+        text = str(msg.get("text", ""))[:500]
+        world.stop_if_called_off(text)
+        world.submit("text", text=text)
     elif kind == "tap":
         if msg.get("object"):
             world.submit("tap", object_id=str(msg["object"]))

@@ -55,6 +55,20 @@ ROBOT_CHAIN = ("base", "shoulder", "upper_arm", "forearm", "wrist1", "wrist2", "
 HALT_SPEED_RAD_S = 0.02  # the arm counts as halted below this joint speed
 
 
+def calls_off(text: str) -> bool:
+    """The words call a command off: "no", a cancel ("never mind", "no need", "forget it"),
+    or a marker with nothing after it ("wait!", "hang on")."""
+    from nmm_hri.understanding import default_lexicon, understand
+
+    if is_no(text) or tuple(split_tokens(text)) in default_lexicon().repair:
+        return True
+    words = [Word(tok, 0.3 * k, 0.3 * k + 0.25) for k, tok in enumerate(text.split())]
+    reading = understand(words)
+    return bool(reading.cancelled) or (
+        bool(reading.tokens) and reading.tokens[0].kind == "repair"
+        and not any(tok.kind == "action" for tok in reading.tokens))
+
+
 @dataclass(frozen=True)
 class UiConfig:
     """How `nmm-hri serve` runs the simulated system.
@@ -128,6 +142,18 @@ class WorldThread(threading.Thread):
     # ------------------------------------------------------------------ any thread
     def submit(self, kind: str, **payload: Any) -> None:
         self.requests.put((kind, payload))
+
+    def stop_if_called_off(self, text: str) -> bool:
+        """From any thread, as words arrive (typed, or an utterance recognised): while the
+        arm moves, words that call the command off stop it like STOP ("Bottle. Give me. ...
+        Ah, no. No need." said as the arm starts). The world thread reads requests only
+        between programs, so this cannot wait in its queue."""
+        if self.state not in ("running", "acting") or not calls_off(text):
+            return False
+        self.stop_now("word")
+        self.hub.publish_event({"type": "event", "kind": "notice",
+                                "payload": {"text": f"I heard \u201c{text}\u201d and stopped."}})
+        return True
 
     def stop_now(self, source: str = "button") -> None:
         """STOP from any thread: flags only, the world thread halts the arm at its next step."""
