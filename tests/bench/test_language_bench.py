@@ -22,8 +22,7 @@ from nmm_hri.messages import Intention, IntentStep, Verdict
 SCENES = json.loads((CORPUS_DIR / "scenes.json").read_text())["scenes"]
 
 
-@pytest.mark.parametrize("part", ["tune", "tune2", "tune3", "tune4", "tune5", "tune6", "heldout",
-                                  "heldout2", "heldout3", "heldout4", "heldout5"])
+@pytest.mark.parametrize("part", sorted(p.stem for p in CORPUS_DIR.glob("*.jsonl")))
 def test_committed_sessions_are_built_from_the_source(part: str, tmp_path: Path) -> None:
     fresh = build_corpus(CORPUS_DIR / f"{part}.jsonl", tmp_path)
     committed = CORPUS_DIR / "sessions" / part
@@ -89,3 +88,21 @@ def test_the_bench_runs_on_any_folder_of_sessions(tmp_path: Path) -> None:
     assert result["understanding_ms_p95"] >= 0.0
     with pytest.raises(CorpusError, match="no session files"):
         run_language_bench(tmp_path / "empty", "rules")
+
+
+def test_the_named_thing_just_behind_the_one_pointed_at_asks() -> None:
+    """Breakfast: from the person the red cup stands just behind the bottle, so a ray on the
+    bottle passes 2-3 cm from the cup. "the red cup" said while pointing at the bottle is a
+    question, not the cup."""
+    from nmm_hri.pipeline import interpret_as_live
+    from nmm_hri.session.format import loads_session
+
+    item = {"id": "x", "category": "point_no_pronoun", "scene": "breakfast", "holding": None,
+            "say": "give me the red cup@bottle", "expect": "clarify"}
+    session = loads_session(json.dumps(compile_item(item, SCENES)))
+    outcome = interpret_as_live(session.words, session.rays, session.scene)
+    assert outcome.verdict is Verdict.CLARIFY and "bottle" in outcome.reason, outcome.reason
+    plain = loads_session(json.dumps(compile_item(
+        {**item, "say": "give me the red cup@cup_red", "expect": ["pick cup_red", "pass"]},
+        SCENES)))
+    assert interpret_as_live(plain.words, plain.rays, plain.scene).verdict is Verdict.OK

@@ -1258,8 +1258,11 @@ class CommandFuser:
         if seen.object_id is None or seen.object_id == chosen.object_id:
             return ""
         pointed = seen.candidates[0]
+        # (or the arm is clearly on the other one and the named one only lies near the ray
+        # behind it: "the red cup@bottle" with the cup just behind the bottle)
         if chosen.distance_m > max(self.config.conflict_distance_m,
-                                   3.0 * pointed.distance_m):
+                                   3.0 * pointed.distance_m) or (
+                chosen.distance_m > 0.02 and chosen.distance_m > 2.0 * pointed.distance_m):
             obj = next(o for o in self.objects if o.id == pointed.object_id)
             return (f"you pointed at the {obj.colour} {obj.cls} but said '{what}': "
                     f"which do you mean?")
