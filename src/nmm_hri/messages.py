@@ -246,6 +246,9 @@ class CommandSequence:
     transcript: tuple[Word, ...] = ()
     ignored_words: tuple[str, ...] = ()
     pointed: tuple[PointedAt, ...] = ()
+    # action words the understanding stage took by their sound alone ("tout" as "tidy"),
+    # each as the word it was taken for: the program is read back before it runs
+    guessed: tuple[Word, ...] = ()
 
 
 # --------------------------------------------------------------------------- planning

@@ -109,7 +109,8 @@ def _letters(text: str) -> str:
 def doubtful_words(sequence: CommandSequence, vocabulary: Vocabulary | None = None,
                    below: float = READ_BACK_BELOW) -> tuple[Word, ...]:
     """The action, object and colour words the command used that the recogniser was unsure
-    of: confidence below ``below``, or changed by vocabulary repair ("poor" -> pour)."""
+    of: confidence below ``below``, or changed by vocabulary repair ("poor" -> pour), or
+    taken for an action by understanding from their sound alone."""
     from nmm_hri.vocabulary import default_vocabulary, split_tokens
 
     vocab = vocabulary or default_vocabulary()
@@ -121,6 +122,8 @@ def doubtful_words(sequence: CommandSequence, vocabulary: Vocabulary | None = No
             continue
         if w.confidence < below or was_repaired(w):
             out.append(w)
+    # and the action words understanding took by their sound alone ("tout" as "tidy")
+    out.extend(w for w in sequence.guessed if w.text not in {o.text for o in out})
     return tuple(out)
 
 

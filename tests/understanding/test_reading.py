@@ -10,7 +10,7 @@ import pytest
 
 from nmm_hri.errors import ActionDefinitionError
 from nmm_hri.fusion import CommandFuser, fuse
-from nmm_hri.messages import FusionStatus, PointingRay, Word
+from nmm_hri.messages import FusionStatus, PointingRay, Verdict, Word
 from nmm_hri.session.synth import default_scene
 from nmm_hri.understanding import understand
 from nmm_hri.understanding.lexicon import parse_lexicon
@@ -1402,3 +1402,21 @@ def test_pointing_at_a_push_and_its_landmark_is_no_question() -> None:
             *rays_at("cup_blue", said[6].t_start, said[6].t_end)]
     seq = fuse(said, rays, SCENE.objects)
     assert seq.status is FusionStatus.COMPLETE, seq.reason
+
+
+def test_an_action_guessed_by_its_sound_alone_is_read_back() -> None:
+    from nmm_hri.pipeline import interpret_as_live
+
+    guessed = interpret_as_live(words("bick the red cup"), [], SCENE)
+    assert guessed.verdict is Verdict.OK and guessed.read_back == "Did you say 'pick'?"
+    assert [w.raw for w in guessed.sequence.guessed] == ["bick"]
+    # a mishearing the lexicon lists, or the word itself, is taken as it is
+    assert interpret_as_live(words("pick the red cup"), [], SCENE).read_back is None
+    assert understand(words("poor it into the green bowl"), SCENE.objects).guessed == ()
+
+
+def test_make_it_and_an_amount_corrects_the_amount_without_a_pause() -> None:
+    # a recogniser's words carry no punctuation: "at 60 make it 30 degrees actually"
+    said = words("pick up the bottle and pour it into the green bowl at 60 make it 30 "
+                 "degrees actually")
+    assert fuse(said, [], SCENE.objects).subcommands[-1].metrics == (("angle_deg", 30.0),)

@@ -791,7 +791,8 @@ class CommandFuser:
             k > 0 and sub.action == "put_down" and sub.object_id is None and not said_back
             and subs[k - 1].action == "pass")]
         common = dict(closed_by=closed_by, transcript=tuple(self._transcript),
-                      ignored_words=tuple(self._ignored), pointed=self._pointed())
+                      ignored_words=tuple(self._ignored), pointed=self._pointed(),
+                      guessed=self.reading.guessed)
         if not subs:
             heard = " ".join(w.text for w in self._transcript) or "nothing"
             unknown = "".join(f" ('{w}' is not a word I know)" for w in self.reading.unknown[:1])

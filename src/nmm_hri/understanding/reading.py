@@ -107,6 +107,9 @@ class Reading:
     unknown: tuple[str, ...] = ()  # words nothing explains
     left_open: str = ""  # a change announced last, with nothing after it ("throw it, no wait")
     notes: tuple[str, ...] = field(default=())  # what was repaired, for the record
+    # words taken for an action by how they sound alone (no table lists them: "tout" as
+    # "tidy"), as the action word they were taken for: a program resting on one is read back
+    guessed: tuple[Word, ...] = ()
 
 
 @dataclass
@@ -294,6 +297,7 @@ class _Reader:
         self.unknown: list[str] = []
         self._described: set[int] = set()  # unknown words read as a description
         self._unknown_at: list[int] = []  # the raw index of each unknown word
+        self.guessed: list[Word] = []  # action words guessed by sound (Reading.guessed)
         self.notes: list[str] = []
         self.danger = ""
         self.stopped = False
@@ -342,8 +346,8 @@ class _Reader:
                     or (is_number_word(text) and not (verb_place and text in lex.soundalike)) \
                     or text in lex.soundalike.values():
                 continue
-            target = (lex.soundalike.get(text) or self._one_letter_off(text)
-                      or self._sounds_like(i))
+            listed = lex.soundalike.get(text)
+            target = listed or self._one_letter_off(text) or self._sounds_like(i)
             if target is None:
                 continue
             clause_start = i == 0 or self.texts[i - 1] in CONNECTORS  # "... and poor it"
@@ -365,6 +369,10 @@ class _Reader:
                 fits = target in phrase_words
             if fits:
                 self.notes.append(f"heard {text!r} as {target!r}")
+                if listed is None and typed and typed[0][0] == "action":
+                    w = self.raw[i].word
+                    self.guessed.append(Word(target, w.t_start, w.t_end, w.confidence,
+                                             raw=w.text))
                 self.texts[i] = target
                 self.raw[i].text = target
 
@@ -443,19 +451,35 @@ class _Reader:
                     i == len(texts) - 1 or word.text.rstrip().endswith("?")):
                 i += 1  # "..., red kubek, tak?": Polish "yes", a tag (else Scots "take")
                 continue
+            if texts[i:i + 2] == ["make", "it"] and i + 2 < len(texts) and \
+                    is_number_word(texts[i + 2]) and any(t.kind == "amount" for t in out):
+                # "at 60 make it 30 degrees": the recogniser's words carry no pause, the
+                # amount said again is a correction of the first
+                out.append(Token("repair", "make it", self.raw[i + 1].word))
+                i += 2
+                continue
             far = self._said_far_away(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
                 self.notes.append(f"'{' '.join(texts[i:i + far])}' says where it is")
                 i += far
                 continue
-            if texts[i] in _DROPPED_CLAUSES and i > 0:
+            purpose = texts[i] in ("so", "so that") and 0 < i < len(texts) - 1 and \
+                texts[i + 1] in _SUBJECTS | {"it", "it's", "she's", "he's", "you", "i"}
+            if (texts[i] in _DROPPED_CLAUSES or purpose) and i > 0:
+                # ("... so she doesn't knock it over", "... so it's not so far away": why)
                 # "wipe the bowl before I put my cereal in": a reason or a time, not a step
                 end = i
-                while end < len(texts) and clause[end] == clause[i]:
-                    end += 1
-                self.notes.append(f"'{' '.join(texts[i:end])}' is not a step")
-                i = end
-                continue
+                while end < len(texts) and (clause[end] == clause[i] or (
+                        purpose and not self.raw[end - 1].word.text.rstrip().endswith(
+                            (",", ".", "!", "?", ";")))):
+                    end += 1  # (a purpose runs to the pause: "so it's not so far away")
+                acted = any((_typed(t, self.vocab) or ("", ""))[0] == "action" or (
+                    (t,) in lex.phrases and any(k == "action" for k, _ in lex.phrases[(t,)]))
+                    for t in texts[:i])
+                if not purpose or acted:  # ("it's chipped, so it's going in the bin": the ask)
+                    self.notes.append(f"'{' '.join(texts[i:end])}' is not a step")
+                    i = end
+                    continue
             sizes = {
                 "cancel": _match(texts, i, lex.cancel, longest),
                 "repair": _match(texts, i, lex.repair, longest),
@@ -1534,6 +1558,16 @@ def taken_to_a_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     that cup onto the plate": "onto" / "into" say where it goes, not where it is."""
     out = list(tokens)
     for k, tok in enumerate(out):
+        if (tok.kind, tok.value) == ("action", "push"):
+            step = _rest_of_step(out, k)
+            at = next((n for n, t in enumerate(step) if t.kind == "prep"), None)
+            if at is not None and step[at].value in ("in", "into") and any(
+                    t.kind == "class" for t in step[at + 1:]) and not any(
+                    t.kind == "relation" for t in step):
+                # "shove the rubbish in the bin", "shove it in the bowl": into it, a put
+                notes.append("pushed into a place: put there")
+                out[k] = Token("action", "put", tok.word)
+            continue
         if (tok.kind, tok.value) != ("action", "pick"):
             continue
         step = _rest_of_step(out, k)
@@ -2237,4 +2271,5 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     return Reading(tokens=tuple(tokens), cancelled=cancelled, stopped=reader.stopped,
                    left_open=left_open,
                    danger=reader.danger, unknown=tuple(dict.fromkeys(reader.unknown)),
+                   guessed=tuple(reader.guessed),
                    notes=tuple(reader.notes))
