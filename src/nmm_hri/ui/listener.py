@@ -3,7 +3,7 @@
 While "Listen all the time" is on the page streams every microphone chunk. What arrives
 while the talk button is held is that utterance (ui/speech_service.py); the rest comes here:
 a worker thread cuts it into utterances (speech/utterances.py, Silero VAD), says when one
-begins (the robot shows it is listening) and hands each finished one to the command
+begins (the words' clock starts there) and hands each finished one to the command
 recogniser, whose words go to the world thread exactly as a held utterance's do. Stop words
 are not waited for here: the keyword spotter (ui/stop_words.py) hears the same chunks.
 """

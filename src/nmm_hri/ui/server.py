@@ -306,7 +306,7 @@ def run_server(port: int = 8765, host: str = "127.0.0.1", config: UiConfig | Non
     listener = None
     if speech.recogniser is not None:
         on_words, on_error = _heard(world)
-        listener = CommandListener(speech.recogniser, lambda: world.submit("mic_start"),
+        listener = CommandListener(speech.recogniser, lambda: world.submit("speech_start"),
                                    on_words, on_error)
     app = create_app(world, hub, speech, feedback, stop_words, listener)
     print(f"NMM-HRI web interface: http://{host}:{port}/  (Ctrl-C to quit)", flush=True)

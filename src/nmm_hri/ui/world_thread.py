@@ -541,6 +541,12 @@ class WorldThread(threading.Thread):
             self._begin()
             self._set_state("listening", "I am listening.")
 
+    def _req_speech_start(self) -> None:
+        """The always-on listener heard speech begin: the words' clock starts here, but the
+        page changes only when the words come (a spoken "stop" must leave "Stopped" shown)."""
+        if self.state not in ("running", "acting"):
+            self._mic_t0 = self.world.time
+
     def _req_heard(self, words: list[tuple[str, float, float, float]], t0: float | None = None,
                    reason: str | None = None) -> None:
         base = self._mic_t0 if self._mic_t0 is not None else self.world.time
