@@ -94,9 +94,6 @@ class FusionConfig:
     max_words: int = 120
 
 
-_DEICTIC_WORDS = frozenset(("this", "that", "these", "those", "there", "here"))
-
-
 @dataclass
 class _Slot:
     pronoun: str | None = None
@@ -826,9 +823,9 @@ class CommandFuser:
             return ""
         by_class: dict[str, list[str]] = {}
         for w in self._transcript:
-            said = split_tokens(w.text)
-            kinds = [(self.vocab.classify(t) or ("", ""))[0] for t in said]
-            if not any(t in _DEICTIC_WORDS for t in said) and "class" not in kinds:
+            named = [self.vocab.classify(t) for t in split_tokens(w.text)]
+            if not any(k is not None and (k[0] == "class" or k == ("control", "pronouns"))
+                       for k in named):  # a noun, or "this" / "that" / "there"...
                 continue
             rays = self._rays_during(w.t_start, w.t_end)
             if not rays:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 from collections import Counter
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from nmm_hri.messages import SceneObject, Word
@@ -64,7 +64,7 @@ _STORY_SUBJECTS = frozenset(("i", "we", "he", "she", "they", "my", "his", "our",
 _DESCRIBED_BY = frozenset(("it's", "its", "is", "was", "looks", "seems", "that's", "has",
                            "had"))
 _DEGREE_WORDS = frozenset(("a", "bit", "little", "too", "so", "quite", "very", "rather",
-                           "awfully", "really", "pretty", "kinda", "bit", "tad", "wee"))
+                           "awfully", "really", "pretty", "kinda", "tad", "wee"))
 _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "looks", "look",
                       "feels", "seems", "getting", "it's", "that's", "all", "so", "very", "too",
                       "bit", "really", "quite", "a bit", "rather"))
@@ -705,11 +705,14 @@ class _Reader:
         if not told:
             return tokens
         self.notes.append("a statement after the command was left out")
-        keep = [(w, n) for w, n in zip(self.unknown, self._unknown_at, strict=True)
-                if self.clause[n] not in told]
-        self.unknown = [w for w, _ in keep]
-        self._unknown_at = [n for _, n in keep]
+        self._keep_unknown(lambda n: self.clause[n] not in told)
         return [t for t in tokens if where(t) not in told]
+
+    def _keep_unknown(self, keep: Callable[[int], bool]) -> None:
+        """Keep the unknown words whose raw index passes `keep` (the rest were left out)."""
+        kept = [(w, n) for w, n in zip(self.unknown, self._unknown_at, strict=True) if keep(n)]
+        self.unknown = [w for w, _ in kept]
+        self._unknown_at = [n for _, n in kept]
 
     def addressed_to_the_robot(self, tokens: list[Token]) -> list[Token]:
         """"Okay nana, you say give me, and then the thing. Robot, give nana the red cup.":
@@ -728,9 +731,7 @@ class _Reader:
         if not any(t.kind == "action" for t in rest) or len(rest) == len(tokens):
             return tokens
         self.notes.append("what was said before 'Robot,' was for someone else")
-        keep = [(w, n) for w, n in zip(self.unknown, self._unknown_at, strict=True) if n > cut]
-        self.unknown = [w for w, _ in keep]
-        self._unknown_at = [n for _, n in keep]
+        self._keep_unknown(lambda n: n > cut)
         return rest
 
     def says_where_it_is(self) -> bool:
@@ -1271,11 +1272,22 @@ def _contradicts(a: Sequence[Token], b: Sequence[Token]) -> bool:
     return False
 
 
+def _index_of(word: Word, words: Sequence[Word]) -> int | None:
+    """Where the very word object stands in the utterance (None if it is not there)."""
+    return next((n for n, w in enumerate(words) if w is word), None)
+
+
+def _before_connectors(tokens: Sequence[Token], k: int) -> int:
+    """The start of step k with the connectors said before it ("..., and then set it")."""
+    while k > 0 and tokens[k - 1].kind == "connector":
+        k -= 1
+    return k
+
+
 def _pause_between(first: Token, second: Token, words: Sequence[Word]) -> bool:
     """A comma or a full stop falls between two tokens' words ("if it is not problem, the
     plate you wipe": the "not" ends before the plate)."""
-    ids = {id(w): n for n, w in enumerate(words)}
-    a, b = ids.get(id(first.word)), ids.get(id(second.word))
+    a, b = _index_of(first.word, words), _index_of(second.word, words)
     if a is None or b is None or b <= a:
         return False
     return any(w.text.rstrip().endswith((",", ".", "!", "?", ";")) for w in words[a:b])
@@ -1305,7 +1317,7 @@ def _take_back(out: list[Token], negated: Sequence[Token], rest: Sequence[Token]
 
 def _opens_clause(tok: Token, words: Sequence[Word]) -> bool:
     """"actually, don't": the word starts what is said (not "I don't want it swimming")."""
-    k = next((n for n, w in enumerate(words) if w is tok.word), None)
+    k = _index_of(tok.word, words)
     if k is None or k == 0:
         return True
     before = words[k - 1].text.strip().lower()
@@ -1319,7 +1331,7 @@ _CAUTIONS = frozenset(("spill", "drown", "overfill", "flood", "splash", "slop", 
 
 def _a_caution(tok: Token, words: Sequence[Word]) -> bool:
     """"bowl, twenty degrees, don't drown it", "don't spill it": how to do it, no cancel."""
-    k = next((n for n, w in enumerate(words) if w is tok.word), None)
+    k = _index_of(tok.word, words)
     if k is None or k + 1 >= len(words):
         return False
     return words[k + 1].text.lower().strip(",.!?") in _CAUTIONS and k > 0
@@ -1756,10 +1768,7 @@ def wanted_restated(tokens: list[Token], notes: list[str]) -> list[Token]:
     before = {(t.kind, t.value) for t in tokens[:last] if t.kind in ("class", "colour")}
     if said and said <= before and all(t.kind in NP_KINDS | {"connector"} for t in wanted):
         notes.append("'she wants ...' restates the step's object")
-        end = last
-        while end > 0 and tokens[end - 1].kind == "connector":
-            end -= 1
-        return tokens[:end]
+        return tokens[:_before_connectors(tokens, last)]
     return tokens
 
 
@@ -1782,9 +1791,7 @@ def set_down_by_my_hand(tokens: list[Token], notes: list[str]) -> list[Token]:
     rest = [t for k, t in enumerate(tokens) if k > act and k not in corner]
     earlier = [t for t in tokens[:act] if t.kind == "action"]
     if earlier and earlier[-1].value == "pass":
-        start = act
-        while start > 0 and tokens[start - 1].kind == "connector":
-            start -= 1
+        start = _before_connectors(tokens, act)
         notes.append("'set it down by my hand': the hand-over said again")
         return [*tokens[:start], *(t for t in rest if t.kind not in ("it",))]
     notes.append("'set it down by my hand': a hand-over")
