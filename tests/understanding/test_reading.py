@@ -1420,3 +1420,31 @@ def test_make_it_and_an_amount_corrects_the_amount_without_a_pause() -> None:
     said = words("pick up the bottle and pour it into the green bowl at 60 make it 30 "
                  "degrees actually")
     assert fuse(said, [], SCENE.objects).subcommands[-1].metrics == (("angle_deg", 30.0),)
+
+
+def test_a_word_begun_then_said_whole_is_not_read() -> None:
+    # "r-rub... rubbish": the stammered start is a cut-off "rubbish", never a wipe
+    assert "action:clean" not in kinds("r-rub... rubbish... bin")
+    assert steps("r-rub... rubbish... bin")[1] == [("pick", "rubbish", {}), ("throw", None, {})]
+    # a whole word said before a longer one is kept ("half... halfway" is a half)
+    assert "quantity:half" in kinds("pour it into the green bowl half... halfway")
+
+
+def test_a_pointed_thing_then_the_bin_is_a_throw() -> None:
+    said = words("that, bin")
+    rays = rays_at("rubbish", said[0].t_start, said[0].t_end)
+    seq = fuse(said, rays, SCENE.objects)
+    assert seq.status is FusionStatus.COMPLETE, seq.reason
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [
+        ("pick", "rubbish"), ("throw", None)]
+    assert "prep:in" not in kinds("pick up that bin")  # (said as one phrase: that bin)
+
+
+def test_the_step_after_putting_back_repeats_the_step_before_it() -> None:
+    # "..., put it back, then the blue cup too": the blue cup is poured as well, never
+    # "put back" (the putting back takes no object)
+    for said in ("pour the red cup into the green bowl, put it back, then the blue cup too",
+                 "pour the red cup into the green bowl and put it down, then the blue cup"):
+        assert steps(said) == ("complete", [
+            ("pick", "cup_red", {}), ("pour", "bowl_green", {}), ("put_down", None, {}),
+            ("pick", "cup_blue", {}), ("pour", "bowl_green", {})]), said

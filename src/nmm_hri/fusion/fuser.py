@@ -376,7 +376,8 @@ class CommandFuser:
                     kind in _NP_KINDS and self._listed_step()):
             # ellipsis: "... and the blue cup in the yellow one" repeats the last action (not
             # a putting back: "pour the cereal in, put the box back, then the milk")
-            previous = next((d for d in reversed(self._drafts) if not d.back), self._drafts[-1])
+            previous = next((d for d in reversed(self._drafts) if not d.back
+                             and d.action != "put_down"), self._drafts[-1])
             self._drafts.append(_Draft(action=previous.action, words=["(again)"],
                                        again_of=previous, after_connector=True))
             self._after_connector = False
@@ -529,6 +530,8 @@ class CommandFuser:
         draft = self._drafts[-1]
         role = self.vocab.actions[draft.action].object_role
         said = [s for s in draft.slots if s.said]
+        if draft.action == "put_down":
+            return True  # "put it back, then the milk": the milk is a new step
         if role == "target":  # (a repeated step takes the target of the one it repeats)
             return len(said) >= 2 or (len(said) >= 1 and (draft.it or said[-1].after_prep
                                                           or draft.again_of is not None

@@ -458,6 +458,15 @@ class _Reader:
                 out.append(Token("repair", "make it", self.raw[i + 1].word))
                 i += 2
                 continue
+            if i + 1 < len(texts) and len(texts[i + 1]) > len(texts[i]) and \
+                    texts[i + 1].startswith(texts[i]) and \
+                    word.text.rstrip().endswith(("-", "...", "…")) and \
+                    self.raw[i + 1].word is not word and (
+                        "-" in word.text or (_typed(texts[i], self.vocab) is None
+                                             and (texts[i],) not in lex.phrases)):
+                self.notes.append(f"'{texts[i]}' was cut off")
+                i += 1  # "r-rub... rubbish": the word begun, then said whole (no "rub")
+                continue
             far = self._said_far_away(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
                 self.notes.append(f"'{' '.join(texts[i:i + far])}' says where it is")
@@ -594,7 +603,8 @@ class _Reader:
                 if start >= len(said) and [(t.kind, t.value) for t in
                                            out[start - len(said):start]] == said:
                     start -= len(said)  # "and the right one... the right one too": a restart
-                if start > 0:
+                opened = any(t.kind == "connector" for t in out[start:])
+                if start > 0 and not opened:  # ("..., then the milk too": opened already)
                     out.insert(start, Token("connector", text, word))
             elif text in PREPOSITIONS:
                 out.append(Token("prep", text, word))  # ends a noun phrase: "cup in the bowl"
@@ -2049,6 +2059,15 @@ def implied_action(tokens: list[Token], notes: list[str],
         segment = tokens[:end]
     else:
         segment = tokens
+    if first_action is None:
+        # "that@rubbish, bin": the thing pointed at, then where it goes (not "that bin")
+        for k in range(len(tokens) - 1):
+            if tokens[k].kind == "pronoun" and (tokens[k + 1].kind, tokens[k + 1].value) == (
+                    "class", "bin") and tokens[k].word.text.rstrip().endswith((",", ".", "-")):
+                tokens = [*tokens[:k + 1], Token("prep", "in", tokens[k + 1].word),
+                          *tokens[k + 1:]]
+                segment = tokens
+                break
     has_np = any(t.kind in NP_KINDS for t in segment)
     target = any(t.kind == "prep" and k + 1 < len(segment) and segment[k + 1].kind in NP_KINDS
                  and (first_action is None or any(u.kind in NP_KINDS for u in segment[:k])
