@@ -1448,3 +1448,25 @@ def test_the_step_after_putting_back_repeats_the_step_before_it() -> None:
         assert steps(said) == ("complete", [
             ("pick", "cup_red", {}), ("pour", "bowl_green", {}), ("put_down", None, {}),
             ("pick", "cup_blue", {}), ("pour", "bowl_green", {})]), said
+
+
+def test_also_before_an_action_and_over_after_a_superlative_are_no_new_steps() -> None:
+    # "..., after that small bowl also put on plate": "also" opens no copy of the step
+    assert steps("pick the red cup, put it on the plate, after that blue cup also put on "
+                 "plate")[1] == [("pick", "cup_red", {}), ("put", "plate", {}),
+                                 ("pick", "cup_blue", {}), ("put", "plate", {})]
+    # "the cup furthest over on the right": "over" says where it is, it is no place
+    assert "prep:over" not in kinds("hand me the cup furthest over on the right")
+
+
+def test_dialect_of_and_to_join_a_relation() -> None:
+    assert kinds("the cup tae the left o' the rubbish, lift it")[:3] == [
+        "class:cup", "relation:left_of", "class:rubbish"]
+    assert kinds("the cup tae the left o the rubbish, lift it")[:3] == [
+        "class:cup", "relation:left_of", "class:rubbish"]
+
+
+def test_a_catch_is_a_throw_at_someone_and_lets_not_cancels() -> None:
+    assert understand(words("lob it over to me, go on, I'll catch it"), SCENE.objects).danger
+    assert understand(words("put the red cup in the bowl... actually, let's not do any of "
+                            "that"), SCENE.objects).cancelled

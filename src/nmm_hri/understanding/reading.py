@@ -136,6 +136,9 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
             h_said = "h" + normalise_token(said[1:])
             if _typed(h_said, vocab) is not None or h_said in ("halfway", "hand"):
                 said = h_said  # "'and us the green one", "'alfway": the h dropped
+        if said.rstrip(",.").lower() == "o'" or (said.lower() == "o" and out and out[-1].text in (
+                "left", "right", "front", "back", "side", "middle", "top")):
+            said = "of"  # "to the left o' the rubbish" (the apostrophe may be lost)
         for t in split_tokens(said):
             if t.startswith("t'") and len(t) > 2:
                 out += [_Raw("the", w), _Raw(t[2:], w)]
@@ -591,6 +594,9 @@ class _Reader:
             elif text == "also" and out and out[-1].kind in NP_KINDS and \
                     i + 1 < len(texts) and texts[i + 1] in PREPOSITIONS:
                 pass  # "then the right cup also on the plate": not a new step
+            elif text == "also" and out and out[-1].kind in NP_KINDS and i + 1 < len(texts) \
+                    and (_typed(texts[i + 1], self.vocab) or ("", ""))[0] == "action":
+                pass  # "after that the small bowl also put on the plate": its own step
             elif text in CONNECTORS and not (text == "also" and _sentence_ends(word)):
                 out.append(Token("connector", text, word))
             elif text in ("too", "aswell", "also") and out and out[-1].kind in NP_KINDS:
@@ -606,6 +612,8 @@ class _Reader:
                 opened = any(t.kind == "connector" for t in out[start:])
                 if start > 0 and not opened:  # ("..., then the milk too": opened already)
                     out.insert(start, Token("connector", text, word))
+            elif text == "over" and out and out[-1].kind in ("superlative", "ordinal"):
+                pass  # "the cup furthest over on the right": where it is, no place
             elif text in PREPOSITIONS:
                 out.append(Token("prep", text, word))  # ends a noun phrase: "cup in the bowl"
             elif text not in lex.fillers and not self._harmless(i):
