@@ -1470,3 +1470,14 @@ def test_a_catch_is_a_throw_at_someone_and_lets_not_cancels() -> None:
     assert understand(words("lob it over to me, go on, I'll catch it"), SCENE.objects).danger
     assert understand(words("put the red cup in the bowl... actually, let's not do any of "
                             "that"), SCENE.objects).cancelled
+
+
+def test_the_person_served_said_by_name_is_she_or_her() -> None:
+    for said in ("mama wants her cup, the red one, bring it come", "bring the red cup for my nan",
+                 "can Dad have the red cup please", "carry the red cup come give mama"):
+        assert steps(said) == ("complete", [("pick", "cup_red", {}), ("pass", None, {})]), said
+    # a wish to know is no wish for a thing; making tea is no step of the robot's
+    assert steps("Nana wants to know if it can make tea. Robot, can you make nana a cup of "
+                 "tea?")[0] != "complete"
+    custom = parse_lexicon({"people": {"words": "bubbe"}})
+    assert custom.people == frozenset({"bubbe"})

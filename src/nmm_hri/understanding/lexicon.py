@@ -33,6 +33,7 @@ class Lexicon:
     danger: frozenset[Phrase]
     quantities: dict[str, dict[str, float]]
     fillers: frozenset[str]
+    people: frozenset[str] = frozenset()  # "mama", "nan": the person served, said by name
 
     @cached_property
     def longest(self) -> int:
@@ -87,6 +88,7 @@ def parse_lexicon(raw: dict[str, Any], source: str = "understanding.toml") -> Le
         danger=phrase_set(raw.get("danger", {}).get("phrases")),
         quantities=quantities,
         fillers=frozenset(str(raw.get("fillers", {}).get("words", "")).split()),
+        people=frozenset(str(raw.get("people", {}).get("words", "")).split()),
     )
 
 

@@ -156,6 +156,30 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
     return out
 
 
+_SAYS_OR_WANTS = frozenset(("wants", "want", "wanted", "says", "say", "said", "needs", "need",
+                            "needed", "would", "likes", "like", "loves", "is", "asks", "asked",
+                            "no", "can't", "cannot", "will", "wan", "don", "dey", "doesn't",
+                            "has", "had", "have"))
+
+
+def _people_as_pronouns(raw: list[_Raw], people: frozenset[str]) -> list[_Raw]:
+    """"mama wants her cup", "bring it for my nan", "nan's cup": the person served, named
+    (lexicon [people]), is "she" before a verb, "her" anywhere else."""
+    out: list[_Raw] = []
+    for k, r in enumerate(raw):
+        name = r.text[:-2] if r.text.endswith("'s") else r.text
+        if name not in people:
+            out.append(r)
+            continue
+        if out and out[-1].text in ("my", "our", "the", "your", "his", "her") and \
+                out[-1].word is not r.word:
+            out.pop()  # "for my nan": her
+        nxt = raw[k + 1].text if k + 1 < len(raw) else ""
+        subject = name == r.text and nxt in _SAYS_OR_WANTS
+        out.append(_Raw("she" if subject else "her", r.word))
+    return out
+
+
 def _unstammered(said: str) -> str:
     """"p-p-put" -> "put", "th-that" -> "that", "b-b-bowl" -> "bowl": the repeated first
     sounds of a stammer (never "forty-five" or "right-hand")."""
@@ -292,7 +316,8 @@ def _metaphones(vocab: Vocabulary) -> tuple[tuple[str, str], ...]:
 class _Reader:
     def __init__(self, words: Sequence[Word], objects: Sequence[SceneObject],
                  vocab: Vocabulary, lexicon: Lexicon) -> None:
-        self.raw = _raw_tokens(words, vocab, lexicon.respell)
+        self.raw = _people_as_pronouns(_raw_tokens(words, vocab, lexicon.respell),
+                                       lexicon.people)
         self.texts = [r.text for r in self.raw]
         self.vocab, self.lex = vocab, lexicon
         self.classes, self.colours = _scene_words(objects)
