@@ -1481,3 +1481,17 @@ def test_the_person_served_said_by_name_is_she_or_her() -> None:
                  "tea?")[0] != "complete"
     custom = parse_lexicon({"people": {"words": "bubbe"}})
     assert custom.people == frozenset({"bubbe"})
+
+
+def test_a_throw_into_a_container_puts_the_thing_in() -> None:
+    # "chuck it in the yellow bowl": the cup goes in (a put); "dump" empties it (a pour)
+    assert steps("pick up the red cup and chuck it in the yellow bowl")[1][-1] == (
+        "put", "bowl_yellow", {})
+    assert steps("pick up the red cup and dump it in the yellow bowl")[1][-1][0] == "pour"
+
+
+def test_words_of_other_languages_in_the_data_file() -> None:
+    assert steps("take red cup. Nyet, nyet, blue cup, I say wrong")[1] == [
+        ("pick", "cup_blue", {})]
+    assert steps("pick up the blew chaska")[1] == [("pick", "cup_blue", {})]
+    assert steps("pick up the red cup, put it in the green bowl, no worries")[0] == "complete"

@@ -1119,7 +1119,10 @@ class CommandFuser:
                 target_obj = self._resolve_slot(slots[-1], exclude=None).object_id
                 moved = first_obj or previous_grasp or self.holding
                 both = [o for o in self.objects if o.id in (moved, target_obj)]
-                poured = ("angle_deg" in metrics or (len(both) == 2
+                # ("chuck it in the yellow bowl": a throw puts the thing itself in)
+                tossed = draft.action == "throw" and split_tokens(draft.said)[:1] in (
+                    ["chuck"], ["throw"], ["toss"], ["lob"], ["bung"], ["fling"])
+                poured = ("angle_deg" in metrics or (len(both) == 2 and not tossed
                           and all(o.is_container for o in both)) or any(
                     "angle_deg" in self.lexicon.quantities.get(q, {})
                     for q in draft.quantities))  # "dump all of it in the bowl": a pour
