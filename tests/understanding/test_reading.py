@@ -1495,3 +1495,24 @@ def test_words_of_other_languages_in_the_data_file() -> None:
         ("pick", "cup_blue", {})]
     assert steps("pick up the blew chaska")[1] == [("pick", "cup_blue", {})]
     assert steps("pick up the red cup, put it in the green bowl, no worries")[0] == "complete"
+
+
+def test_a_corrected_action_keeps_the_object_it_said() -> None:
+    assert steps("throw the rubbish out, ah no, hang on, put it on the plate instead")[1] == [
+        ("pick", "rubbish", {}), ("put", "plate", {})]
+    # (the place of the first try is no object: "put it on the plate... no, in the bowl")
+    assert steps("put the red cup on the plate... no wait, put it in the green bowl")[1] == [
+        ("pick", "cup_red", {}), ("put", "bowl_green", {})]
+
+
+def test_the_whole_command_said_twice_is_done_once() -> None:
+    twice = ("pick up the blue cup and put it on the plate... did I say that already? pick up "
+             "the blue cup and put it on the plate")
+    assert steps(twice)[1] == [("pick", "cup_blue", {}), ("put", "plate", {})]
+    again = ("wipe the plate, then pick up the red cup, and wipe the plate, then pick up the "
+             "red cup again")
+    assert len(steps(again)[1]) == 4  # (said so: again)
+
+
+def test_the_thing_and_the_bin_said_alone_before_the_throw() -> None:
+    assert steps("rubbish... bin... chuck")[1] == [("pick", "rubbish", {}), ("throw", None, {})]

@@ -784,6 +784,13 @@ class CommandFuser:
                 if sub.action == "pick" and sub.object_id:
                     previous_grasp = sub.object_id
         subs = self._without_tool_picks(subs)
+        half = len(subs) // 2
+        said = {t for w in self._transcript for t in split_tokens(w.text)}
+        if half >= 2 and len(subs) == 2 * half and not said & {"again", "twice", "more"} and \
+                [(s.action, s.object_id, s.metrics) for s in subs[:half]] == [
+                    (s.action, s.object_id, s.metrics) for s in subs[half:]]:
+            subs = subs[:half]  # "pick up the cup and put it on the plate... did I say that
+            # already? pick up the cup and put it on the plate": the command said twice
         # "bring that over to me and set it down": the hand-over sets it down itself (not
         # "hand it to me, then put it back": that asks for something else)
         said_back = any("back" in split_tokens(w.text) for w in self._transcript)

@@ -1223,8 +1223,17 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str],
         kept_np = [t for k, t in enumerate(dropped) if t.kind in NP_KINDS and k not in targets]
         notes.append(f"the action was corrected to {first.value!r}")
         rest = list(repair)
+        place_at = next((k for k, t in enumerate(rest) if t.kind == "prep"), len(rest))
+        places = {k for sp in _np_spans(dropped) if sp[0] > 0 and dropped[sp[0] - 1].kind
+                  == "prep" for k in range(*sp)}
+        moved = [t for k, t in enumerate(dropped) if t.kind in NP_KINDS and k not in places]
+        it_at = next((k for k, t in enumerate(rest[:place_at]) if t.kind == "it"), None)
         if not any(t.kind in NP_KINDS for t in rest) and kept_np:
             rest = rest[:1] + kept_np + rest[1:]
+        elif it_at is not None and moved and place_at < len(rest) and not any(
+                t.kind in NP_KINDS for t in rest[:place_at]):
+            # "throw the box out, ah no, put it on the plate": it is the box
+            rest = rest[:it_at] + moved + rest[it_at + 1:]
         return before[:last] + rest
     if first.kind in ("amount", "quantity"):
         last = max((i for i, t in enumerate(before) if t.kind in ("amount", "quantity")),
@@ -2032,14 +2041,16 @@ def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
         return tokens
     before = tokens[:first]
     spans = _np_spans(before)
-    if len(spans) == 2 and tokens[first].value in ("pour", "put") and not any(
+    binned = len(spans) == 2 and tokens[first].value == "throw" and [
+        (t.kind, t.value) for t in before[spans[1][0]:spans[1][1]]] == [("class", "bin")]
+    if len(spans) == 2 and (tokens[first].value in ("pour", "put") or binned) and not any(
             t.kind in ("prep", "connector") for t in before) and all(
             before[end - 1].word.text.rstrip().endswith((".", ",")) for _, end in spans) and \
             (tokens[first].word.text.rstrip().endswith(".")
              or tokens[first].word is tokens[-1].word) and all(
             any(t.kind == "class" for t in before[a:b]) for a, b in spans):
-        # "Milk. Bowl. Pour.", "Cup, bowl, pour.": each said alone, the thing first, then
-        # where it goes
+        # "Milk. Bowl. Pour.", "Cup, bowl, pour.", "rubbish... bin... chuck": each said
+        # alone, the thing first, then where it goes
         before = [*before[:spans[1][0]], Token("prep", "into", before[spans[1][0]].word),
                   *before[spans[1][0]:]]
     if len(spans) < 2 or not any(t.kind == "prep" for t in before) or any(
