@@ -1516,3 +1516,18 @@ def test_the_whole_command_said_twice_is_done_once() -> None:
 
 def test_the_thing_and_the_bin_said_alone_before_the_throw() -> None:
     assert steps("rubbish... bin... chuck")[1] == [("pick", "rubbish", {}), ("throw", None, {})]
+
+
+def test_what_something_is_like_is_no_size_and_a_hand_is_no_hand_over() -> None:
+    assert steps("wipe the plate, hand's a bit wobbly") == ("complete", [("clean", "plate", {})])
+    # "the plate's a bit sticky": no size of the push; the one said after it is
+    assert steps("the plate's a bit sticky, push it toward me a bit")[1] == [
+        ("push", "plate", {"direction": "toward_user", "distance_m": 0.05})]
+
+
+def test_a_described_that_not_pointed_at_is_not_what_is_held() -> None:
+    # "that thing to the left of the bottle, put it on the plate": a described thing, never
+    # the held object (and not pointed at, so the robot asks which)
+    seq = fuse(words("that thing to the left of the bottle, put it on the plate"), [],
+               SCENE.objects, holding="cup_red")
+    assert seq.status is FusionStatus.CLARIFY

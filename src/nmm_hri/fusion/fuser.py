@@ -1026,7 +1026,8 @@ class CommandFuser:
             metrics = {**draft.again_of.metrics, **metrics}
             if not draft.quantities:
                 draft = dataclasses.replace(draft, quantities=list(draft.again_of.quantities))
-        unpointed = [s for s in slots if s.pronoun and not (s.cls or s.colour) and s.t_start
+        unpointed = [s for s in slots if s.pronoun and not (
+            s.cls or s.colour or s.relation or s.order or s.superlative) and s.t_start
                      is not None and s.t_end is not None
                      and not self._points_at_something(s.t_start, s.t_end)
                      and self._tap_for.get(id(s)) is None]

@@ -465,7 +465,8 @@ class _Reader:
                     word.text.rstrip().endswith((",", "...", "…", "-", ".", "!")):
                 i += 1  # "right, um... put the blue cup": a start, not a direction
                 continue
-            if texts[i] in ("hand", "hands") and i > 0 and texts[i - 1] in _POSSESSIVES:
+            if (texts[i] in ("hand", "hands") and i > 0 and texts[i - 1] in _POSSESSIVES) or \
+                    texts[i] == "hand's":  # ("hand's a bit wobbly")
                 i += 1  # "stop! my hand is in the way": a body part, never a hand-over
                 continue
             if texts[i] == "tidy" and i == len(texts) - 1 and i > 0 and self._alone(i):
@@ -497,7 +498,7 @@ class _Reader:
                 continue
             far = self._said_far_away(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
-                self.notes.append(f"'{' '.join(texts[i:i + far])}' says where it is")
+                self.notes.append(f"'{' '.join(texts[i:i + far])}' says where or how it is")
                 i += far
                 continue
             purpose = texts[i] in ("so", "so that") and 0 < i < len(texts) - 1 and \
@@ -970,6 +971,9 @@ class _Reader:
             if text in ("close", "near") and self.texts[i + n + 1:i + n + 3] in (
                     ["to", "me"], ["me"]):  # "it is a bit close to me"
                 return n + 1 + self.texts[i + n + 1:i + n + 3].index("me") + 1
+            if n > 0 and _typed(text, self.vocab) is None and (text,) not in self.lex.phrases \
+                    and text not in self.lex.phrase_words and text.isalpha():
+                return n + 1  # "my hand's a bit wobbly", "the plate's a bit sticky"
             if text not in _DEGREE_WORDS:
                 return 0
         return 0
