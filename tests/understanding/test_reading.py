@@ -1531,3 +1531,8 @@ def test_a_described_that_not_pointed_at_is_not_what_is_held() -> None:
     seq = fuse(words("that thing to the left of the bottle, put it on the plate"), [],
                SCENE.objects, holding="cup_red")
     assert seq.status is FusionStatus.CLARIFY
+
+
+def test_a_carer_passing_on_a_correction() -> None:
+    assert steps("give him the red cup, sorry, sorry, he is saying the blue one")[1] == [
+        ("pick", "cup_blue", {}), ("pass", None, {})]
