@@ -1536,3 +1536,15 @@ def test_a_described_that_not_pointed_at_is_not_what_is_held() -> None:
 def test_a_carer_passing_on_a_correction() -> None:
     assert steps("give him the red cup, sorry, sorry, he is saying the blue one")[1] == [
         ("pick", "cup_blue", {}), ("pass", None, {})]
+
+
+def test_a_pick_taken_to_the_person_is_a_hand_over() -> None:
+    for said in ("take the blue cup to me", "carry the blue cup, towards me"):
+        assert steps(said)[1] == [("pick", "cup_blue", {}), ("pass", None, {})], said
+    assert steps("pick up the blue cup for me")[1][:1] == [("pick", "cup_blue", {})]
+
+
+def test_dialect_spellings_and_tags() -> None:
+    assert steps("wad thoo mind passin' us the red cup")[1] == [
+        ("pick", "cup_red", {}), ("pass", None, {})]
+    assert steps("give me the blue cup lor")[0] == "complete"

@@ -18,7 +18,7 @@ from __future__ import annotations
 import itertools
 from collections import Counter
 from collections.abc import Callable, Collection, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from nmm_hri.messages import SceneObject, Word
 from nmm_hri.understanding.lexicon import Lexicon, Phrase, default_lexicon
@@ -2037,6 +2037,25 @@ def repeated_place(tokens: list[Token], notes: list[str]) -> list[Token]:
     return tokens
 
 
+def taken_to_me(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"take this to me", "pick up the cup and over to me": a pick that goes to the person
+    is a hand-over ("me" alone, "take it for me", stays a pick)."""
+    out = list(tokens)
+    for k, tok in enumerate(out):
+        if (tok.kind, tok.value) != ("action", "pick"):
+            continue
+        for n in range(k + 1, len(out)):
+            later = out[n]
+            if later.kind in ("action", "connector", "repair"):
+                break
+            if (later.kind, later.value) == ("control", "toward_user") and \
+                    split_tokens(later.said or "")[:1] in (["to"], ["towards"], ["toward"]):
+                notes.append("taken to the person: a hand-over")
+                out[k] = replace(tok, value="pass")
+                break
+    return out
+
+
 def action_first(tokens: list[Token], notes: list[str]) -> list[Token]:
     """"the blue cup into the yellow bowl, pour it": the objects and the target said first,
     the action last. The action moves to the front so it takes both."""
@@ -2329,7 +2348,7 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
                                                    reader.notes), reader.notes), reader.notes)
     tokens = where_it_spilt(tokens, reader.notes, words)
     tokens = taken_to_a_place(tokens, reader.notes)
-    tokens = action_first(tokens, reader.notes)
+    tokens = action_first(taken_to_me(tokens, reader.notes), reader.notes)
     tokens = side_as_direction(repeated_direction(repeated_place(tokens, reader.notes),
                                                   reader.notes), reader.notes)
     tokens = put_back_where_it_was(tokens, reader.notes)
