@@ -122,6 +122,7 @@ def test_a_complete_terminal_command_closes_after_the_short_pause(text: str) -> 
     "push the plate",  # no direction yet
     "home and",  # a trailing connector
     "pick the red cup and pour it into the green bowl ninety",  # the unit may follow
+    "pick the red cup and pour it into the green bowl at 60",  # (as the recogniser writes it)
 ])
 def test_a_command_that_may_continue_waits_for_the_long_pause(text: str) -> None:
     fuser = _heard(text)

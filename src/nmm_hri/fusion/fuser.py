@@ -302,9 +302,10 @@ class CommandFuser:
         last = self.reading.tokens[-1] if self.reading.tokens else None
         if not self._drafts or self._after_connector or (
                 last is not None and last.kind == "amount" and last.unit is None
-                and last.value.split()[-1] in ("twenty", "thirty", "forty", "fifty", "sixty",
-                                               "seventy", "eighty", "ninety", "hundred")):
-            return True
+                and (last.value.split()[-1] in ("twenty", "thirty", "forty", "fifty", "sixty",
+                                                "seventy", "eighty", "ninety", "hundred")
+                     or last.value.split()[-1].isdigit())):
+            return True  # ("at 60": the recogniser writes digits; a unit or a fix may follow)
         draft = self._drafts[-1]
         action = self.vocab.actions[draft.action]
         role = action.object_role
