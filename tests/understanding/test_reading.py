@@ -1548,3 +1548,10 @@ def test_dialect_spellings_and_tags() -> None:
     assert steps("wad thoo mind passin' us the red cup")[1] == [
         ("pick", "cup_red", {}), ("pass", None, {})]
     assert steps("give me the blue cup lor")[0] == "complete"
+
+
+def test_put_over_here_is_a_hand_over_and_move_over_here_a_push() -> None:
+    assert steps("bung the bottle over here, mate")[1] == [("pick", "bottle", {}),
+                                                            ("pass", None, {})]
+    assert steps("move the plate over here")[1] == [
+        ("push", "plate", {"direction": "toward_user"})]

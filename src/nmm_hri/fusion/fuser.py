@@ -138,6 +138,7 @@ class _Draft:
     after_connector: bool = False  # opened after "and" / "then"
     said: str = ""  # the words its action was read from, as repaired ("full up" -> "fill up")
     pre: _Slot | None = None  # an object said before the action ("the red cup, pick it up")
+    to_here: bool = False  # "... over here": towards the person, said as a place
 
 
 @dataclass(frozen=True)
@@ -477,6 +478,9 @@ class CommandFuser:
                 self._after_prep = False
         elif kind == "control":
             self._control(value, word)
+            if value == "toward_user" and self._drafts and \
+                    split_tokens(tok.said or word.text)[-1:] == ["here"]:
+                self._drafts[-1].to_here = True  # "bung it over here"
         elif kind == "open" and self._drafts:
             self._drafts[-1].taken_back = value
 
@@ -1066,17 +1070,22 @@ class CommandFuser:
             for k, slot in enumerate(slots):
                 if slot.cls is None and k < len(before) and before[k].cls is not None:
                     slot.one_cls = before[k].cls
+        here = metrics.get("direction") == "toward_user" and draft.to_here and split_tokens(
+            draft.said)[:1] not in (["move"], ["slide"], ["shift"], ["push"], ["nudge"],
+                                    ["scoot"], ["budge"], ["drag"])
         if (action.object_role == "target" and "direction" in metrics and len(slots) == 1
                 and "angle_deg" not in action.defaults):
             # "move the plate closer to me": a put with a direction and no target is a push;
-            # "put the bottle back": back where it came from
+            # "put the bottle back": back where it came from; "bung the bottle over here":
+            # lifted and brought to the person
             other = (self.vocab.actions.get("put_down") if draft.back else
+                     self.vocab.actions.get("pass") if here else
                      next((a for a in self.vocab.actions.values()
                            if a.object_role == "contact"), None))
             if other is not None:
                 draft = dataclasses.replace(draft, action=other.name)
                 action = other
-                if draft.back:
+                if draft.back or here:
                     metrics.pop("direction", None)
         if action.object_role == "target" and "direction" not in action.takes:
             metrics.pop("direction", None)  # "now then, back, put the cup on the plate"
