@@ -1555,3 +1555,21 @@ def test_put_over_here_is_a_hand_over_and_move_over_here_a_push() -> None:
                                                             ("pass", None, {})]
     assert steps("move the plate over here")[1] == [
         ("push", "plate", {"direction": "toward_user"})]
+
+
+def test_keep_the_cup_and_a_story_of_picking_are_no_steps() -> None:
+    assert steps("pick up the red cup, empty it in the bin, but cup you keep")[1] == [
+        ("pick", "cup_red", {}), ("flush", None, {})]
+    assert steps("throw the rubbish away, thanks, she's been picking at it")[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {})]
+
+
+def test_a_negated_step_then_the_step_meant() -> None:
+    assert steps("take the blue cup, and don't put it on the plate, put it in the yellow "
+                 "bowl")[1] == [("pick", "cup_blue", {}), ("put", "bowl_yellow", {})]
+    assert steps("the right cup, my right, not yours, pick it up")[0] == "complete"
+
+
+def test_top_up_a_cup_with_milk_pours_the_milk() -> None:
+    assert steps("top up the red cup with a splash of milk")[1] == [
+        ("pick", "bottle", {}), ("pour", "cup_red", {"angle_deg": 30.0})]

@@ -1010,9 +1010,10 @@ class CommandFuser:
             # "set it down in the yellow bowl": down somewhere is a put
             draft = dataclasses.replace(draft, action="put")
             action = self.vocab.actions["put"]
-        if draft.said.lower().strip(",.!?").split()[:1] in (["fill"], ["fills"]) and \
+        if draft.said.lower().strip(",.!?").split()[:1] in (["fill"], ["fills"], ["top"]) and \
                 len(slots) == 2 and not slots[1].after_prep:
-            # "fill the bowl halfway with the milk": the milk goes into the bowl
+            # "fill the bowl halfway with the milk", "top up the cup with milk": the milk
+            # goes into the bowl
             slots = [slots[1], slots[0]]
             slots[1].after_prep = True
         tools = [s for s in slots if s.cls in action.tools and s.pronoun is None]

@@ -496,6 +496,14 @@ class _Reader:
                 self.notes.append(f"'{texts[i]}' was cut off")
                 i += 1  # "r-rub... rubbish": the word begun, then said whole (no "rub")
                 continue
+            if texts[i].endswith("ing") and i > 0 and (
+                    texts[i - 1] in ("been", "is", "was", "are", "were", "keeps")
+                    or texts[i - 1].endswith(("'s", "'re", "'m"))) and any(
+                    k == "action" for k, _ in (self._stem(texts[i]) or ()) + (
+                        lex.phrases.get((texts[i],), ()))):
+                self.notes.append(f"'{texts[i - 1]} {texts[i]}' tells what someone does")
+                i += 1  # "she's been picking at it": a story, no step
+                continue
             far = self._said_far_away(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
                 self.notes.append(f"'{' '.join(texts[i:i + far])}' says where or how it is")
@@ -703,8 +711,8 @@ class _Reader:
             return ""
         for k in range(i + 1, min(i + 9, len(texts))):
             if texts[k] in CONNECTORS or (_typed(texts[k], self.vocab) or ("", ""))[0] \
-                    == "action":
-                return ""
+                    == "action" or texts[k] in _STORY_SUBJECTS - _POSSESSIVES:
+                return ""  # (a new clause: "..., she's been picking at it")
             after = texts[k + 1:k + 3]
             aimed = (texts[k] == "at" and after and after[0] not in _AT_TIMES and not (
                 (_typed(after[-1], self.vocab) or ("", ""))[1] == "bin"
@@ -821,8 +829,18 @@ class _Reader:
         if not any(t.kind == "control" and t.value == "keep" for t in tokens):
             return tokens
         self.notes.append("the object is kept: its contents go")
+        k = next(n for n, t in enumerate(tokens) if (t.kind, t.value) == ("control", "keep"))
+        last_action = max((n for n, t in enumerate(tokens[:k]) if t.kind == "action"),
+                          default=None)
+        kept = set()
+        if last_action is not None:  # "..., but cup you keep", "..., keep the cup": kept
+            spans = _np_spans(tokens)
+            kept = {n for a, b in spans if (b == k and a > last_action + 1 and tokens[a - 1]
+                                            .kind != "prep") or (a == k + 1 and b == len(tokens))
+                    for n in range(a, b)}
         return [Token("action", "flush", t.word) if (t.kind, t.value) == ("action", "throw")
-                else t for t in tokens if (t.kind, t.value) != ("control", "keep")]
+                else t for n, t in enumerate(tokens)
+                if (t.kind, t.value) != ("control", "keep") and n not in kept]
 
     @staticmethod
     def _side_words(tokens: list[Token]) -> list[Token]:
@@ -1101,8 +1119,10 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
         if tok.kind == "action" and out:
             start = next((n for n in range(len(out) - 1, -1, -1) if out[n].kind == "action"),
                          None)
-            if start is not None and not any(t.kind in ("connector", "repair", "cancel")
-                                             for t in out[start:]):
+            negated = start is not None and start > 0 and out[start - 1].kind == "negation"
+            if start is not None and not negated and not any(
+                    t.kind in ("connector", "repair", "cancel") for t in out[start:]):
+                # (not "don't put it on the plate, put it in the bowl": the second is the step)
                 said = out[start + 1:]
                 nxt = tokens[k + 1] if k + 1 < len(tokens) else None
                 if out[start].value in _MOVES | {"pass"} and tok.value in _MOVES and \
