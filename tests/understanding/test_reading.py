@@ -1573,3 +1573,14 @@ def test_a_negated_step_then_the_step_meant() -> None:
 def test_top_up_a_cup_with_milk_pours_the_milk() -> None:
     assert steps("top up the red cup with a splash of milk")[1] == [
         ("pick", "bottle", {}), ("pour", "cup_red", {"angle_deg": 30.0})]
+
+
+def test_the_same_again_takes_the_place_of_it_and_a_new_place() -> None:
+    # "empty it ..., and do the same with the blue one": the blue cup, not a "blue bin"
+    said = fuse(words("empty it into the bin, and do the same with the blue cup"), [],
+                SCENE.objects, holding="cup_red")
+    assert [(s.action, s.object_id) for s in said.subcommands] == [
+        ("flush", None), ("pick", "cup_blue"), ("flush", None)]
+    # "... the same with the blue cup but into the yellow bowl": the new place
+    assert steps("pick up the red cup, pour it into the green bowl, then the same with the "
+                 "blue cup but into the yellow bowl")[1][-1] == ("pour", "bowl_yellow", {})

@@ -2233,7 +2233,13 @@ def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
     copied = next((k for k, t in enumerate(before) if t.kind == "connector" and
                    t.said == _REPEATED), len(before))
     steps = before[first_action:copied]
-    spans = _np_spans(steps)
+    # the object of the steps, not their place ("empty it into the bin, ... the same with
+    # the blue one": the blue one takes the place of "it", not of the bin)
+    spans = [sp for sp in _np_spans(steps) if steps[sp[0] - 1].kind != "prep"]
+    it_at = next((k for k, t in enumerate(steps) if t.kind == "it"), None)
+    if not spans and it_at is not None and (
+            not _np_spans(steps) or it_at < _np_spans(steps)[0][0]):
+        spans = [(it_at, it_at + 1)]
     if not spans:
         return [*before, Token("open", "repeat", tokens[at].word), *rest]
     s0, s1 = spans[0]
@@ -2245,6 +2251,18 @@ def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
         new_np = (new_np[:heads[0]] + old_cls[:1] + new_np[heads[0] + 1:] if heads
                   else new_np + old_cls[:1])
     template = [*steps[:s0], *new_np, *steps[s1:]]
+    after_np = rest[n1:]
+    if after_np and after_np[0].kind == "prep" and len(after_np) > 1 and \
+            after_np[1].kind in NP_KINDS:
+        # "... the same with the other one but into the small bowl": a new place
+        p1 = np_end(after_np, 1)
+        old_place = next((k for k, t in enumerate(template) if k > s0 + len(new_np) - 1
+                          and t.kind == "prep"), None)
+        if old_place is not None:
+            e = np_end(template, old_place + 1) if old_place + 1 < len(template) and \
+                template[old_place + 1].kind in NP_KINDS else old_place + 1
+            template = [*template[:old_place], *after_np[:p1], *template[e:]]
+            rest = [*rest[:n1], *after_np[p1:]]
     while len(template) > 2:  # "the same" is the main step, not the putting back
         last = max(k for k, t in enumerate(template) if t.kind == "action")
         after = template[last + 1:]
