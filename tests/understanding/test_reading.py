@@ -1584,3 +1584,9 @@ def test_the_same_again_takes_the_place_of_it_and_a_new_place() -> None:
     # "... the same with the blue cup but into the yellow bowl": the new place
     assert steps("pick up the red cup, pour it into the green bowl, then the same with the "
                  "blue cup but into the yellow bowl")[1][-1] == ("pour", "bowl_yellow", {})
+
+
+def test_the_one_after_then_is_a_step_of_its_own() -> None:
+    assert steps("give me the red cup, and then the one on the right too")[1] == [
+        ("pick", "cup_red", {}), ("pass", None, {}), ("pick", "cup_blue", {}),
+        ("pass", None, {})]

@@ -367,7 +367,7 @@ class CommandFuser:
             self._after_prep = False  # ("pour the milk in after it")
             self._last_kind = kind
             return
-        np_start = kind in ("pronoun", "colour", "class", "ordinal", "superlative") and (
+        np_start = kind in ("pronoun", "colour", "class", "ordinal", "superlative", "one") and (
             self._last_kind not in ("pronoun", "colour", "class", "ordinal", "superlative",
                                     "relation", "one"))
         if (np_start or kind in ("quantity", "amount")) and self._after_connector \
