@@ -1590,3 +1590,11 @@ def test_the_one_after_then_is_a_step_of_its_own() -> None:
     assert steps("give me the red cup, and then the one on the right too")[1] == [
         ("pick", "cup_red", {}), ("pass", None, {}), ("pick", "cup_blue", {}),
         ("pass", None, {})]
+
+
+def test_the_same_way_repeats_the_direction() -> None:
+    assert steps("push the bottle a bit to the left, and then the red cup the same way")[1] == [
+        ("push", "bottle", {"direction": "left", "distance_m": 0.05}),
+        ("push", "cup_red", {"direction": "left", "distance_m": 0.05})]
+    assert steps("gih meh de lil blue mug nah")[1] == [("pick", "cup_blue", {}),
+                                                       ("pass", None, {})]
