@@ -1598,3 +1598,8 @@ def test_the_same_way_repeats_the_direction() -> None:
         ("push", "cup_red", {"direction": "left", "distance_m": 0.05})]
     assert steps("gih meh de lil blue mug nah")[1] == [("pick", "cup_blue", {}),
                                                        ("pass", None, {})]
+
+
+def test_what_it_has_in_it_is_no_step() -> None:
+    assert steps("pick up the red cup, pour it out in the bin, it have old juice in it")[1] == [
+        ("pick", "cup_red", {}), ("flush", None, {})]

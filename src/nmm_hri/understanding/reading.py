@@ -745,8 +745,10 @@ class _Reader:
                      if self._says_what_it_is_like(n)}
         told = set()
         for clause, text in starts.items():
-            if clause <= first or (text not in _SUBJECTS and clause not in described) or \
-                    seconds.get(clause) in _REPORTING:
+            it_is = text == "it" and seconds.get(clause) in (
+                "has", "have", "had", "got", "is", "was", "looks", "smells")  # "it have juice"
+            if clause <= first or (text not in _SUBJECTS and clause not in described
+                                   and not it_is) or seconds.get(clause) in _REPORTING:
                 continue  # ("..., sorry, he says the cereal": his words, said for him)
             inside = [t for t in tokens if where(t) == clause]
             mine = text == "i" and (_typed(seconds.get(clause, ""), self.vocab) or ("", ""))[
