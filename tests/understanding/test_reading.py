@@ -1603,3 +1603,13 @@ def test_the_same_way_repeats_the_direction() -> None:
 def test_what_it_has_in_it_is_no_step() -> None:
     assert steps("pick up the red cup, pour it out in the bin, it have old juice in it")[1] == [
         ("pick", "cup_red", {}), ("flush", None, {})]
+
+
+def test_give_it_a_splash_pours_and_a_thing_towards_me_a_little_is_slid() -> None:
+    seq = fuse(words("give the green bowl a splash"), [], SCENE.objects, holding="bottle")
+    assert [(s.action, s.object_id, dict(s.metrics)) for s in seq.subcommands] == [
+        ("pour", "bowl_green", {"angle_deg": 30.0})]
+    assert steps("the red cup, towards me, a little")[1] == [
+        ("push", "cup_red", {"direction": "toward_user", "distance_m": 0.05})]
+    # ("the red cup, to me": handed over, as before)
+    assert steps("the red cup... to me")[1][-1] == ("pass", None, {})

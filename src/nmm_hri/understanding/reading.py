@@ -70,6 +70,7 @@ _COPULAS = frozenset(("is", "are", "was", "were", "be", "been", "gone", "got", "
                       "bit", "really", "quite", "a bit", "rather"))
 # "give the table a wipe": an action said as a noun after one of these makes "give" light
 _NOMINAL = frozenset(("a", "an", "another", "quick", "good", "little", "proper", "wee"))
+_POURED_AMOUNTS = frozenset(("a splash", "a drop", "a dash", "a drizzle", "a little splash"))
 _UNIT_GROUPS = frozenset(("degrees", "centimetres", "inches", "seconds", "passes"))
 _DIRECTIONS = frozenset(("left", "right", "away", "toward_user"))
 # cancels that, with a new object or place after them, correct instead ("actually no, in the
@@ -893,8 +894,16 @@ class _Reader:
         return out
 
     def _light_verbs(self, tokens: list[Token]) -> list[Token]:
-        """"give the table a wipe" is a wipe: the action said as a noun replaces "give"."""
+        """"give the table a wipe" is a wipe: the action said as a noun replaces "give";
+        "give the blue cup a splash" is a little poured into it."""
         for k, tok in enumerate(tokens):
+            if tok.kind == "quantity" and tok.said in _POURED_AMOUNTS and k >= 2 and \
+                    tokens[0].kind == "action" and tokens[0].word.text.lower().strip(
+                        ",.!?") in _LIGHT_VERBS and all(t.kind in NP_KINDS
+                                                        for t in tokens[1:k]):
+                self.notes.append(f"'{tokens[0].word.text} ... {tok.said}' is a pour")
+                return [Token("action", "pour", tokens[0].word),
+                        Token("prep", "into", tokens[1].word), *tokens[1:]]
             if tok.kind != "action" or k == 0:
                 continue
             pos = self._first_raw.get(id(tok.word))
@@ -2174,9 +2183,15 @@ def implied_action(tokens: list[Token], notes: list[str],
         and t.word.text.lower().strip(",.!?…-") == "me" for k, t in enumerate(segment))
     pour_amount = first_action is None and len(spans) == 1 and not target and any(
         t.kind == "quantity" and t.value in ("half", "full") for t in segment)
+    towards = any(t.kind == "control" and t.value == "toward_user" and split_tokens(
+        t.said or t.word.text)[:1] in (["towards"], ["toward"], ["closer"], ["nearer"])
+        for t in segment)  # "the grey one, towards me, a little": slid, not handed over
     if says_where_it_is:
         return tokens  # "water is in the left of the rubbish": no step is implied
-    if has_np and target:
+    if first_action is None and has_np and not target and towards and amount and len(
+            spans) == 1:
+        action = "push"
+    elif has_np and target:
         action = "pour" if amount else "put"
     elif has_np and (to_me or me_alone):
         action = "pass"  # "Bottle... me.": bring it to me
