@@ -1613,3 +1613,9 @@ def test_give_it_a_splash_pours_and_a_thing_towards_me_a_little_is_slid() -> Non
         ("push", "cup_red", {"direction": "toward_user", "distance_m": 0.05})]
     # ("the red cup, to me": handed over, as before)
     assert steps("the red cup... to me")[1][-1] == ("pass", None, {})
+
+
+def test_cockney_and_a_stop_right_there() -> None:
+    assert steps("right me old china, bung that rubbish in the bin for us")[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {})]
+    assert understand(words("stop! Stop right there"), SCENE.objects).stopped
