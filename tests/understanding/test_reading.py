@@ -1619,3 +1619,20 @@ def test_cockney_and_a_stop_right_there() -> None:
     assert steps("right me old china, bung that rubbish in the bin for us")[1] == [
         ("pick", "rubbish", {}), ("throw", None, {})]
     assert understand(words("stop! Stop right there"), SCENE.objects).stopped
+
+
+def test_put_that_there() -> None:
+    # Bolt's command: the thing pointed at, then the place pointed at
+    said = words("put that there", step=1.0)
+    rays = [*rays_at("cup_red", said[1].t_start, said[1].t_end),
+            *rays_at("plate", said[2].t_start, said[2].t_end)]
+    seq = fuse(said, rays, SCENE.objects)
+    assert [(s.action, s.object_id) for s in seq.subcommands] == [
+        ("pick", "cup_red"), ("put", "plate")], seq.reason
+    # no verb, pointing only ("that, please. there, please") reads the same
+    said = words("that, please. there, please", step=1.0)
+    rays = [*rays_at("cup_red", said[0].t_start, said[0].t_end),
+            *rays_at("plate", said[2].t_start, said[2].t_end)]
+    assert [(s.action, s.object_id) for s in fuse(said, rays, SCENE.objects).subcommands] == [
+        ("pick", "cup_red"), ("put", "plate")]
+    assert kinds("hand me that there cup") == ["action:pass", "pronoun:that", "class:cup"]

@@ -320,6 +320,10 @@ class CommandFuser:
             return not (draft.near or "direction" in draft.metrics or len(draft.slots) >= 2)
         if role == "target" and not draft.slots:
             return True
+        if role == "target" and len(draft.slots) == 1 and not draft.it and not draft.back and \
+                not draft.slots[0].after_prep and self.holding is None and not any(
+                d.action == "pick" for d in self._drafts[:-1]):
+            return True  # "put that ... there": the thing said, where it goes still coming
         # the action's main metric (a pour's angle, a wipe's passes) not said yet
         main = next((m for m in UNIT_METRIC.values() if m in action.defaults), None)
         return main is not None and main not in draft.metrics

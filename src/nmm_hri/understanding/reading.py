@@ -505,6 +505,16 @@ class _Reader:
                 self.notes.append(f"'{texts[i - 1]} {texts[i]}' tells what someone does")
                 i += 1  # "she's been picking at it": a story, no step
                 continue
+            if texts[i:i + 2] in (["that", "there"], ["this", "here"], ["that", "here"]) and (
+                    i + 2 == len(texts) or ((_typed(texts[i + 2], self.vocab) or ("", ""))[0]
+                                            not in ("class", "colour")
+                                            and texts[i + 2] not in ("one", "un", "yin"))):
+                # "put that there": the thing, then the place (Bolt's command), not the
+                # dialect "that there cup"
+                out += [Token("pronoun", texts[i], word),
+                        Token("pronoun", texts[i + 1], self.raw[i + 1].word)]
+                i += 2
+                continue
             far = self._said_far_away(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
                 self.notes.append(f"'{' '.join(texts[i:i + far])}' says where or how it is")
@@ -1165,7 +1175,9 @@ def collapse_restarts(tokens: list[Token]) -> list[Token]:
         out.append(tok)
         # a repeated pair: "pick this, pick this cup"
         if (len(out) >= 4 and _same(out[-1], out[-3]) and _same(out[-2], out[-4])
-                and out[-4].kind in NP_KINDS | {"action"}):
+                and out[-4].kind in NP_KINDS | {"action"}
+                and not (out[-1].kind == out[-2].kind == "pronoun")):  # ("that there, that
+            # there": each pointed at something else)
             del out[-2:]
     return out
 
@@ -2186,8 +2198,23 @@ def implied_action(tokens: list[Token], notes: list[str],
     towards = any(t.kind == "control" and t.value == "toward_user" and split_tokens(
         t.said or t.word.text)[:1] in (["towards"], ["toward"], ["closer"], ["nearer"])
         for t in segment)  # "the grey one, towards me, a little": slid, not handed over
+    kinds = [(t.kind, t.value) for t in tokens if t.kind not in ("one", "colour", "class")
+             or (t.kind, t.value) != ("class", "bin")]
+    pairs = first_action is None and len(kinds) >= 2 and len(kinds) % 2 == 0 and all(
+        kinds[k][0] == "pronoun" and kinds[k][1] in ("this", "that") and
+        kinds[k + 1] == ("pronoun", "there") for k in range(0, len(kinds), 2))
     if says_where_it_is:
         return tokens  # "water is in the left of the rubbish": no step is implied
+    if pairs:
+        # "that@cup_left there@bowl_big, that@cup_right there@bowl_small": pointed, each
+        # thing and then its place
+        out: list[Token] = []
+        for tok in tokens:
+            if tok.kind == "pronoun" and tok.value in ("this", "that") and out:
+                out.append(Token("connector", "and", tok.word))
+            out.append(tok)
+        notes.append("no action said: each thing pointed at, then its place: put")
+        return [Token("action", "put", first), *out]
     if first_action is None and has_np and not target and towards and amount and len(
             spans) == 1:
         action = "push"
