@@ -1636,3 +1636,10 @@ def test_put_that_there() -> None:
     assert [(s.action, s.object_id) for s in fuse(said, rays, SCENE.objects).subcommands] == [
         ("pick", "cup_red"), ("put", "plate")]
     assert kinds("hand me that there cup") == ["action:pass", "pronoun:that", "class:cup"]
+
+
+def test_the_same_place_said_again_as_it() -> None:
+    assert steps("wipe the plate, then put the red cup on it, then the blue one on it as "
+                 "well")[1] == [("clean", "plate", {}), ("pick", "cup_red", {}),
+                                ("put", "plate", {}), ("pick", "cup_blue", {}),
+                                ("put", "plate", {})]

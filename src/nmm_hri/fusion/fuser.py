@@ -178,6 +178,7 @@ class CommandFuser:
         self._used: set[int] = set()
         self._dropped: set[int] = set()
         self._previous: _Draft | None = None  # the draft resolved before this one
+        self._previous_target: str | None = None  # ... and the place its steps used
         self._last_place: _Slot | None = None  # ... and the last place a step named
         self._place_filled = False  # the draft being resolved took that place
         self._reset()
@@ -759,6 +760,7 @@ class CommandFuser:
         last_step: list[tuple[str, str | None, tuple[tuple[str, ParamValue], ...]]] = []
         self._chosen = []
         self._previous = None
+        self._previous_target = None
         self._last_place = None
         wiped: str | None = None  # the object the step before wiped
         for draft in self._drafts:
@@ -774,6 +776,9 @@ class CommandFuser:
             wiped = next((sub.object_id for sub, _, _ in resolved if sub.object_id and
                           self.vocab.actions[sub.action].object_role == "area"), None)
             self._previous = draft
+            self._previous_target = next(
+                (sub.object_id for sub, _, _ in reversed(resolved) if sub.object_id and
+                 self.vocab.actions[sub.action].object_role == "target"), None)
             self._last_place = next((s for s in reversed(draft.slots) if s.after_prep and
                                      s.said), self._last_place)
             self._chosen.extend(sub.object_id for sub, _, _ in resolved if sub.object_id)
@@ -989,9 +994,15 @@ class CommandFuser:
             self._place_filled = True
         if draft.place_back and len(slots) == 1 and previous is not None \
                 and action.object_role == "target":
-            # "push the plate away and then put the bottle on it": on what the step before moved
+            # "push the plate away and then put the bottle on it": on what the step before
+            # moved; "put the red cup on it, then the blue one on it as well": the same place
             said_before = [s for s in previous.slots if s.said]
-            if said_before:
+            placed = next((o for o in self.objects if o.id == self._previous_target), None)
+            like = bool(said_before) and slots[0].cls in (None, said_before[0].cls)
+            if previous.place_back and draft.again_of is previous and placed is not None and \
+                    like:  # (not "..., and a bit of milk in it": in the cup just put there)
+                slots = [slots[0], _Slot(cls=placed.cls, colour=placed.colour, after_prep=True)]
+            elif said_before:
                 slots = [slots[0], said_before[-1]]
                 self._dropped.add(id(said_before[-1]))
         if not slots and draft.it and action.object_role in ("grasp", "contact", "area") and \
