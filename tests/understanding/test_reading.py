@@ -1643,3 +1643,15 @@ def test_the_same_place_said_again_as_it() -> None:
                  "well")[1] == [("clean", "plate", {}), ("pick", "cup_red", {}),
                                 ("put", "plate", {}), ("pick", "cup_blue", {}),
                                 ("put", "plate", {})]
+
+
+def test_verbless_places_a_shared_place_and_home_last() -> None:
+    assert steps("red cup to green bowl, blue cup to yellow bowl")[1] == [
+        ("pick", "cup_red", {}), ("put", "bowl_green", {}), ("pick", "cup_blue", {}),
+        ("put", "bowl_yellow", {})]
+    assert steps("put the red cup and the blue cup on the plate")[1] == [
+        ("pick", "cup_red", {}), ("put", "plate", {}), ("pick", "cup_blue", {}),
+        ("put", "plate", {})]
+    assert steps("first the red cup onto the plate, then the blue one, finally go back "
+                 "home")[1][-1] == ("home", None, {})
+    assert steps("red cup to me")[1] == [("pick", "cup_red", {}), ("pass", None, {})]

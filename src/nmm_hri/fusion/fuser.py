@@ -501,7 +501,9 @@ class CommandFuser:
             if tok.kind == "connector":
                 return False
             if tok.kind == "action":
-                return True
+                action = self.vocab.actions[tok.value]
+                # ("then the green one, finally go back home": home takes no object)
+                return action.object_role != "none" or action.needs_held
         return False
 
     def _listed_step(self) -> bool:

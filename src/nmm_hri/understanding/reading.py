@@ -2151,8 +2151,21 @@ def _said_alone(tokens: Sequence[Token], k: int) -> bool:
     return before and after
 
 
+def _to_places(tokens: list[Token], words: Sequence[Word]) -> list[Token]:
+    """"red cup to green bowl, blue cup to yellow bowl": with no action said, a "to" before
+    a thing (not "to me") names where the thing before it goes."""
+    spans = _np_spans(tokens)
+    out = list(tokens)
+    for a, _ in reversed(spans[1:]):
+        k = _index_of(tokens[a].word, words)
+        if k is not None and k > 0 and words[k - 1].text.lower().strip(",.!?") == "to" and \
+                tokens[a - 1].kind in NP_KINDS and tokens[a].kind in ("colour", "class"):
+            out.insert(a, Token("prep", "in", words[k - 1]))
+    return out
+
+
 def implied_action(tokens: list[Token], notes: list[str],
-                   says_where_it_is: bool = False) -> list[Token]:
+                   says_where_it_is: bool = False, words: Sequence[Word] = ()) -> list[Token]:
     """No action said: "the red cup in the green bowl" is a put ("... halfway" a pour),
     "red cup to me" a hand-over. Anything else stays without an action (a question), and
     so does a place said after "is" ("the water is on the left of the rubbish": where
@@ -2169,6 +2182,8 @@ def implied_action(tokens: list[Token], notes: list[str],
         segment = tokens[:end]
     else:
         segment = tokens
+    if first_action is None and words and not any(t.kind == "prep" for t in tokens):
+        tokens = segment = _to_places(tokens, words)
     if first_action is None:
         # "that@rubbish, bin": the thing pointed at, then where it goes (not "that bin")
         for k in range(len(tokens) - 1):
@@ -2252,6 +2267,24 @@ def implied_action(tokens: list[Token], notes: list[str],
         return tokens
     notes.append(f"no action said: read as {action}")
     return [Token("action", action, first), *tokens]
+
+
+def shared_place(tokens: list[Token], notes: list[str]) -> list[Token]:
+    """"the green, then the blue, in the grey": one place said after a list of things is
+    where each of them goes."""
+    if len(tokens) < 6 or (tokens[0].kind, tokens[0].value) not in (("action", "put"),
+                                                                     ("action", "pour")):
+        return tokens
+    spans = _np_spans(tokens)
+    if len(spans) != 3 or spans[0][0] != 1:
+        return tokens
+    (a0, a1), (b0, b1), (c0, c1) = spans
+    between = tokens[a1:b0]
+    if not between or any(t.kind != "connector" for t in between) or b1 != c0 - 1 or \
+            tokens[b1].kind != "prep" or c1 != len(tokens):
+        return tokens
+    notes.append("one place for each thing said before it")
+    return [*tokens[:a1], *tokens[b1:c1], *tokens[a1:]]
 
 
 def repeat_steps(tokens: list[Token], notes: list[str]) -> list[Token]:
@@ -2436,7 +2469,8 @@ def understand(words: Sequence[Word], objects: Sequence[SceneObject] = (),
     tokens = put_back_where_it_was(tokens, reader.notes)
     tokens = empty_after_pour(restated_object(restated_place(tokens, reader.notes),
                                               reader.notes), reader.notes)
-    tokens = implied_action(tokens, reader.notes, reader.says_where_it_is())
+    tokens = shared_place(implied_action(tokens, reader.notes, reader.says_where_it_is(),
+                                         words), reader.notes)
     tokens = wanted_restated(repeat_steps(postposed_same(tokens, reader.notes), reader.notes),
                              reader.notes)
     tokens = set_down_by_my_hand(tokens, reader.notes)
