@@ -1655,3 +1655,23 @@ def test_verbless_places_a_shared_place_and_home_last() -> None:
     assert steps("first the red cup onto the plate, then the blue one, finally go back "
                  "home")[1][-1] == ("home", None, {})
     assert steps("red cup to me")[1] == [("pick", "cup_red", {}), ("pass", None, {})]
+
+
+def test_the_blue_one_after_a_place_is_the_kind_moved_before() -> None:
+    # the kitchen of the corpus has a blue towel and no blue plate: "the blue one" is a cup,
+    # the kind of thing moved before it
+    import json
+
+    from nmm_hri.bench.language import CORPUS_DIR, compile_item
+    from nmm_hri.pipeline import interpret_as_live
+    from nmm_hri.session.format import loads_session
+
+    scenes = json.loads((CORPUS_DIR / "scenes.json").read_text())["scenes"]
+    item = {"id": "x", "category": "sequences", "scene": "kitchen", "holding": None,
+            "say": "pick up the red cup, put it on the plate, then the blue one an' all, put "
+                   "that on the plate too", "expect": "clarify"}
+    session = loads_session(json.dumps(compile_item(item, scenes)))
+    outcome = interpret_as_live(session.words, session.rays, session.scene)
+    assert outcome.intention is not None, outcome.reason
+    assert [(s.action, s.object_id) for s in outcome.intention.steps] == [
+        ("pick", "cup_red"), ("put", "plate"), ("pick", "cup_blue"), ("put", "plate")]

@@ -1341,6 +1341,16 @@ class CommandFuser:
             found = self._resolve_slot(inherited, exclude, picked)
             if found.object_id is not None or found.candidates:
                 return found
+            # "put it on the plate, then the blue one": no blue plate, so the kind of thing
+            # this command moved before
+            kinds = {o.id: o.cls for o in self.objects}
+            for cls in dict.fromkeys(kinds.get(i) for i in reversed(self._chosen)):
+                if cls is None or cls == slot.one_cls:
+                    continue
+                found = self._resolve_slot(dataclasses.replace(slot, cls=cls, one_cls=None),
+                                           exclude, picked)
+                if found.object_id is not None and not found.problem:
+                    return found
         cands = [o for o in self.objects if o.id != exclude]
         if picked and slot.cls is None and slot.pronoun is None:
             cands = [o for o in cands if not self._is(o.id, "fixed")]
