@@ -1344,7 +1344,8 @@ class CommandFuser:
             # "put it on the plate, then the blue one": no blue plate, so the kind of thing
             # this command moved before
             kinds = {o.id: o.cls for o in self.objects}
-            for cls in dict.fromkeys(kinds.get(i) for i in reversed(self._chosen)):
+            moved = [*reversed(self._chosen), *([self.holding] if self.holding else [])]
+            for cls in dict.fromkeys(kinds.get(i) for i in moved):
                 if cls is None or cls == slot.one_cls:
                     continue
                 found = self._resolve_slot(dataclasses.replace(slot, cls=cls, one_cls=None),
