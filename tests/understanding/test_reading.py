@@ -1675,3 +1675,13 @@ def test_the_blue_one_after_a_place_is_the_kind_moved_before() -> None:
     assert outcome.intention is not None, outcome.reason
     assert [(s.action, s.object_id) for s in outcome.intention.steps] == [
         ("pick", "cup_red"), ("put", "plate"), ("pick", "cup_blue"), ("put", "plate")]
+
+
+def test_her_no_in_a_statement_after_the_command() -> None:
+    # Pidgin "mama no like dirty": her "no" is in what she likes, no change of the command
+    assert steps("throw the rubbish away, then clean the table, mama no like dirty")[1] == [
+        ("pick", "rubbish", {}), ("throw", None, {}), ("clean", None, {})]
+    assert steps("give mama the red cup, mama no like the blue one")[1][0] == (
+        "pick", "cup_red", {})
+    # ... but "she no want am" calls the command off
+    assert understand(words("give mama the red cup, she no want am"), SCENE.objects).cancelled

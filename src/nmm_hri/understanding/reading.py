@@ -764,8 +764,14 @@ class _Reader:
             inside = [t for t in tokens if where(t) == clause]
             mine = text == "i" and (_typed(seconds.get(clause, ""), self.vocab) or ("", ""))[
                 0] == "action" and [t.kind for t in inside] == ["action"]  # "..., I clean"
-            if mine or not any(t.kind in ("action", "repair", "cancel", "negation", "quantity",
-                                          "amount", "control") for t in inside):
+            said_no = seconds.get(clause) in ("no", "nuh", "na") and text in _SUBJECTS and \
+                not any(self.clause[n] == clause and r.text in ("want", "wants", "wan", "need",
+                                                                "needs")
+                        and self.raw[n - 1].text in ("no", "nuh", "na")
+                        for n, r in enumerate(self.raw) if n > 0)  # ("she no want it": off)
+            kinds = ("action", "cancel", "negation", "quantity", "amount", "control") + (
+                () if said_no else ("repair",))  # ("..., mama no like dirty": her "no")
+            if mine or not any(t.kind in kinds for t in inside):
                 told.add(clause)
         if not told:
             return tokens
