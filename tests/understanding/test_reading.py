@@ -1685,3 +1685,10 @@ def test_her_no_in_a_statement_after_the_command() -> None:
         "pick", "cup_red", {})
     # ... but "she no want am" calls the command off
     assert understand(words("give mama the red cup, she no want am"), SCENE.objects).cancelled
+
+
+def test_the_other_way_is_the_opposite_direction() -> None:
+    assert steps("push the blue cup to my right, and the red one the other way")[1] == [
+        ("push", "cup_blue", {"direction": "right"}), ("push", "cup_red", {"direction": "left"})]
+    assert steps("push the plate away from me, the other way")[1] == [
+        ("push", "plate", {"direction": "toward_user"})]

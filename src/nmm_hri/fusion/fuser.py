@@ -94,6 +94,9 @@ class FusionConfig:
     max_words: int = 120
 
 
+_OPPOSITE = {"left": "right", "right": "left", "away": "toward_user", "toward_user": "away"}
+
+
 @dataclass
 class _Slot:
     pronoun: str | None = None
@@ -704,6 +707,19 @@ class CommandFuser:
                 last.order in ("first", "second", "third", "fourth", "fifth", "sixth"):
             last.from_right = group in ("right", "from_right")  # "... from the right"
             draft.words.append(token)
+            return
+        if group == "opposite":  # "..., and the red one the other way"
+            for later in self.reading.tokens[self._index + 1:]:
+                if later.kind in ("action", "connector"):
+                    break
+                if later.kind == "control" and later.value in _DIRECTION_GROUPS:
+                    return  # "... the other way, I mean towards me": said outright
+            before = draft if "direction" in draft.metrics else draft.again_of or (
+                self._drafts[-2] if len(self._drafts) > 1 else None)  # ("left, the other way")
+            said = before.metrics.get("direction") if before is not None else None
+            if isinstance(said, str) and said in _OPPOSITE:
+                draft.metrics["direction"] = _OPPOSITE[said]
+                draft.words.append(token)
             return
         if group in ("slow", "fast"):
             draft.metrics["speed"] = group

@@ -1302,7 +1302,8 @@ def _apply_repair(before: list[Token], repair: list[Token], notes: list[str],
         notes.append("the direction was corrected")
         if last is None:
             return before + repair
-        return before[:last] + [first] + before[last + 1:] + content[1:]
+        after = [t for t in before[last + 1:] if (t.kind, t.value) != ("control", "opposite")]
+        return before[:last] + [first] + after + content[1:]  # ("the other way, I mean ...")
     if first.kind in NP_KINDS:
         spans = _np_spans(before)
         content = [t for t in repair if t.kind != "connector"]  # ("the red cup, on the plate")
