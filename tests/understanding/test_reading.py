@@ -1692,3 +1692,20 @@ def test_the_other_way_is_the_opposite_direction() -> None:
         ("push", "cup_blue", {"direction": "right"}), ("push", "cup_red", {"direction": "left"})]
     assert steps("push the plate away from me, the other way")[1] == [
         ("push", "plate", {"direction": "toward_user"})]
+
+
+def test_the_towel_is_wiped_with_never_wiped_and_my_own_wipe_is_no_step() -> None:
+    assert steps("wash the towel in the machine")[0] == "clarify"
+    assert steps("the towel, give me, I clean with it")[1] == [("pick", "towel", {}),
+                                                             ("pass", None, {})]
+
+
+def test_a_step_with_its_own_direction_takes_no_amount_from_the_one_before() -> None:
+    assert steps("push the bottle to the left a bit and then the blue cup towards me")[1] == [
+        ("push", "bottle", {"direction": "left", "distance_m": 0.05}),
+        ("push", "cup_blue", {"direction": "toward_user"})]
+
+
+def test_an_amount_of_no_step_is_asked_about() -> None:
+    seq = fuse(words("give the blue cup about a third"), [], SCENE.objects, holding="bottle")
+    assert seq.status is FusionStatus.CLARIFY

@@ -1062,7 +1062,11 @@ class CommandFuser:
         metrics = dict(draft.metrics)
         if draft.again_of is not None and draft.again_of.action == draft.action:
             # "nudge the small bowl a little toward me, and the big one too": the same way
-            metrics = {**draft.again_of.metrics, **metrics}
+            # (not "... left a bit and then the blue cup towards me": a way of its own)
+            inherited = dict(draft.again_of.metrics)
+            if "direction" in metrics and metrics["direction"] != inherited.get("direction"):
+                inherited = {}
+            metrics = {**inherited, **metrics}
             if not draft.quantities:
                 draft = dataclasses.replace(draft, quantities=list(draft.again_of.quantities))
         unpointed = [s for s in slots if s.pronoun and not (
@@ -1272,6 +1276,12 @@ class CommandFuser:
         if action.object_role == "area" and res.problem and main.cls in (None, "table") and \
                 main.colour is None and main.superlative is None and main.order is None:
             res = _Resolved(None, res.candidates, "")  # "clean here": the table itself
+        tool = next((o for o in self.objects if o.id == res.object_id and o.cls in action.tools),
+                    None)
+        if action.object_role == "area" and tool is not None:
+            # "wash the towel in the machine": it wipes with the towel, it cannot wipe the towel
+            res = _Resolved(None, res.candidates, f"I {draft.action} with the {tool.cls}: what "
+                                                  f"should I {draft.action}?")
         out.append((self._sub(draft.action, main, res, metrics, draft.words), res.problem,
                     res.candidates))
         return out

@@ -722,8 +722,9 @@ class _Reader:
             return ""
         for k in range(i + 1, min(i + 9, len(texts))):
             if texts[k] in CONNECTORS or (_typed(texts[k], self.vocab) or ("", ""))[0] \
-                    == "action" or texts[k] in _STORY_SUBJECTS - _POSSESSIVES:
-                return ""  # (a new clause: "..., she's been picking at it")
+                    == "action" or texts[k] in _STORY_SUBJECTS - _POSSESSIVES or \
+                    texts[k] in ("it's", "that's"):
+                return ""  # (a new clause: "..., she's been picking at it", "it's doing me")
             after = texts[k + 1:k + 3]
             aimed = (texts[k] == "at" and after and after[0] not in _AT_TIMES and not (
                 (_typed(after[-1], self.vocab) or ("", ""))[1] == "bin"
@@ -762,8 +763,13 @@ class _Reader:
                                    and not it_is) or seconds.get(clause) in _REPORTING:
                 continue  # ("..., sorry, he says the cereal": his words, said for him)
             inside = [t for t in tokens if where(t) == clause]
-            mine = text == "i" and (_typed(seconds.get(clause, ""), self.vocab) or ("", ""))[
-                0] == "action" and [t.kind for t in inside] == ["action"]  # "..., I clean"
+            mine = text == "i" and [t.kind for t in inside if t.kind not in (
+                "it", "pronoun")] == ["action"] and (
+                (_typed(seconds.get(clause, ""), self.vocab) or ("", ""))[0] == "action"
+                or (seconds.get(clause) in ("need", "want", "have", "will", "can", "must")
+                    and not any(t.kind == "action" and seconds.get(clause) in split_tokens(
+                        f"{t.word.text} {t.said}") for t in inside)))  # (not "I want it")
+            # ("..., I clean", "..., I clean with it", "..., I need to clean here")
             said_no = seconds.get(clause) in ("no", "nuh", "na") and text in _SUBJECTS and \
                 not any(self.clause[n] == clause and r.text in ("want", "wants", "wan", "need",
                                                                 "needs")
