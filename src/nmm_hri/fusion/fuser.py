@@ -1064,10 +1064,10 @@ class CommandFuser:
             # "nudge the small bowl a little toward me, and the big one too": the same way
             # (not "... left a bit and then the blue cup towards me": a way of its own)
             inherited = dict(draft.again_of.metrics)
-            if "direction" in metrics and metrics["direction"] != inherited.get("direction"):
-                inherited = {}
-            metrics = {**inherited, **metrics}
-            if not draft.quantities:
+            own_way = "direction" in metrics and metrics["direction"] != inherited.get(
+                "direction")
+            metrics = {**({} if own_way else inherited), **metrics}
+            if not draft.quantities and not own_way:
                 draft = dataclasses.replace(draft, quantities=list(draft.again_of.quantities))
         unpointed = [s for s in slots if s.pronoun and not (
             s.cls or s.colour or s.relation or s.order or s.superlative) and s.t_start
