@@ -1709,3 +1709,15 @@ def test_a_step_with_its_own_direction_takes_no_amount_from_the_one_before() -> 
 def test_an_amount_of_no_step_is_asked_about() -> None:
     seq = fuse(words("give the blue cup about a third"), [], SCENE.objects, holding="bottle")
     assert seq.status is FusionStatus.CLARIFY
+
+
+def test_odd_amounts_and_what_we_do_ourselves() -> None:
+    assert steps("shove the red cup a tiddly bit to the left")[1] == [
+        ("push", "cup_red", {"direction": "left", "distance_m": 0.05})]
+    assert steps("push the plate small, let it come towards me")[1] == [
+        ("push", "plate", {"direction": "toward_user", "distance_m": 0.05})]
+    seq = fuse(words("tip it out into the bin, we'll wash the cup after"), [], SCENE.objects,
+               holding="cup_red")
+    assert [s.action for s in seq.subcommands] == ["flush"]
+    assert steps("clear the rubbish off the table, please")[1] == [("pick", "rubbish", {}),
+                                                                   ("throw", None, {})]

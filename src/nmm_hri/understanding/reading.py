@@ -478,7 +478,7 @@ class _Reader:
                 i += 1  # "Towards me. Bit.": a bit, said on its own
                 continue
             if word.text.lower().strip(",.!?") == "tak" and (
-                    i == len(texts) - 1 or word.text.rstrip().endswith("?")):
+                    i == len(texts) - 1 or word.text.rstrip().endswith(("?", ",", "."))):
                 i += 1  # "..., red kubek, tak?": Polish "yes", a tag (else Scots "take")
                 continue
             if texts[i:i + 2] == ["make", "it"] and i + 2 < len(texts) and \
@@ -514,6 +514,15 @@ class _Reader:
                 out += [Token("pronoun", texts[i], word),
                         Token("pronoun", texts[i + 1], self.raw[i + 1].word)]
                 i += 2
+                continue
+            if texts[i] == "small" and out and out[-1].kind in ("class", "one", "pronoun") and \
+                    texts[i - 1] not in _DETERMINERS and texts[i + 1:i + 2] != ["small"] and \
+                    any((t.kind, t.value) == ("action", "push") for t in out) and (
+                        i + 1 == len(texts) or (
+                            (_typed(texts[i + 1], self.vocab) or ("", ""))[0] != "class"
+                            and texts[i + 1] != "one")):
+                out.append(Token("quantity", "little", word, said="small"))
+                i += 1  # "push the plate small": a little (West African, Ghanaian English)
                 continue
             far = self._said_far_away(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
@@ -777,7 +786,12 @@ class _Reader:
                         for n, r in enumerate(self.raw) if n > 0)  # ("she no want it": off)
             kinds = ("action", "cancel", "negation", "quantity", "amount", "control") + (
                 () if said_no else ("repair",))  # ("..., mama no like dirty": her "no")
-            if mine or not any(t.kind in kinds for t in inside):
+            second = seconds.get(clause, "")
+            ours = text in ("we'll", "we") and (
+                (_typed(second, self.vocab) or ("", ""))[0] == "action" or any(
+                    k == "action" for k, _ in self.lex.phrases.get((second,), ())))
+            # ("..., we'll wash the cup after": their own job)
+            if mine or ours or not any(t.kind in kinds for t in inside):
                 told.add(clause)
         if not told:
             return tokens
