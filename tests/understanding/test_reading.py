@@ -1721,3 +1721,12 @@ def test_odd_amounts_and_what_we_do_ourselves() -> None:
     assert [s.action for s in seq.subcommands] == ["flush"]
     assert steps("clear the rubbish off the table, please")[1] == [("pick", "rubbish", {}),
                                                                    ("throw", None, {})]
+
+
+def test_un_po_is_a_little_and_i_need_to_clean_is_mine() -> None:
+    seq = fuse(words("pour in the green bowl un po', not too much"), [], SCENE.objects,
+               holding="bottle")
+    assert [(s.action, dict(s.metrics)) for s in seq.subcommands] == [
+        ("pour", {"angle_deg": 30.0})]
+    assert steps("push the bottle away, far, I need to clean here")[1] == [
+        ("push", "bottle", {"direction": "away", "distance_m": 0.2})]

@@ -125,8 +125,12 @@ def _raw_tokens(words: Sequence[Word], vocab: Vocabulary,
     it is left out; "t'table" (Yorkshire) is "the table"; a dialect spelling becomes the
     words it stands for (lexicon [respell]: "inna di bowl" -> "into the bowl")."""
     out: list[_Raw] = []
-    for w in words:
+    for n, w in enumerate(words):
         said = _unstammered(w.text.strip())
+        if said.lower() == "un" and n + 1 < len(words) and words[n + 1].text.lower().startswith(
+                ("po", "peu")):
+            out.append(_Raw("un", w))  # "un po'", "un peu": a little (not the dialect "un")
+            continue
         if said.endswith("-") and said[:-1].isalpha() and len(said) <= 5 and \
                 _typed(said[:-1].lower(), vocab) is None and said[:-1].lower() not in CONNECTORS:
             continue
@@ -772,12 +776,14 @@ class _Reader:
                                    and not it_is) or seconds.get(clause) in _REPORTING:
                 continue  # ("..., sorry, he says the cereal": his words, said for him)
             inside = [t for t in tokens if where(t) == clause]
-            mine = text == "i" and [t.kind for t in inside if t.kind not in (
-                "it", "pronoun")] == ["action"] and (
-                (_typed(seconds.get(clause, ""), self.vocab) or ("", ""))[0] == "action"
-                or (seconds.get(clause) in ("need", "want", "have", "will", "can", "must")
-                    and not any(t.kind == "action" and seconds.get(clause) in split_tokens(
-                        f"{t.word.text} {t.said}") for t in inside)))  # (not "I want it")
+            second_word = seconds.get(clause, "")
+            acts = [t for t in inside if t.kind == "action"
+                    and second_word not in split_tokens(t.said or "")]  # (not "i need" itself)
+            mine = text == "i" and len(acts) == 1 and all(
+                t.kind in ("it", "pronoun", "action") for t in inside) and (
+                (_typed(second_word, self.vocab) or ("", ""))[0] == "action"
+                or (second_word in ("need", "want", "have", "will", "can", "must")
+                    and acts[0].word.text.lower().strip(",.!?") != second_word))
             # ("..., I clean", "..., I clean with it", "..., I need to clean here")
             said_no = seconds.get(clause) in ("no", "nuh", "na") and text in _SUBJECTS and \
                 not any(self.clause[n] == clause and r.text in ("want", "wants", "wan", "need",
