@@ -1730,3 +1730,11 @@ def test_un_po_is_a_little_and_i_need_to_clean_is_mine() -> None:
         ("pour", {"angle_deg": 30.0})]
     assert steps("push the bottle away, far, I need to clean here")[1] == [
         ("push", "bottle", {"direction": "away", "distance_m": 0.2})]
+
+
+def test_convey_takes_it_where_it_is_said_to_go() -> None:
+    assert steps("kindly convey the refuse to the dustbin")[1] == [("pick", "rubbish", {}),
+                                                                  ("throw", None, {})]
+    assert steps("convey the red cup to me, if you would")[1] == [("pick", "cup_red", {}),
+                                                                 ("pass", None, {})]
+    assert steps("limpar the plate, bem")[1] == [("clean", "plate", {})]
