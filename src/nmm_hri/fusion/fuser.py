@@ -95,6 +95,10 @@ class FusionConfig:
 
 
 _OPPOSITE = {"left": "right", "right": "left", "away": "toward_user", "toward_user": "away"}
+# "move it over here" slides it (a push); "bung it over here" lifts it and brings it
+_SLIDING_VERBS = frozenset(("move", "slide", "shift", "push", "nudge", "scoot", "budge", "drag"))
+# "chuck it in the yellow bowl" puts the thing itself in ("dump it in" pours it out)
+_TOSSING_VERBS = frozenset(("chuck", "throw", "toss", "lob", "bung", "fling"))
 
 
 @dataclass
@@ -142,6 +146,11 @@ class _Draft:
     said: str = ""  # the words its action was read from, as repaired ("full up" -> "fill up")
     pre: _Slot | None = None  # an object said before the action ("the red cup, pick it up")
     to_here: bool = False  # "... over here": towards the person, said as a place
+
+
+def _verb_said(draft: _Draft) -> str:
+    """The first word the draft's action was read from ("chuck" of "chuck it in")."""
+    return next(iter(split_tokens(draft.said)), "")
 
 
 @dataclass(frozen=True)
@@ -817,7 +826,7 @@ class CommandFuser:
                     previous_grasp = sub.object_id
         subs = self._without_tool_picks(subs)
         half = len(subs) // 2
-        said = {t for w in self._transcript for t in split_tokens(w.text)}
+        said = {t for w in self._transcript for t in split_tokens(w.text)}  # every word heard
         if half >= 2 and len(subs) == 2 * half and not said & {"again", "twice", "more"} and \
                 [(s.action, s.object_id, s.metrics) for s in subs[:half]] == [
                     (s.action, s.object_id, s.metrics) for s in subs[half:]]:
@@ -825,7 +834,7 @@ class CommandFuser:
             # already? pick up the cup and put it on the plate": the command said twice
         # "bring that over to me and set it down": the hand-over sets it down itself (not
         # "hand it to me, then put it back": that asks for something else)
-        said_back = any("back" in split_tokens(w.text) for w in self._transcript)
+        said_back = "back" in said
         subs = [sub for k, sub in enumerate(subs) if not (
             k > 0 and sub.action == "put_down" and sub.object_id is None and not said_back
             and subs[k - 1].action == "pass")]
@@ -1108,9 +1117,8 @@ class CommandFuser:
             for k, slot in enumerate(slots):
                 if slot.cls is None and k < len(before) and before[k].cls is not None:
                     slot.one_cls = before[k].cls
-        here = metrics.get("direction") == "toward_user" and draft.to_here and split_tokens(
-            draft.said)[:1] not in (["move"], ["slide"], ["shift"], ["push"], ["nudge"],
-                                    ["scoot"], ["budge"], ["drag"])
+        here = metrics.get("direction") == "toward_user" and draft.to_here and \
+            _verb_said(draft) not in _SLIDING_VERBS
         if (action.object_role == "target" and "direction" in metrics and len(slots) == 1
                 and "angle_deg" not in action.defaults):
             # "move the plate closer to me": a put with a direction and no target is a push;
@@ -1176,8 +1184,7 @@ class CommandFuser:
                 moved = first_obj or previous_grasp or self.holding
                 both = [o for o in self.objects if o.id in (moved, target_obj)]
                 # ("chuck it in the yellow bowl": a throw puts the thing itself in)
-                tossed = draft.action == "throw" and split_tokens(draft.said)[:1] in (
-                    ["chuck"], ["throw"], ["toss"], ["lob"], ["bung"], ["fling"])
+                tossed = draft.action == "throw" and _verb_said(draft) in _TOSSING_VERBS
                 poured = ("angle_deg" in metrics or (len(both) == 2 and not tossed
                           and all(o.is_container for o in both)) or any(
                     "angle_deg" in self.lexicon.quantities.get(q, {})

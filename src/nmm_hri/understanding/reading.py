@@ -528,7 +528,7 @@ class _Reader:
                 out.append(Token("quantity", "little", word, said="small"))
                 i += 1  # "push the plate small": a little (West African, Ghanaian English)
                 continue
-            far = self._said_far_away(i)
+            far = self._said_where_or_how(i)
             if far:  # "that plate's a bit far, push it toward me": where it is, not how far
                 self.notes.append(f"'{' '.join(texts[i:i + far])}' says where or how it is")
                 i += far
@@ -543,9 +543,7 @@ class _Reader:
                         purpose and not self.raw[end - 1].word.text.rstrip().endswith(
                             (",", ".", "!", "?", ";")))):
                     end += 1  # (a purpose runs to the pause: "so it's not so far away")
-                acted = any((_typed(t, self.vocab) or ("", ""))[0] == "action" or (
-                    (t,) in lex.phrases and any(k == "action" for k, _ in lex.phrases[(t,)]))
-                    for t in texts[:i])
+                acted = any(self._action_word(t) for t in texts[:i])
                 if not purpose or acted:  # ("it's chipped, so it's going in the bin": the ask)
                     self.notes.append(f"'{' '.join(texts[i:end])}' is not a step")
                     i = end
@@ -785,17 +783,14 @@ class _Reader:
                 or (second_word in ("need", "want", "have", "will", "can", "must")
                     and acts[0].word.text.lower().strip(",.!?") != second_word))
             # ("..., I clean", "..., I clean with it", "..., I need to clean here")
-            said_no = seconds.get(clause) in ("no", "nuh", "na") and text in _SUBJECTS and \
+            said_no = second_word in ("no", "nuh", "na") and text in _SUBJECTS and \
                 not any(self.clause[n] == clause and r.text in ("want", "wants", "wan", "need",
                                                                 "needs")
                         and self.raw[n - 1].text in ("no", "nuh", "na")
                         for n, r in enumerate(self.raw) if n > 0)  # ("she no want it": off)
             kinds = ("action", "cancel", "negation", "quantity", "amount", "control") + (
                 () if said_no else ("repair",))  # ("..., mama no like dirty": her "no")
-            second = seconds.get(clause, "")
-            ours = text in ("we'll", "we") and (
-                (_typed(second, self.vocab) or ("", ""))[0] == "action" or any(
-                    k == "action" for k, _ in self.lex.phrases.get((second,), ())))
+            ours = text in ("we'll", "we") and self._action_word(second_word)
             # ("..., we'll wash the cup after": their own job)
             if mine or ours or not any(t.kind in kinds for t in inside):
                 told.add(clause)
@@ -1029,10 +1024,15 @@ class _Reader:
         here = self.clause[i]
         return next(n for n in range(i + 1) if self.clause[n] == here)
 
-    def _said_far_away(self, i: int) -> int:
-        """How many words from i say that something is far or near ("the plate's a bit far",
-        "it is a bit close to me"): after "is" or a "'s", a few degree words, then "far" or
-        "close to me"; else 0."""
+    def _action_word(self, text: str) -> bool:
+        """text alone says an action (a verb of the vocabulary, or a one-word phrase)."""
+        return (_typed(text, self.vocab) or ("", ""))[0] == "action" or any(
+            k == "action" for k, _ in self.lex.phrases.get((text,), ()))
+
+    def _said_where_or_how(self, i: int) -> int:
+        """How many words from i say where or how something is ("the plate's a bit far", "it
+        is a bit close to me", "my hand's a bit wobbly"): after "is" or a "'s", a few degree
+        words, then "far", "close to me" or a word the robot does not know; else 0."""
         prev = self.texts[i - 1] if i > 0 else ""
         if not (prev in ("is", "are", "was", "looks") or prev.endswith("'s")):
             return 0
@@ -1042,8 +1042,8 @@ class _Reader:
             if text in ("close", "near") and self.texts[i + n + 1:i + n + 3] in (
                     ["to", "me"], ["me"]):  # "it is a bit close to me"
                 return n + 1 + self.texts[i + n + 1:i + n + 3].index("me") + 1
-            if n > 0 and _typed(text, self.vocab) is None and (text,) not in self.lex.phrases \
-                    and text not in self.lex.phrase_words and text.isalpha():
+            if n > 0 and _typed(text, self.vocab) is None and \
+                    text not in self.lex.phrase_words and text.isalpha():
                 return n + 1  # "my hand's a bit wobbly", "the plate's a bit sticky"
             if text not in _DEGREE_WORDS:
                 return 0
@@ -2246,8 +2246,7 @@ def implied_action(tokens: list[Token], notes: list[str],
     towards = any(t.kind == "control" and t.value == "toward_user" and split_tokens(
         t.said or t.word.text)[:1] in (["towards"], ["toward"], ["closer"], ["nearer"])
         for t in segment)  # "the grey one, towards me, a little": slid, not handed over
-    kinds = [(t.kind, t.value) for t in tokens if t.kind not in ("one", "colour", "class")
-             or (t.kind, t.value) != ("class", "bin")]
+    kinds = [(t.kind, t.value) for t in tokens if (t.kind, t.value) != ("class", "bin")]
     pairs = first_action is None and len(kinds) >= 2 and len(kinds) % 2 == 0 and all(
         kinds[k][0] == "pronoun" and kinds[k][1] in ("this", "that") and
         kinds[k + 1] == ("pronoun", "there") for k in range(0, len(kinds), 2))
